@@ -4,7 +4,9 @@
 
 For each resolver the loop runs a full scenario (the first scenario that uses it, else
 the nominal circle with that resolver) and the per-step wall times (Record.step_s) give
-the median. Measured in the same run for comparison:
+the median; the column "solve" is the median of the resolver's ``solve`` call alone
+(timed inside the loop), the figure the issue's targets bound (closed-form resolvers
+≤ 15 µs, QP resolvers ≤ 25 µs). Measured in the same run for comparison:
 
 * the floor: the same loop with a trivial resolver (q̈ = 0): plant step + the Pinocchio
   terms the loop needs + recording, i.e. what no resolver can go below;
@@ -50,7 +52,8 @@ def scenario_for(resolver: str) -> tuple[str, list[str]]:
     return "pinv", [f"resolver={resolver}"]
 
 
-def median_step_us(params, resolver=None) -> tuple[float, str]:
+def median_step_us(params, resolver=None) -> tuple[float, float]:
+    """Median µs of (the whole control step, the resolver's ``solve`` alone) over one run."""
     import puma_redundancy.scenarios.core as core
 
     if resolver is None:
@@ -68,7 +71,7 @@ def median_step_us(params, resolver=None) -> tuple[float, str]:
                   np.deg2rad(params["initial"]["q0_deg"]), kp=ctl["kp"], kv=ctl["kv"], dt=sim["dt"],
                   payload=Payload(0.0, 0.0))
     del core
-    return float(np.median(rec.step_s) * 1e6), rec.status
+    return float(np.median(rec.step_s) * 1e6), float(np.median(rec.solve_s) * 1e6)
 
 
 def ik_solver_us(which: str, steps: int = 2000) -> float | None:
@@ -115,14 +118,18 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=1, help="runs per figure; the best median is kept")
     args = ap.parse_args(argv)
     names = [n for n in RESOLVERS.names() if not args.patterns or any(fnmatch.fnmatch(n, p) for p in args.patterns)]
-    best = lambda f: min(f()[0] for _ in range(args.repeat))  # noqa: E731
-    floor = best(lambda: median_step_us(resolve_params("pinv"), ZeroAcceleration()))
-    print(f"{'resolver':<32} {'scenario':<28} {'µs/step':>8} {'- floor':>8} {'× floor':>8}")
-    print(f"{'(floor: q̈ = 0)':<32} {'pinv (nominal circle)':<28} {floor:8.1f} {0.0:8.1f} {1.0:8.2f}")
+
+    def best(f):  # the best of --repeat runs, for the step and the solve separately
+        runs = [f() for _ in range(args.repeat)]
+        return min(r[0] for r in runs), min(r[1] for r in runs)
+
+    floor, _ = best(lambda: median_step_us(resolve_params("pinv"), ZeroAcceleration()))
+    print(f"{'resolver':<32} {'scenario':<30} {'µs/step':>8} {'- floor':>8} {'× floor':>8} {'solve':>8}")
+    print(f"{'(floor: q̈ = 0)':<32} {'pinv (nominal circle)':<30} {floor:8.1f} {0.0:8.1f} {1.0:8.2f}")
     for name in names:
         scen, over = scenario_for(name)
-        us = best(lambda: median_step_us(resolve_params(scen, over)))
-        print(f"{name:<32} {scen:<28} {us:8.1f} {us - floor:8.1f} {us / floor:8.2f}")
+        us, solve = best(lambda: median_step_us(resolve_params(scen, over)))
+        print(f"{name:<32} {scen:<30} {us:8.1f} {us - floor:8.1f} {us / floor:8.2f} {solve:8.1f}")
     for which in ("mink", "pink"):
         try:
             us = min(ik_solver_us(which) for _ in range(args.repeat))

@@ -62,6 +62,7 @@ class Record:
     status: str = "ok"
     wall_s: float = 0.0
     step_s: np.ndarray | None = None  # wall time of each control step [s] (benchmarks only)
+    solve_s: np.ndarray | None = None  # wall time of each step's resolver.solve [s] (benchmarks only)
     meta: dict = field(default_factory=dict)
 
     @property
@@ -107,6 +108,7 @@ def run(model: RobotModel, plant: Plant, resolver: Resolver, trajectory, q0, *, 
     payload_step = None if payload is None or payload.mass <= 0 else int(round(payload.time / dt))
     ref = trajectory(0.0)
     step_s = np.zeros(N)
+    solve_s = np.zeros(N)
     clock = time.perf_counter
     start = clock()
     k_done = N
@@ -121,12 +123,15 @@ def run(model: RobotModel, plant: Plant, resolver: Resolver, trajectory, q0, *, 
         ref_next = trajectory(t + dt)
         dx = kin.J @ dq
         w = ref.ddx + kv * (ref.dx - dx) + kp * (ref.x - kin.x)
+        cmd = TaskCommand(t, dt, ref, ref_next, w, kp, kv)
+        t1 = clock()
         try:
-            out = resolver.solve(kin, TaskCommand(t, dt, ref, ref_next, w, kp, kv))
+            out = resolver.solve(kin, cmd)
         except np.linalg.LinAlgError as exc:  # e.g. an exactly singular J
             status = f"diverged at step {k} (t = {t:.3f} s): resolver failed ({exc})"
             k_done = k
             break
+        solve_s[k] = clock() - t1
         tau = kin.M @ out.ddq + kin.nle
         rec["q"][k], rec["dq"][k], rec["xd"][k] = q, dq, ref.x
         rec["x"][k] = plant.tool_position()
@@ -154,6 +159,6 @@ def run(model: RobotModel, plant: Plant, resolver: Resolver, trajectory, q0, *, 
         t=t_arr[cut], contacts=contacts[cut], diagnostics={k: v[cut] for k, v in diag.items()},
         q_end=plant.q, dq_end=plant.dq, tau_max=plant.tau_max.copy(), q_min=model.q_min.copy(),
         q_max=model.q_max.copy(), qdot_max=model.qdot_max.copy(), dt=dt, status=status, wall_s=wall,
-        step_s=step_s[cut],
+        step_s=step_s[cut], solve_s=solve_s[cut],
         **{k: v[cut] for k, v in rec.items()},
     )
