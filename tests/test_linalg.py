@@ -5,6 +5,8 @@ import numpy as np
 import pytest
 
 from puma_redundancy.linalg import (
+    closest_solution,
+    null_component,
     null_projector,
     pinv_full_row_rank,
     singular_2row,
@@ -89,3 +91,34 @@ def test_damped_least_squares_closed_form_matches_its_svd_path():
     # rank < 2: the closed form steps aside, the SVD path picks the null-space basis
     for a, b in zip(fast.inverse(np.zeros((2, 3))), ref.inverse(np.zeros((2, 3)))):
         np.testing.assert_allclose(a, b)
+
+
+def test_damped_least_squares_step_without_forming_the_inverse_matches_it():
+    dls = DampedLeastSquares()
+    for J in _jacobians():
+        J = 0.3 * J
+        b, dq = RNG.normal(size=2), RNG.normal(size=3)
+        Jsharp, P, sigma_min, lam = dls.inverse(J)
+        ddq, s_min, lam2 = dls._solve_2x3(J, b, dq)
+        cond = np.linalg.cond(J)
+        np.testing.assert_allclose(ddq, Jsharp @ b - dls.damping * (P @ dq), rtol=1e-9, atol=1e-9 + 1e-15 * cond)
+        assert (s_min, lam2) == (sigma_min, lam)
+    assert dls._solve_2x3(np.zeros((2, 3)), np.ones(2), np.ones(3)) is None  # rank < 2: SVD path
+
+
+@pytest.mark.parametrize("shape", [(2, 3), (3, 7)])
+def test_closest_solution_and_null_component_match_the_pseudo_inverse(shape):
+    m, n = shape
+    for _ in range(200):
+        J, y, v = RNG.normal(size=shape), RNG.normal(size=m), RNG.normal(size=n)
+        Jp = np.linalg.pinv(J)
+        scale = np.linalg.cond(J)
+        np.testing.assert_allclose(closest_solution(J, y), Jp @ y, atol=1e-13 * scale)
+        np.testing.assert_allclose(closest_solution(J, y, v), Jp @ y + v - Jp @ (J @ v), atol=1e-13 * scale)
+        np.testing.assert_allclose(null_component(J, v), v - Jp @ (J @ v), atol=1e-13 * scale)
+    rank_one = np.outer([1.0, 2.0], [0.5, -1.0, 2.0])
+    if m == 2:
+        with pytest.raises(np.linalg.LinAlgError):
+            closest_solution(rank_one, np.ones(2))
+        with pytest.raises(np.linalg.LinAlgError):
+            null_component(rank_one, np.ones(3))

@@ -120,6 +120,63 @@ def _identity(n: int) -> np.ndarray:
     return eye
 
 
+def closest_solution(J: np.ndarray, y: np.ndarray, v: np.ndarray | None = None) -> np.ndarray:
+    r"""v + J⁺(y − J v) = J⁺y + (I − J⁺J) v: the solution of J x = y nearest to v (the
+    minimum-norm one for v = None), J (m, n) of full row rank.
+
+    The law of every gradient-projection resolver (J⁺ẋ + α(I − J⁺J)∇h with v = α∇h) in
+    one pass: neither J⁺ nor the projector is formed. For m = 2 written out with Python
+    floats (≈ 3 µs; J⁺ by :func:`pinv_full_row_rank` and :func:`project_null` cost
+    ≈ 8 µs per control step). Raises LinAlgError where J Jᵀ is singular."""
+    if J.shape[0] != 2:
+        JJt = J @ J.T
+        x = J.T @ np.linalg.solve(JJt, y)
+        return x if v is None else x + (v - J.T @ np.linalg.solve(JJt, J @ v))
+    r0, r1 = J.tolist()
+    a, b, c = _gram2(r0, r1)
+    det = a * c - b * b
+    if not det != 0.0:
+        raise np.linalg.LinAlgError("Singular matrix")
+    y0, y1 = y.tolist()
+    i00, i01, i11 = c / det, -b / det, a / det  # (J Jᵀ)⁻¹
+    l0, l1 = i00 * y0 + i01 * y1, i01 * y0 + i11 * y1
+    if v is None:
+        return np.array([x0 * l0 + x1 * l1 for x0, x1 in zip(r0, r1)])
+    # J⁺y and (I − J⁺J)v apart, then summed: the null-space part's round-off stays
+    # relative to |v| (J of it ≈ ε|v|), as when the two terms are computed separately
+    vl = v.tolist()
+    e0 = e1 = 0.0
+    for x0, x1, vi in zip(r0, r1, vl):
+        e0 += x0 * vi
+        e1 += x1 * vi
+    k0, k1 = i00 * e0 + i01 * e1, i01 * e0 + i11 * e1
+    return np.array([(x0 * l0 + x1 * l1) + (vi - (x0 * k0 + x1 * k1)) for x0, x1, vi in zip(r0, r1, vl)])
+
+
+def null_component(J: np.ndarray, v: np.ndarray) -> np.ndarray:
+    r"""(I − J⁺J) v, the part of v in the null space of a full-row-rank J (m, n).
+
+    For J 2×3 (one degree of redundancy) the null space is spanned by the rows' cross
+    product n = r₀ × r₁, so (I − J⁺J) v = n (n·v)/‖n‖² (≈ 1.5 µs with floats;
+    :func:`closest_solution` ≈ 2.6 µs). Raises LinAlgError where J has rank < 2 (n = 0)."""
+    if J.shape != (2, 3):
+        return v - J.T @ np.linalg.solve(J @ J.T, J @ v)
+    nx, ny, nz = null_vector_2x3(J)
+    nn = nx * nx + ny * ny + nz * nz
+    if not nn > 0:
+        raise np.linalg.LinAlgError("Singular matrix")
+    v0, v1, v2 = v.tolist()
+    s = (nx * v0 + ny * v1 + nz * v2) / nn
+    return np.array([s * nx, s * ny, s * nz])
+
+
+def null_vector_2x3(J: np.ndarray) -> tuple[float, float, float]:
+    """r₀ × r₁ for the rows of a 2×3 J: spans its null space where J has rank 2 (zero
+    otherwise), with ‖r₀ × r₁‖ = √det(J Jᵀ)."""
+    (a0, a1, a2), (b0, b1, b2) = J.tolist()
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
 def project_null(J: np.ndarray, J_pinv: np.ndarray, v: np.ndarray) -> np.ndarray:
     """(I − J⁺ J) v without forming the projector (two mat-vecs: cheaper per step)."""
     return v - J_pinv @ (J @ v)

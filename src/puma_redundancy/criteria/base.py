@@ -32,6 +32,11 @@ class Criterion(ABC):
     @abstractmethod
     def hessian(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray: ...
 
+    def value_and_gradient(self, q: np.ndarray, dq: np.ndarray) -> tuple[float, np.ndarray]:
+        """(h, ∇h) at one state; criteria that share work between the two override it
+        (a gradient-projection resolver asks for both every control step)."""
+        return self.value(q, dq), self.gradient(q, dq)
+
 
 def make_criterion(name: str, model=None, **params) -> Criterion:
     """Build the registered criterion ``name`` for ``model`` (a RobotModel)."""

@@ -32,6 +32,8 @@ limits.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .. import puma560_params as P
@@ -67,12 +69,18 @@ class MidRange(Criterion):
     def __init__(self, model=None):
         lo, hi, _ = _limits(model)
         self.mid, self.width = (lo + hi) / 2, hi - lo
+        self._slope = 2.0 / self.width  # ∇h1 = (2/Δq) ⊙ u with u = (q − q̄)/Δq
 
     def value(self, q, dq):
-        return float((((np.asarray(q) - self.mid) / self.width) ** 2).sum())  # .sum(): no np.sum wrapper
+        u = (np.asarray(q, dtype=float) - self.mid) / self.width
+        return float(u @ u)
 
     def gradient(self, q, dq):
         return 2.0 * (np.asarray(q, dtype=float) - self.mid) / self.width**2
+
+    def value_and_gradient(self, q, dq):
+        u = (np.asarray(q, dtype=float) - self.mid) / self.width
+        return float(u @ u), self._slope * u
 
     def hessian(self, q, dq):
         return np.diag(2.0 / self.width**2)
@@ -88,32 +96,36 @@ class RangeBarrier(Criterion):
     def __init__(self, model=None):
         self.lo, self.hi, _ = _limits(model)
         self.c = (self.hi - self.lo) ** 2 / 4
+        self._lo, self._hi, self._c = self.lo.tolist(), self.hi.tolist(), self.c.tolist()
 
     def _terms(self, q):
-        q = np.asarray(q, dtype=float)
-        D = (self.hi - q) * (q - self.lo)  # > 0 inside the range
-        dD = self.hi + self.lo - 2 * q
-        return D, dD
+        """Per joint (Python floats: ≈ 3× faster than numpy for a few joints, and the
+        resolvers ask for it every control step): D = (q_max − q)(q − q_min) (> 0 inside
+        the range) and D' = q_max + q_min − 2q."""
+        return [((hi - qi) * (qi - lo), hi + lo - 2 * qi)
+                for qi, hi, lo in zip(np.asarray(q, dtype=float).tolist(), self._hi, self._lo)]
 
     def value(self, q, dq):
-        D, _ = self._terms(q)
-        return float(np.sum(self.c / D)) if np.all(D > 0) else np.inf
+        terms = self._terms(q)
+        if not all(D > 0 for D, _ in terms):
+            return np.inf
+        return float(sum(c / D for c, (D, _) in zip(self._c, terms)))
 
     def gradient(self, q, dq):
-        D, dD = self._terms(q)
-        return np.where(D > 0, -self.c * dD / D**2, np.nan)
+        return np.array([-c * dD / D**2 if D > 0 else np.nan for c, (D, dD) in zip(self._c, self._terms(q))])
 
     def hessian(self, q, dq):
-        D, dD = self._terms(q)
         # d²/dq² (c/D) = c (2 D'² − D'' D)/D³ with D'' = −2
-        return np.diag(np.where(D > 0, self.c * (2 * dD**2 + 2 * D) / D**3, np.nan))
+        return np.diag([c * (2 * dD**2 + 2 * D) / D**3 if D > 0 else np.nan
+                        for c, (D, dD) in zip(self._c, self._terms(q))])
 
 
-def _smin(a, b, eps):
-    """Smooth minimum and its first two derivatives with respect to b."""
+def _smin(a: float, b: float, eps2: float) -> tuple[float, float, float]:
+    """Smooth minimum (a + b − √((a − b)² + ε²))/2 of two floats and its first two
+    derivatives with respect to b (eps2 = ε²)."""
     d = a - b
-    s = np.sqrt(d**2 + eps**2)
-    return (a + b - s) / 2, (1 + d / s) / 2, -(eps**2) / (2 * s**3)
+    s = math.sqrt(d * d + eps2)
+    return (a + b - s) / 2, (1 + d / s) / 2, -eps2 / (2 * s**3)
 
 
 @register_criterion("joint_limits_h3")
@@ -150,30 +162,38 @@ class VelocityRoom(Criterion):
         if not (np.isfinite(smoothing) and smoothing > 0):
             raise InvalidParameter(f"h3 smoothing must be > 0 [rad/s], got {smoothing!r}")
         self.c, self.eps = c, float(smoothing)
+        self._c, self._vmax, self._hi, self._lo = c.tolist(), self.vmax.tolist(), self.hi.tolist(), self.lo.tolist()
 
-    def _ratio(self, q):
-        """r = η̄/Δη per joint and its first two derivatives in q."""
-        q = np.asarray(q, dtype=float)
-        c, V = self.c, self.vmax
-        A, dA, ddA = _smin(V, c * (self.hi - q), self.eps)  # η_max; d/dq of the argument is −c
-        B, dB, ddB = _smin(V, c * (q - self.lo), self.eps)  # −η_min; argument derivative +c
-        A1, A2 = -c * dA, c**2 * ddA
-        B1, B2 = c * dB, c**2 * ddB
-        N, N1, N2 = A - B, A1 - B1, A2 - B2
-        D, D1, D2 = A + B, A1 + B1, A2 + B2
-        f = N / D
-        f1 = (N1 * D - N * D1) / D**2
-        f2 = (N2 * D - N * D2) / D**2 - 2 * D1 * f1 / D
-        return f / 2, f1 / 2, f2 / 2
+    def _ratio(self, q) -> list[tuple[float, float, float]]:
+        """(r, r', r'') per joint: r = η̄/Δη and its first two derivatives in q_i.
+
+        Per joint with Python floats: the same formulas on numpy arrays cost 37–62 µs per
+        call on 3 joints (≈ 30 small array operations), these ≈ 6 µs."""
+        eps2 = self.eps**2
+        out = []
+        for qi, c, V, hi, lo in zip(np.asarray(q, dtype=float).tolist(), self._c, self._vmax, self._hi,
+                                    self._lo):
+            A, dA, ddA = _smin(V, c * (hi - qi), eps2)  # η_max; d/dq of the argument is −c
+            B, dB, ddB = _smin(V, c * (qi - lo), eps2)  # −η_min; argument derivative +c
+            A1, A2 = -c * dA, c * c * ddA
+            B1, B2 = c * dB, c * c * ddB
+            N, N1, N2 = A - B, A1 - B1, A2 - B2
+            D, D1, D2 = A + B, A1 + B1, A2 + B2
+            f = N / D
+            f1 = (N1 * D - N * D1) / D**2
+            f2 = (N2 * D - N * D2) / D**2 - 2 * D1 * f1 / D
+            out.append((f / 2, f1 / 2, f2 / 2))
+        return out
 
     def value(self, q, dq):
-        r, _, _ = self._ratio(q)
-        return float(np.sum(r**2))
+        return float(sum(r * r for r, _, _ in self._ratio(q)))
 
     def gradient(self, q, dq):
-        r, r1, _ = self._ratio(q)
-        return 2 * r * r1
+        return np.array([2 * r * r1 for r, r1, _ in self._ratio(q)])
+
+    def value_and_gradient(self, q, dq):
+        terms = self._ratio(q)
+        return float(sum(r * r for r, _, _ in terms)), np.array([2 * r * r1 for r, r1, _ in terms])
 
     def hessian(self, q, dq):
-        r, r1, r2 = self._ratio(q)
-        return np.diag(2 * (r1**2 + r * r2))
+        return np.diag([2 * (r1 * r1 + r * r2) for r, r1, r2 in self._ratio(q)])

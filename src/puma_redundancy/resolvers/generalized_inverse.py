@@ -17,7 +17,7 @@ import numpy as np
 
 from ..criteria import CRITERIA, make_criterion
 from ..errors import InvalidParameter
-from ..linalg import pinv_full_row_rank, project_null, small_inverse, truncated_pinv
+from ..linalg import closest_solution, null_component, pinv_full_row_rank, small_inverse, truncated_pinv
 from ..model import Kinematics
 from .base import ResolverOutput, TaskCommand, Resolver, register_resolver
 
@@ -30,12 +30,19 @@ class GeneralizedInverse(ABC):
     @abstractmethod
     def __call__(self, kin: Kinematics) -> np.ndarray: ...
 
+    def apply(self, kin: Kinematics, b: np.ndarray) -> np.ndarray:
+        """J# b (n,); an inverse may compute it without forming J#."""
+        return self(kin) @ b
+
 
 class PseudoInverse(GeneralizedInverse):
     """Moore–Penrose J⁺ = Jᵀ(JJᵀ)⁻¹: minimum-norm joint acceleration (Whitney 1969)."""
 
     def __call__(self, kin):
         return pinv_full_row_rank(kin.J)
+
+    def apply(self, kin, b):
+        return closest_solution(kin.J, b)
 
 
 class TruncatedSVD(GeneralizedInverse):
@@ -101,14 +108,16 @@ class GeneralizedInverseResolver(Resolver):
         return ("h",) if self.criterion is not None else ()
 
     def solve(self, kin: Kinematics, task: TaskCommand) -> ResolverOutput:
-        Jsharp = self.inverse(kin)
-        ddq = Jsharp @ (task.w - kin.dJdq)
+        b = task.w - kin.dJdq
         if self.criterion is None:
-            return ResolverOutput(ddq)
-        grad = self.criterion.gradient(kin.q, kin.dq)
-        Jp = Jsharp if isinstance(self.inverse, PseudoInverse) else pinv_full_row_rank(kin.J)
-        ddq = ddq + self.alpha * project_null(kin.J, Jp, grad)
-        return ResolverOutput(ddq, {"h": self.criterion.value(kin.q, kin.dq)})
+            return ResolverOutput(self.inverse.apply(kin, b))
+        h, grad = self.criterion.value_and_gradient(kin.q, kin.dq)
+        v = self.alpha * grad
+        if isinstance(self.inverse, PseudoInverse):  # J⁺b + (I − J⁺J)v in one pass
+            ddq = closest_solution(kin.J, b, v)
+        else:
+            ddq = self.inverse.apply(kin, b) + null_component(kin.J, v)
+        return ResolverOutput(ddq, {"h": h})
 
 
 #: Default self-motion gain of the "_self_motion" variants: α = −2 damps the internal

@@ -36,13 +36,15 @@ The extended-Jacobian variants of the thesis's table need no code here: the foun
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..criteria import CRITERIA, make_criterion
 from ..checks import number
 from ..errors import InvalidParameter
 from ..joint_bounds import VELOCITY_MARGIN
-from ..linalg import null_projector, pinv_full_row_rank
+from ..linalg import closest_solution, null_component
 from .base import VelocityResolver, register_resolver
 
 #: The thesis's gains (digest §4): h1 α = −0.5, h2 α = −0.1, h3 α = −0.05; dynamic α
@@ -64,7 +66,7 @@ def start_ramp(t: float, ramp_time: float) -> float:
     """½(1 − cos(π t/T)) for t < T, then 1 (T = ramp_time [s]; T = 0: no ramp)."""
     if ramp_time <= 0 or t >= ramp_time:
         return 1.0
-    return 0.5 * (1.0 - np.cos(np.pi * max(t, 0.0) / ramp_time))
+    return 0.5 * (1.0 - math.cos(math.pi * max(t, 0.0) / ramp_time))
 
 
 def _q_criterion(name):
@@ -111,11 +113,9 @@ class GradientProjection(VelocityResolver):
         return ("h",)
 
     def solve_velocity(self, kin, task, dx_cmd):
-        Jp = pinv_full_row_rank(kin.J)
-        grad = self.criterion.gradient(kin.q, kin.dq)
+        h, grad = self.criterion.value_and_gradient(kin.q, kin.dq)
         alpha = self.alpha * start_ramp(task.t, self.ramp_time)
-        dq = Jp @ dx_cmd + alpha * (null_projector(kin.J, Jp) @ grad)
-        return dq, {"h": self.criterion.value(kin.q, kin.dq)}
+        return closest_solution(kin.J, dx_cmd, alpha * grad), {"h": h}
 
 
 class DynamicAlpha(VelocityResolver):
@@ -147,7 +147,7 @@ class DynamicAlpha(VelocityResolver):
         super().reset(model, q0)
         self.criteria = [make_criterion(c, model) for c in self.criteria_names]
         self.vmax = np.asarray(model.qdot_max, dtype=float) - VELOCITY_MARGIN
-        self.m_max = np.zeros(len(self.criteria))
+        self.m_max = [0.0] * len(self.criteria)  # M_j, the largest m_j so far
 
     def diagnostic_names(self):
         k = len(self.criteria_names)
@@ -155,32 +155,39 @@ class DynamicAlpha(VelocityResolver):
 
     @staticmethod
     def admissible_gain(dq_p, z, vmax) -> float:
-        """Largest a ≥ 0 with |dq_p − a z| ≤ vmax component-wise (0 if dq_p is outside)."""
-        if np.any(np.abs(dq_p) > vmax):
-            return 0.0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            room = np.where(z > 0, (dq_p + vmax) / z, np.where(z < 0, (dq_p - vmax) / z, np.inf))
-        a = float(np.min(room))
-        return a if np.isfinite(a) else 0.0
+        """Largest a ≥ 0 with |dq_p − a z| ≤ vmax component-wise (0 if dq_p is outside, or
+        z is not finite). Per joint with floats (the numpy form, with np.errstate and two
+        np.where, cost ≈ 15 µs per call)."""
+        a = math.inf
+        for p, zi, v in zip(np.asarray(dq_p, dtype=float).tolist(), np.asarray(z, dtype=float).tolist(),
+                            np.asarray(vmax, dtype=float).tolist()):
+            if abs(p) > v or zi != zi:
+                return 0.0
+            if zi > 0:
+                a = min(a, (p + v) / zi)
+            elif zi < 0:
+                a = min(a, (p - v) / zi)
+        return a if a < math.inf else 0.0
 
     def solve_velocity(self, kin, task, dx_cmd):
-        Jp = pinv_full_row_rank(kin.J)
-        Pn = null_projector(kin.J, Jp)
-        dq_p = Jp @ dx_cmd
-        dq = dq_p.copy()
+        dq_p = closest_solution(kin.J, dx_cmd)
+        p = dq_p.tolist()
+        ramp = start_ramp(task.t, self.ramp_time)
+        dq = dq_p
         diag = {}
-        for j, (crit, a0) in enumerate(zip(self.criteria, self.alpha0)):
-            grad = crit.gradient(kin.q, kin.dq)
-            z = Pn @ grad
+        for j, (crit, a0) in enumerate(zip(self.criteria, self.alpha0.tolist())):
+            h, grad = crit.value_and_gradient(kin.q, kin.dq)
+            z = null_component(kin.J, grad)  # (I − J⁺J)∇h_j
             a_bar = self.admissible_gain(dq_p, z, self.vmax)
-            gamma = grad @ dq_p - a_bar * (grad @ z)
+            g = grad.tolist()
+            gamma = sum(gi * pi for gi, pi in zip(g, p)) - a_bar * sum(gi * zi for gi, zi in zip(g, z.tolist()))
             m = max(-gamma, 0.0)
-            self.m_max[j] = max(self.m_max[j], m)
-            scale = 1.0 - np.exp(-RATE_FACTOR * m / self.m_max[j]) if self.m_max[j] > 0 else 0.0
-            alpha = a0 * scale * a_bar * start_ramp(task.t, self.ramp_time)
+            m_max = self.m_max[j] = max(self.m_max[j], m)
+            scale = 1.0 - math.exp(-RATE_FACTOR * m / m_max) if m_max > 0 else 0.0
+            alpha = a0 * scale * a_bar * ramp
             dq = dq + alpha * z
             diag[f"alpha_{j + 1}"] = alpha
-            diag[f"h_{j + 1}"] = crit.value(kin.q, kin.dq)
+            diag[f"h_{j + 1}"] = h
         return dq, diag
 
 
