@@ -33,17 +33,17 @@ def _svd_truncated(J, sigma_min):
     return (Vt.T * np.where(s > sigma_min, 1.0 / np.where(s > 0, s, 1.0), 0.0)) @ U.T
 
 
-@pytest.mark.parametrize("n", [2, 3, 4])
+@pytest.mark.parametrize("n", [1, 2, 3, 4])
 def test_small_inverse_matches_lapack(n):
     for _ in range(200):
         A = RNG.normal(size=(n, n)) + n * np.eye(n)
         np.testing.assert_allclose(small_inverse(A), np.linalg.inv(A), rtol=1e-10, atol=1e-12)
 
 
-@pytest.mark.parametrize("n", [2, 3])
+@pytest.mark.parametrize("n", [1, 2, 3])
 def test_small_inverse_refuses_a_singular_matrix(n):
     with pytest.raises(np.linalg.LinAlgError):
-        small_inverse(np.ones((n, n)))
+        small_inverse(np.ones((n, n)) if n > 1 else np.zeros((1, 1)))
 
 
 def test_pinv_and_projector_match_lapack():

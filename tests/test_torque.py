@@ -92,3 +92,17 @@ def test_null_basis_is_orthonormal(model, rng, sample_state):
 def test_weighted_flag_must_be_boolean():
     with pytest.raises(InvalidParameter, match="weighted must be true or false"):
         TorqueSelfMotion(weighted="yes")
+
+
+def test_general_path_on_the_panda_agrees_with_the_closed_form(panda, rng, sample_state):
+    """Four degrees of redundancy (J 3×7): the matrix form of y, not the 1-DOF scalar one;
+    both schemes still give the same minimiser (module doc) and meet the task."""
+    hs, closed = make_resolver("torque_self_motion_weighted"), make_resolver("torque_weighted_inverse")
+    for _ in range(5):
+        q, dq = sample_state(panda, rng)
+        kin, task = panda.compute(q, dq), _task(rng, panda.m)
+        hs.reset(panda, q)
+        closed.reset(panda, q)
+        a, b = hs.solve(kin, task).ddq, closed.solve(kin, task).ddq
+        np.testing.assert_allclose(kin.J @ a, task.w - kin.dJdq, atol=1e-9)
+        np.testing.assert_allclose(a, b, rtol=1e-8, atol=1e-8)

@@ -15,9 +15,14 @@ import numpy as np
 
 
 def small_inverse(A: np.ndarray) -> np.ndarray:
-    r"""A⁻¹ of a square matrix; 2×2 and 3×3 by the adjugate over the determinant (fast
+    r"""A⁻¹ of a square matrix; 1×1, 2×2 and 3×3 by the adjugate over the determinant (fast
     path), others by LAPACK. Raises LinAlgError where A is singular (det = 0, or NaN)."""
     n = A.shape[0]
+    if n == 1:
+        (a,), = A.tolist()
+        if not a != 0.0:
+            raise np.linalg.LinAlgError("Singular matrix")
+        return np.array([[1.0 / a]])
     if n == 2:
         (a, b), (c, d) = A.tolist()
         det = a * d - b * c

@@ -39,10 +39,12 @@ q̇ leaves its limits).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..errors import InvalidParameter
-from ..linalg import pinv_full_row_rank
+from ..linalg import closest_solution, null_vector_2x3, small_inverse
 from .base import Resolver, ResolverOutput, register_resolver
 
 
@@ -55,8 +57,16 @@ def torque_weights(model) -> np.ndarray:
 
 
 def orthonormal_null_basis(J: np.ndarray) -> np.ndarray:
-    """N (n, n − m) with orthonormal columns spanning the null space of a full-row-rank J."""
+    """N (n, n − m) with orthonormal columns spanning the null space of a full-row-rank J.
+
+    For J 2×3 the unit cross product of its rows (the sign is arbitrary, as the SVD's; q̈
+    is the same either way); ``np.linalg.svd`` costs ≈ 10 µs per control step."""
     m = J.shape[0]
+    if J.shape == (2, 3):
+        nv = null_vector_2x3(J)
+        norm = math.sqrt(nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2])
+        if norm > 0:
+            return np.array([[nv[0] / norm], [nv[1] / norm], [nv[2] / norm]])
     return np.linalg.svd(J)[2][m:].T
 
 
@@ -72,7 +82,8 @@ class _TorqueResolver(Resolver):
 
     def _out(self, kin, ddq):
         e = kin.M @ ddq + kin.nle - self.tau_mid
-        return ResolverOutput(ddq, {"torque_cost": float(np.sum((e / self.tau_max) ** 2))})
+        r = e / self.tau_max
+        return ResolverOutput(ddq, {"torque_cost": float(r @ r)})
 
 
 class TorqueSelfMotion(_TorqueResolver):
@@ -89,12 +100,17 @@ class TorqueSelfMotion(_TorqueResolver):
 
     def solve(self, kin, task):
         b = task.w - kin.dJdq
-        ddq_p = pinv_full_row_rank(kin.J) @ b
+        ddq_p = closest_solution(kin.J, b)  # J⁺b
         tau_p = kin.M @ ddq_p + kin.nle
         N = orthonormal_null_basis(kin.J)
+        if N.shape[1] == 1:  # one degree of redundancy: y is a scalar (no matrix products)
+            n = N[:, 0]
+            MN = kin.M @ n
+            WMN = self.W * MN
+            return self._out(kin, ddq_p - (WMN @ (tau_p - self.tau_mid)) / (MN @ WMN) * n)
         MN = kin.M @ N
         WMN = self.W[:, None] * MN
-        y = -np.linalg.solve(MN.T @ WMN, WMN.T @ (tau_p - self.tau_mid))
+        y = -small_inverse(MN.T @ WMN) @ (WMN.T @ (tau_p - self.tau_mid))
         return self._out(kin, ddq_p + N @ y)
 
 
@@ -106,10 +122,11 @@ class WeightedInverseTorque(_TorqueResolver):
 
     def solve(self, kin, task):
         b = task.w - kin.dJdq
-        ddq_f = np.linalg.solve(kin.M, self.tau_mid - kin.nle)
+        Minv = small_inverse(kin.M)  # closed form for 3×3 (numpy's solve: ≈ 5 µs a call)
+        ddq_f = Minv @ (self.tau_mid - kin.nle)
         # A⁻¹ Jᵀ with A = M W M: M⁻¹ W⁻¹ M⁻¹ Jᵀ
-        AinvJt = np.linalg.solve(kin.M, np.linalg.solve(kin.M, kin.J.T) / self.W[:, None])
-        lam = np.linalg.solve(kin.J @ AinvJt, b - kin.J @ ddq_f)
+        AinvJt = Minv @ ((Minv @ kin.J.T) / self.W[:, None])
+        lam = small_inverse(kin.J @ AinvJt) @ (b - kin.J @ ddq_f)
         return self._out(kin, ddq_f + AinvJt @ lam)
 
 
