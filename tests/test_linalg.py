@@ -12,6 +12,7 @@ from puma_redundancy.linalg import (
     singular_2row,
     small_inverse,
     truncated_pinv,
+    truncated_solve,
 )
 from puma_redundancy.resolvers.damped_least_squares import DampedLeastSquares
 
@@ -122,3 +123,13 @@ def test_closest_solution_and_null_component_match_the_pseudo_inverse(shape):
             closest_solution(rank_one, np.ones(2))
         with pytest.raises(np.linalg.LinAlgError):
             null_component(rank_one, np.ones(3))
+
+
+@pytest.mark.parametrize("sigma_min", [1e-3, 0.3])
+def test_truncated_solve_is_the_truncated_inverse_applied(sigma_min):
+    for J in _jacobians(100):
+        b = RNG.normal(size=2)
+        np.testing.assert_allclose(truncated_solve(J, sigma_min, b), truncated_pinv(J, sigma_min) @ b,
+                                   rtol=1e-12, atol=1e-12 * np.abs(truncated_pinv(J, sigma_min)).max())
+    J7, b3 = RNG.normal(size=(3, 7)), RNG.normal(size=3)  # the LAPACK path
+    np.testing.assert_allclose(truncated_solve(J7, sigma_min, b3), truncated_pinv(J7, sigma_min) @ b3)

@@ -23,7 +23,7 @@ import math
 import numpy as np
 
 from ..errors import InvalidParameter
-from ..linalg import gain_inverse_2row, null_vector_2x3, singular_2row
+from ..linalg import gain_inverse_2row, gain_solve_2row, null_vector_2x3, singular_2row
 from .base import Resolver, ResolverOutput, register_resolver
 
 #: Singular value [m/rad] below which damping starts. On the singularity circle the
@@ -83,6 +83,10 @@ class DampedLeastSquares(Resolver):
         Vr = Vt[m:].T
         return Jsharp, Vr @ Vr.T, float(s[-1]), lam
 
+    def _gains(self, sig, lam):
+        """h_i = g_i/σ_i of the two singular values (:func:`~..linalg.gain_inverse_2row`)."""
+        return [1.0 / s**2 if s >= self.epsilon else 1.0 / (s**2 + lam**2 + 1e-300) for s in sig]
+
     def _inverse_2x3(self, J):
         """:meth:`inverse` in closed form for the planar task (J 2×3), ≈ 15 µs per step
         cheaper than ``np.linalg.svd``: σ and U from :func:`~..linalg.singular_2row`, J# with
@@ -95,7 +99,7 @@ class DampedLeastSquares(Resolver):
             return None
         sig, U = singular_2row(J)
         lam = self.damping_factor(sig[-1])
-        h = [1.0 / s**2 if s >= self.epsilon else 1.0 / (s**2 + lam**2 + 1e-300) for s in sig]
+        h = self._gains(sig, lam)
         nvec = np.array(nv)
         return gain_inverse_2row(J, U, h), np.outer(nvec, nvec / nn), sig[-1], lam
 
@@ -112,23 +116,20 @@ class DampedLeastSquares(Resolver):
 
     def _solve_2x3(self, J, b, dq):
         """(q̈, σ_min, λ) of :meth:`solve` for the planar task without forming J# or P:
-        J# b = Jᵀ Σ_i h_i u_i (u_iᵀ b) and P q̇ = n (n·q̇)/‖n‖², with Python floats (≈ 6 µs;
+        J# b = Jᵀ Σ_i h_i u_i (u_iᵀ b) (:func:`~..linalg.gain_solve_2row`) and
+        P q̇ = n (n·q̇)/‖n‖², n = r₀ × r₁, with Python floats (≈ 6 µs;
         :meth:`inverse` and the two products ≈ 14 µs per control step). None where J has
         rank < 2, as :meth:`_inverse_2x3`."""
         nx, ny, nz = null_vector_2x3(J)
         nn = nx * nx + ny * ny + nz * nz
         if not nn > 0:
             return None
-        sig, ((a0, a1), (c0, c1)) = singular_2row(J)
+        sig, U = singular_2row(J)
         lam = self.damping_factor(sig[1])
-        h1, h2 = (1.0 / s**2 if s >= self.epsilon else 1.0 / (s**2 + lam**2 + 1e-300) for s in sig)
-        bx, bz = b.tolist()
-        p1, p2 = h1 * (a0 * bx + a1 * bz), h2 * (c0 * bx + c1 * bz)
-        k0, k1 = p1 * a0 + p2 * c0, p1 * a1 + p2 * c1  # Σ h_i u_i (u_iᵀ b)
+        h = self._gains(sig, lam)
         d0, d1, d2 = dq.tolist()
         s = self.damping * (nx * d0 + ny * d1 + nz * d2) / nn
-        (r00, r01, r02), (r10, r11, r12) = J.tolist()
-        ddq = np.array([r00 * k0 + r10 * k1 - s * nx, r01 * k0 + r11 * k1 - s * ny, r02 * k0 + r12 * k1 - s * nz])
+        ddq = gain_solve_2row(J, U, h, b) - np.array([s * nx, s * ny, s * nz])
         return ddq, sig[1], lam
 
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..criteria import CRITERIA, make_criterion
 from ..errors import InvalidParameter
-from ..linalg import closest_solution, null_component, pinv_full_row_rank, small_inverse, truncated_pinv
+from ..linalg import closest_solution, null_component, pinv_full_row_rank, small_inverse, truncated_pinv, truncated_solve
 from ..model import Kinematics
 from .base import ResolverOutput, TaskCommand, Resolver, register_resolver
 
@@ -56,6 +56,9 @@ class TruncatedSVD(GeneralizedInverse):
 
     def __call__(self, kin):
         return truncated_pinv(kin.J, self.sigma_min)
+
+    def apply(self, kin, b):
+        return truncated_solve(kin.J, self.sigma_min, b)
 
 
 class Transpose(GeneralizedInverse):
