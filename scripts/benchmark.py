@@ -1,6 +1,6 @@
 """Benchmark: median µs per control step of every registered resolver over a full run.
 
-    python scripts/benchmark.py [--repeat N] [PATTERN ...]
+    python scripts/benchmark.py [--repeat N] [--markdown FILE] [PATTERN ...]
 
 For each resolver the loop runs a full scenario (the first scenario that uses it, else
 the nominal circle with that resolver) and the per-step wall times (Record.step_s) give
@@ -112,30 +112,81 @@ def ik_solver_us(which: str, steps: int = 2000) -> float | None:
     return float(np.median(times) * 1e6)
 
 
+#: Issue 7's targets for the resolver's solve alone [µs per control step].
+TARGET_CLOSED_FORM_US = 15.0
+TARGET_QP_US = 25.0
+
+
+def target_us(name: str) -> float:
+    """The target of a resolver: QP resolvers (those solving a TaskRelaxingQP) 25 µs,
+    closed-form ones 15 µs."""
+    from puma_redundancy.qp_solver import TaskRelaxingQP
+    from puma_redundancy.resolvers import make_resolver
+
+    is_qp = isinstance(getattr(make_resolver(name), "qp", None), TaskRelaxingQP)
+    return TARGET_QP_US if is_qp else TARGET_CLOSED_FORM_US
+
+
+def markdown(rows, floor, iks, repeat) -> str:
+    """The run's figures as a Markdown table (docs/benchmark.md)."""
+    out = [f"# Benchmark: µs per 1 kHz control step (best of {repeat} runs' medians)", "",
+           "Written by `python scripts/benchmark.py --repeat %d --markdown docs/benchmark.md`; every figure "
+           "below comes from that one run on the machine it ran on (shared: runs move by a few µs). "
+           "*solve*: the resolver's `solve` call alone, what the targets bound (closed-form ≤ %g µs, "
+           "QP ≤ %g µs); *step*: the whole control step (MuJoCo RK4 step, Pinocchio terms, solve, "
+           "recording); the floor is the step with a trivial resolver (q̈ = 0)."
+           % (repeat, TARGET_CLOSED_FORM_US, TARGET_QP_US), "",
+           "| resolver | scenario | solve | target | met | step | step − floor |", "|---|---|---|---|---|---|---|",
+           f"| (floor: q̈ = 0) | pinv | – | – | – | {floor:.1f} | 0.0 |"]
+    for name, scen, us, solve, target in rows:
+        out.append(f"| `{name}` | {scen} | {solve:.1f} | {target:g} | {'yes' if solve <= target else 'no'} "
+                   f"| {us:.1f} | {us - floor:.1f} |")
+    out += ["", "| velocity-level IK of the same task, one `solve_ik` | µs |", "|---|---|"]
+    out += [f"| {which} | {us:.1f} |" if us is not None else f"| {which} | not installed |" for which, us in iks]
+    return "\n".join(out) + "\n"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("patterns", nargs="*", help="resolver name patterns (default: all)")
     ap.add_argument("--repeat", type=int, default=1, help="runs per figure; the best median is kept")
+    ap.add_argument("--markdown", type=Path, help="also write the table to this Markdown file")
     args = ap.parse_args(argv)
+    if args.repeat < 1:
+        ap.error(f"--repeat must be >= 1, got {args.repeat}")
     names = [n for n in RESOLVERS.names() if not args.patterns or any(fnmatch.fnmatch(n, p) for p in args.patterns)]
+    if not names:
+        ap.error(f"no resolver matches {' '.join(args.patterns)}; valid: {', '.join(RESOLVERS.names())}")
+    if args.markdown is not None and not args.markdown.parent.is_dir():
+        ap.error(f"--markdown: folder {args.markdown.parent} does not exist")
 
     def best(f):  # the best of --repeat runs, for the step and the solve separately
         runs = [f() for _ in range(args.repeat)]
         return min(r[0] for r in runs), min(r[1] for r in runs)
 
     floor, _ = best(lambda: median_step_us(resolve_params("pinv"), ZeroAcceleration()))
-    print(f"{'resolver':<32} {'scenario':<30} {'µs/step':>8} {'- floor':>8} {'× floor':>8} {'solve':>8}")
-    print(f"{'(floor: q̈ = 0)':<32} {'pinv (nominal circle)':<30} {floor:8.1f} {0.0:8.1f} {1.0:8.2f}")
+    print(f"{'resolver':<32} {'scenario':<30} {'µs/step':>8} {'- floor':>8} {'solve':>8} {'target':>7}")
+    print(f"{'(floor: q̈ = 0)':<32} {'pinv (nominal circle)':<30} {floor:8.1f} {0.0:8.1f}")
+    rows = []
     for name in names:
         scen, over = scenario_for(name)
         us, solve = best(lambda: median_step_us(resolve_params(scen, over)))
-        print(f"{name:<32} {scen:<30} {us:8.1f} {us - floor:8.1f} {us / floor:8.2f} {solve:8.1f}")
+        target = target_us(name)
+        rows.append((name, scen, us, solve, target))
+        mark = "ok" if solve <= target else "MISSED"
+        print(f"{name:<32} {scen:<30} {us:8.1f} {us - floor:8.1f} {solve:8.1f} {target:5g} {mark}", flush=True)
+    iks = []
     for which in ("mink", "pink"):
         try:
             us = min(ik_solver_us(which) for _ in range(args.repeat))
-            print(f"{which + ' solve_ik (velocity IK only)':<32} {'nominal circle':<28} {us:8.1f}")
+            print(f"{which + ' solve_ik (velocity IK only)':<32} {'nominal circle':<30} {us:8.1f}")
         except ImportError:
+            us = None
             print(f"{which}: not installed (pip install -e '.[bench]'); skipped")
+        iks.append((which, us))
+    if args.markdown is not None:  # written at the end only: no partial file
+        args.markdown.write_text(markdown(rows, floor, iks, args.repeat), encoding="utf-8")
+        print(f"wrote {args.markdown}")
     return 0
 
 
