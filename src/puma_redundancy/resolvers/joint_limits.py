@@ -148,6 +148,8 @@ class DynamicAlpha(VelocityResolver):
         self.criteria = [make_criterion(c, model) for c in self.criteria_names]
         self.vmax = np.asarray(model.qdot_max, dtype=float) - VELOCITY_MARGIN
         self.m_max = [0.0] * len(self.criteria)  # M_j, the largest m_j so far
+        self._vmax, self._alpha0 = self.vmax.tolist(), self.alpha0.tolist()
+        self._keys = [(f"alpha_{j + 1}", f"h_{j + 1}") for j in range(len(self.criteria))]
 
     def diagnostic_names(self):
         k = len(self.criteria_names)
@@ -156,39 +158,44 @@ class DynamicAlpha(VelocityResolver):
     @staticmethod
     def admissible_gain(dq_p, z, vmax) -> float:
         """Largest a ≥ 0 with |dq_p − a z| ≤ vmax component-wise (0 if dq_p is outside, or
-        z is not finite). Per joint with floats (the numpy form, with np.errstate and two
-        np.where, cost ≈ 15 µs per call)."""
-        a = math.inf
-        for p, zi, v in zip(np.asarray(dq_p, dtype=float).tolist(), np.asarray(z, dtype=float).tolist(),
-                            np.asarray(vmax, dtype=float).tolist()):
-            if abs(p) > v or zi != zi:
-                return 0.0
-            if zi > 0:
-                a = min(a, (p + v) / zi)
-            elif zi < 0:
-                a = min(a, (p - v) / zi)
-        return a if a < math.inf else 0.0
+        z is not finite)."""
+        return _admissible_gain(*(np.asarray(v, dtype=float).tolist() for v in (dq_p, z, vmax)))
 
     def solve_velocity(self, kin, task, dx_cmd):
-        dq_p = closest_solution(kin.J, dx_cmd)
-        p = dq_p.tolist()
+        # per joint with Python floats (the numpy form of this loop, np.errstate and
+        # np.where included, cost ≈ 170 µs per control step with h1 + h3)
+        p = closest_solution(kin.J, dx_cmd).tolist()  # q̇_p = J⁺ẋ⁺
         ramp = start_ramp(task.t, self.ramp_time)
-        dq = dq_p
+        dq = list(p)
         diag = {}
-        for j, (crit, a0) in enumerate(zip(self.criteria, self.alpha0.tolist())):
+        for j, (crit, a0, keys) in enumerate(zip(self.criteria, self._alpha0, self._keys)):
             h, grad = crit.value_and_gradient(kin.q, kin.dq)
-            z = null_component(kin.J, grad)  # (I − J⁺J)∇h_j
-            a_bar = self.admissible_gain(dq_p, z, self.vmax)
-            g = grad.tolist()
-            gamma = sum(gi * pi for gi, pi in zip(g, p)) - a_bar * sum(gi * zi for gi, zi in zip(g, z.tolist()))
-            m = max(-gamma, 0.0)
+            z = null_component(kin.J, grad).tolist()  # (I − J⁺J)∇h_j
+            a_bar = _admissible_gain(p, z, self._vmax)
+            g_p = g_z = 0.0
+            for gi, pi, zi in zip(grad.tolist(), p, z):
+                g_p += gi * pi
+                g_z += gi * zi
+            m = max(-(g_p - a_bar * g_z), 0.0)  # −γ_j
             m_max = self.m_max[j] = max(self.m_max[j], m)
             scale = 1.0 - math.exp(-RATE_FACTOR * m / m_max) if m_max > 0 else 0.0
             alpha = a0 * scale * a_bar * ramp
-            dq = dq + alpha * z
-            diag[f"alpha_{j + 1}"] = alpha
-            diag[f"h_{j + 1}"] = h
-        return dq, diag
+            dq = [d + alpha * zi for d, zi in zip(dq, z)]
+            diag[keys[0]], diag[keys[1]] = alpha, h
+        return np.array(dq), diag
+
+
+def _admissible_gain(p: list, z: list, vmax: list) -> float:
+    """:meth:`DynamicAlpha.admissible_gain` on lists of floats."""
+    a = math.inf
+    for pi, zi, v in zip(p, z, vmax):
+        if abs(pi) > v or zi != zi:
+            return 0.0
+        if zi > 0:
+            a = min(a, (pi + v) / zi)
+        elif zi < 0:
+            a = min(a, (pi - v) / zi)
+    return a if a < math.inf else 0.0
 
 
 @register_resolver("gradient_projection")
