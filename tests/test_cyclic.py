@@ -14,6 +14,8 @@ from puma_redundancy.model import RobotModel
 from puma_redundancy.nullspace import null_space_minors
 from puma_redundancy.repeatability import extended_map, weighted_map
 from puma_redundancy.resolvers import TaskCommand, make_resolver
+from puma_redundancy.linalg import pinv_full_row_rank, project_null
+from puma_redundancy.resolvers import cyclic
 from puma_redundancy.resolvers.cyclic import (THESIS_COMPLIANCE, Z_CRITERION, Z_SIGMA, ComplianceEnergy,
                                               integrable_map)
 from puma_redundancy.resolvers.extended_jacobian import optimality, project_onto_optimality
@@ -148,6 +150,59 @@ def test_integrable_returns_to_the_equilibrium(model):
 def test_integrable_bad_parameters(params, message):
     with pytest.raises(InvalidParameter, match=message):
         make_resolver("integrable_inverse", **params)
+
+
+def test_planar_integrable_map_is_the_kkt_solution(model, rng, sample_state):
+    """G v = (I − N(AN)ᵀ/s) J⁺ v of the float fast path against the 5×5 KKT solve, and its
+    pieces: f, torque, AN against equilibrium_terms, e = N Nᵀτ/s against the KKT Newton step."""
+    rest = np.deg2rad(REST_DEG)
+    k = np.diag(K).tolist()
+    for _ in range(6):
+        q = sample_state(model, rng)[0]
+        J, H = model.jacobian(q), model.jacobian_hessian(q)
+        N, AN, s, torque, f, gram = cyclic._equilibrium_planar(k, rest.tolist(), q, J.tolist(), H.tolist())
+        ref = integrable_map(model, K, rest, q)
+        G = np.column_stack([cyclic._apply_integrable_map(J.tolist(), N, AN, s, gram, v) for v in np.eye(2)])
+        np.testing.assert_allclose(G, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+        v = rng.normal(size=2)
+        np.testing.assert_allclose(cyclic._integrable_velocity_planar(model, k, rest.tolist(), q, v.tolist()),
+                                   ref @ v, rtol=0, atol=1e-12 * np.abs(ref).max() * np.abs(v).max())
+        f_ref, A, torque_ref = cyclic.equilibrium_terms(model, K, rest, q, J, H)
+        np.testing.assert_allclose(f, f_ref, rtol=1e-12, atol=1e-12 * np.abs(f_ref).max())
+        np.testing.assert_allclose(torque, torque_ref, rtol=1e-14, atol=1e-12)
+        np.testing.assert_allclose(AN, A @ N, rtol=0, atol=1e-12 * np.abs(A @ N).max())
+        rhs = np.concatenate([-(torque_ref - J.T @ f_ref), np.zeros(2)])
+        step = np.linalg.solve(cyclic._kkt(A, J), rhs)[:3]
+        np.testing.assert_allclose(np.array(N) * (np.dot(N, torque) / s), -step, rtol=0,
+                                   atol=1e-12 * np.abs(step).max())
+
+
+@pytest.mark.parametrize("rest_deg", [None, REST_DEG])
+def test_planar_integrable_solve_matches_general_path(model, rng, sample_state, rest_deg):
+    r = make_resolver("integrable_inverse", rest_deg=rest_deg)
+    r.reset(model, Q_START)
+    for _ in range(6):
+        q, dq = sample_state(model, rng)
+        kin = model.compute(q, dq)
+        ref = Reference(kin.x, rng.normal(size=2), rng.normal(size=2))
+        task = TaskCommand(0.0, DT, ref, ref, rng.normal(size=2), KP, KV)
+        fast = r.solve(kin, task)
+        r._planar = False
+        slow = r.solve(kin, task)
+        r._planar = True
+        # central difference of G: the round-off of G over 2 FD_STEP, ≈ 1e-11 relative
+        np.testing.assert_allclose(fast.ddq, slow.ddq, rtol=0, atol=1e-9 * np.abs(slow.ddq).max())
+        for key, value in slow.diagnostics.items():
+            assert fast.diagnostics[key] == pytest.approx(value, rel=1e-10, abs=1e-12)
+
+
+def test_null_component_is_the_projected_length(model, rng, sample_state):
+    for _ in range(6):
+        J = model.jacobian(sample_state(model, rng)[0])
+        v = rng.normal(size=3)
+        Jp = pinv_full_row_rank(J)
+        ref = np.linalg.norm(project_null(J, Jp, v))
+        assert cyclic.null_component(J, Jp, v) == pytest.approx(ref, rel=1e-12)
 
 
 # -- the z-level improvement ---------------------------------------------------------------

@@ -8,6 +8,7 @@ x(q0) − [0.1, 0] (it starts at the tool) with the project's gains kp = 400, kv
 """
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from puma_redundancy.criteria import make_criterion
@@ -16,6 +17,7 @@ from puma_redundancy.loop import run
 from puma_redundancy.model import RobotModel
 from puma_redundancy.plant import Plant
 from puma_redundancy.resolvers import TaskCommand, make_resolver
+from puma_redundancy.resolvers import extended_jacobian as EJ
 from puma_redundancy.resolvers.extended_jacobian import (
     COND_MAX,
     extended_terms,
@@ -222,3 +224,113 @@ def test_integrated_circle_returns_to_start(puma, crit):
     print(f"return error: {drift[2e-3]:.2e} rad at dt = 2 ms, {drift[1e-3]:.2e} rad at dt = 1 ms")
     assert drift[1e-3] < 1e-4
     assert drift[2e-3] / drift[1e-3] == pytest.approx(2.0, rel=0.1)
+
+
+
+# -- planar fast paths against the general numpy path ---------------------------------
+PLANAR_CRITERIA = ("joint_position_norm", "joint_limits_h1", "joint_limits_h2", "joint_limits_h3",
+                   "manipulability", "trace_criterion", "minors_product")
+
+
+def in_range_states(puma, n_states=5, seed=11):
+    """Random states inside the joint ranges (h2 is +∞ outside), q̇ ~ 1 rad/s."""
+    rng = np.random.default_rng(seed)
+    mid, half = (puma.q_min + puma.q_max) / 2, (puma.q_max - puma.q_min) / 2
+    return mid + 0.8 * half * rng.uniform(-1, 1, size=(n_states, 3)), rng.normal(size=(n_states, 3))
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("name", PLANAR_CRITERIA)
+def test_planar_terms_match_general_path(puma, method, name):
+    """The float fast path gives the numpy path's g, ∂g/∂q and (d/dt ∂g/∂q) q̇ to round-off
+    (the last amplified by the central difference's 1/FD_STEP: ≈ 1e-11 relative)."""
+    crit = make_criterion(name, puma)
+    for q, dq in zip(*in_range_states(puma)):
+        kin = puma.compute(q, dq)
+        g, G = optimality(puma, crit, method, q, kin.J)
+        gf, Gf = EJ._optimality_planar(puma, crit, method, q, kin.J)
+        assert gf == pytest.approx(g[0], rel=1e-12, abs=1e-12 * np.abs(G).max())
+        np.testing.assert_allclose(Gf, G[0], rtol=0, atol=1e-12 * np.abs(G).max())
+        t = EJ._extended_terms_general(puma, crit, method, kin)
+        h, _, _, dGdq = EJ._extended_terms_planar(puma, crit, method, kin)
+        assert h == t.h
+        assert dGdq == pytest.approx(t.dJe_dq[2], rel=1e-8, abs=1e-9 * np.abs(t.dJe_dq).max())
+
+
+def test_planar_task_hessian_is_the_models(puma):
+    for q in in_range_states(puma)[0]:
+        J, H = EJ._task_hessian_planar(puma, q)
+        np.testing.assert_array_equal(J, puma.jacobian(q))
+        np.testing.assert_allclose(H, puma.jacobian_hessian(q), rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_planar_solve_matches_lapack(puma, crit, method):
+    """Adjugate solve and closed-form cond(J_e) against np.linalg.solve / np.linalg.cond."""
+    rng = np.random.default_rng(2)
+    for q, dq in zip(*random_states(8)):
+        kin = puma.compute(q, dq)
+        ref = Reference(kin.x + rng.normal(scale=0.01, size=2), rng.normal(size=2), rng.normal(size=2))
+        task = task_command(0.0, ref, ref, kin)
+        terms = EJ._extended_terms_planar(puma, crit, method, kin)
+        fast = EJ._solve_planar(kin, task, KP, KV, *terms)
+        slow = EJ._solve_general(kin, task, KP, KV, EJ.extended_terms(puma, crit, method, kin))
+        np.testing.assert_allclose(fast.ddq, slow.ddq, rtol=0, atol=1e-12 * np.abs(slow.ddq).max())
+        for key in ("h", "g", "cond_Je", "lstsq"):
+            assert fast.diagnostics[key] == pytest.approx(slow.diagnostics[key], rel=1e-12)
+
+
+def test_closed_form_condition_number_matches_svd():
+    """cond₂ = σ_max(A) σ_max(adj A)/|det A| against np.linalg.cond on random 3×3 matrices of
+    condition 1 to 1e7 (the band where it is used): relative error ≤ 1e-16 cond², in practice
+    ≤ 1e-13 for cond ≤ 1e3; det = 0 gives inf."""
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        U, _, Vt = np.linalg.svd(rng.normal(size=(3, 3)))
+        s = np.sort(10.0 ** rng.uniform(-7, 0, size=3))[::-1] / 10.0 ** rng.uniform(-7, 0)
+        s *= 10.0 ** rng.uniform(-3, 3)  # overall scale
+        A = (U * s) @ Vt
+        ref = np.linalg.cond(A)
+        if ref > EJ.COND_MAX * EJ.COND_CHECK_BAND:
+            continue
+        adj, det = EJ._adjugate_3x3(A.tolist())
+        np.testing.assert_allclose(np.array(adj) / det, np.linalg.inv(A), rtol=0,
+                                   atol=1e-15 * ref**2 * np.abs(np.linalg.inv(A)).max())
+        assert EJ._cond_3x3(A.tolist(), adj, det) == pytest.approx(ref, rel=max(1e-13, 1e-16 * ref**2))
+    A = [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 1.0, 5.0]]
+    assert EJ._cond_3x3(A, *EJ._adjugate_3x3(A)) == np.inf
+
+
+def test_condition_threshold_is_decided_by_lapack_near_cond_max(puma):
+    """Above COND_MAX·COND_CHECK_BAND the closed form hands over to np.linalg.cond, so the
+    least-squares fallback switches where it did: a J_e just below / above COND_MAX."""
+    for target, lstsq in ((0.5 * COND_MAX, 0.0), (2.0 * COND_MAX, 1.0)):
+        J = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+        G = [0.0, 0.0, 1.0 / target]
+        kin = puma.compute(Q0, np.zeros(3))
+        kin = type(kin)(**{**kin.__dict__, "J": J})
+        ref = Reference(kin.x, np.zeros(2), np.zeros(2))
+        out = EJ._solve_planar(kin, task_command(0.0, ref, ref, kin), KP, KV, 0.0, 0.0, G, 0.0)
+        assert out.diagnostics["lstsq"] == lstsq
+        assert out.diagnostics["cond_Je"] == pytest.approx(np.linalg.cond(np.vstack([J, G])), rel=1e-12)
+
+
+def test_general_path_on_a_seven_joint_arm(_panda_arm_model, panda_q0):
+    """Away from the planar sizes (Panda, n = 7, with an x–z task: m = 2, r = 5; its 3-D task
+    has no column split, the first three axes meet at the shoulder) the split resolver
+    takes the numpy path and meets its task rows and g rows exactly."""
+    arm = RobotModel(pin.Model(_panda_arm_model), "panda_hand_tcp", (0, 2))
+    resolver = make_resolver("extended_jacobian_split")
+    resolver.reset(arm, panda_q0)
+    assert not EJ._is_planar(arm)
+    rng = np.random.default_rng(8)
+    q, dq = panda_q0 + np.array([0.3, 0.6, -0.4, 0.2, 0.3, -0.2, 0.1]), rng.normal(scale=0.5, size=7)
+    kin = arm.compute(q, dq)
+    ref = Reference(kin.x + rng.normal(scale=0.01, size=2), rng.normal(size=2), rng.normal(size=2))
+    w = ref.ddx + KV * (ref.dx - kin.J @ dq) + KP * (ref.x - kin.x)
+    out = resolver.solve(kin, TaskCommand(0.0, DT, ref, ref, w, KP, KV))
+    t = extended_terms(arm, resolver.criterion, "split", kin)
+    assert t.Je.shape == (7, 7) and out.diagnostics["lstsq"] == 0.0
+    np.testing.assert_allclose(kin.J @ out.ddq, w - kin.dJdq, atol=1e-9 * np.abs(w - kin.dJdq).max())
+    ddg_d = -KV * (t.G @ dq) - KP * t.g
+    np.testing.assert_allclose(t.G @ out.ddq + t.dJe_dq[2:], ddg_d, atol=1e-9 * np.abs(ddg_d).max())

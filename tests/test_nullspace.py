@@ -7,9 +7,11 @@ from puma_redundancy.errors import InvalidParameter
 from puma_redundancy.model import RobotModel
 from puma_redundancy.nullspace import (
     NULL_SPACE_METHODS,
+    PLANAR_NULL_SPACE_METHODS,
     null_space_minors,
     null_space_minors_derivative,
     null_space_split,
+    split_planar,
 )
 
 RNG_SEED = 7
@@ -121,3 +123,26 @@ def test_minors_need_one_degree_of_redundancy(shape):
 def test_no_null_space_for_square_matrix():
     with pytest.raises(InvalidParameter, match="more columns than rows"):
         null_space_split(np.eye(3))
+
+
+@pytest.mark.parametrize("method", sorted(PLANAR_NULL_SPACE_METHODS))
+def test_planar_fast_path_matches_general(puma, method):
+    """The float N and vᵀ∂N/∂q for a 2×3 J equal the general numpy functions (N, and dN
+    contracted with v) to round-off, on the PUMA and on random affine Jacobians."""
+    basis, dbasis = NULL_SPACE_METHODS[method]
+    arm = AffineJacobian(2, 3, seed=5)
+    rng = np.random.default_rng(4)
+    cases = [(puma.jacobian(q), puma.jacobian_hessian(q)) for q in puma_states()]
+    cases += [(arm.jacobian(q), arm.jacobian_hessian(q)) for q in rng.normal(size=(5, 3))]
+    for J, H in cases:
+        v = rng.normal(size=3)
+        N, vdN = PLANAR_NULL_SPACE_METHODS[method](J.tolist(), H.tolist(), v.tolist())
+        np.testing.assert_allclose(N, basis(J)[:, 0], rtol=1e-12, atol=1e-14 * np.abs(N).max())
+        ref = v @ dbasis(J, H)[:, 0, :]
+        scale = np.abs(v).max() * np.abs(dbasis(J, H)).max()
+        np.testing.assert_allclose(vdN, ref, rtol=0, atol=1e-12 * scale)
+
+
+def test_planar_split_raises_where_the_first_columns_are_singular():
+    with pytest.raises(np.linalg.LinAlgError):
+        split_planar([[1.0, 2.0, 0.5], [2.0, 4.0, 1.0]], np.zeros((2, 3, 3)).tolist(), [1.0, 0.0, 0.0])

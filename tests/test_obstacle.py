@@ -131,6 +131,40 @@ def test_criterion_derivatives_where_the_penalty_acts(model, rng, fd, penalty, d
         _close(ev.hessian, fd(crit.gradient, q, H), f"{penalty}/{distance} Hessian")
 
 
+@pytest.mark.parametrize("distance", ["euclidean", "pseudo"])
+@pytest.mark.parametrize("penalty", ["external", "internal", "bounded_external"])
+def test_criterion_float_path_equals_the_array_path(model, rng, penalty, distance):
+    """evaluate() (Python floats, link points from q or from kin) equals _evaluate_arrays()
+    and the arrays=True criterion, active links or not."""
+    obstacle = {"center": [0.45, -0.05], "radius": 0.1}
+    params = dict(obstacle=obstacle, penalty=penalty, distance=distance, weight=[1.0, 2.0, 0.5])
+    crit, ref = ObstacleAvoidance(model, **params), ObstacleAvoidance(model, **params, arrays=True)
+    active = 0
+    for _ in range(40):
+        q = rng.uniform(model.q_min, model.q_max)
+        a, b = ref.evaluate(q, True), crit._evaluate_arrays(q, True)
+        assert a.value == b.value and np.array_equal(a.hessian, b.hessian)
+        kin = model.compute(q, np.zeros(3))
+        gradient_only = crit.evaluate_at(kin)
+        np.testing.assert_allclose(gradient_only.gradient, b.gradient, rtol=0,
+                                   atol=1e-12 * max(1.0, np.abs(b.gradient).max()))
+        assert gradient_only.hessian is None
+        for kin in (None, kin):
+            crit._memo.clear()
+            ev = crit.evaluate(q, True, kin=kin)
+            scale = max(1.0, np.abs(b.hessian).max())
+            assert ev.value == pytest.approx(b.value, rel=1e-12, abs=1e-14)
+            np.testing.assert_allclose(ev.gradient, b.gradient, rtol=0, atol=1e-12 * scale)
+            np.testing.assert_allclose(ev.hessian, b.hessian, rtol=0, atol=1e-12 * scale)
+            np.testing.assert_allclose(ev.clearance, b.clearance, rtol=0, atol=1e-14)
+        active += bool(np.any(b.gradient))
+        # the gradient-only evaluation too
+        q2 = q + 1e-3
+        np.testing.assert_allclose(crit.evaluate(q2).gradient, crit._evaluate_arrays(q2, False).gradient,
+                                   rtol=0, atol=1e-12 * max(1.0, np.abs(b.gradient).max()))
+    assert active >= 5
+
+
 def test_criterion_bad_parameters(model):
     with pytest.raises(InvalidParameter, match="unknown penalty 'soft'; valid: external, internal"):
         ObstacleAvoidance(model, penalty="soft")
@@ -203,6 +237,31 @@ def test_task_priority_realises_the_escape_acceleration(model, rng, critical):
         checked += 1
 
 
+@pytest.mark.parametrize("critical", ["links", "joints"])
+def test_task_priority_float_path_equals_the_array_path(model, rng, critical):
+    """critical_point_along(kin) (floats, q̇ᵀ Hess d q̇ without the Hessian) equals
+    critical_point(q), and the planar solve equals the array solve."""
+    r = make_resolver("obstacle_task_priority", critical=critical)
+    active = 0
+    for _ in range(40):
+        q = rng.uniform(model.q_min, model.q_max)
+        dq = rng.uniform(-0.5, 0.5, 3)
+        r.reset(model, q)
+        kin = model.compute(q, dq)
+        d, Jo, Ho, i, links = r.critical_point(q)
+        d2, Jo2, curv, i2, links2 = r.critical_point_along(kin)
+        assert (i2, d2) == (i, pytest.approx(d, abs=1e-14))
+        np.testing.assert_allclose(Jo2, Jo, rtol=0, atol=1e-13)
+        assert curv == pytest.approx(dq @ Ho @ dq, rel=1e-10, abs=1e-12)
+        np.testing.assert_allclose(links2, links, rtol=0, atol=1e-14)
+        task = _task(rng, model)
+        fast, ref = r.solve(kin, task), r._solve_arrays(kin, task)
+        np.testing.assert_allclose(fast.ddq, ref.ddq, rtol=1e-10, atol=1e-10)
+        assert fast.diagnostics == pytest.approx(ref.diagnostics, abs=1e-14)
+        active += fast.diagnostics["activation"] > 0
+    assert active >= 5
+
+
 def test_damper_rows_bound_the_distance_acceleration(model, rng):
     """The QP's solution keeps d̈ ≥ k_v(−ξ(d − d_s) − ḋ) for every link in the influence
     zone (ḋ = ∇d·q̇ from the witness-point Jacobian) and has no rows far away."""
@@ -229,6 +288,29 @@ def test_damper_rows_bound_the_distance_acceleration(model, rng):
     far = make_resolver("obstacle_damper_qp", obstacle={"center": [2.0, 2.0], "radius": 0.05}).damper
     far.reset(model, q)
     assert far.rows(model.compute(q, dq), _task(rng, model))[0].shape == (0, 3)
+
+
+def test_damper_float_rows_equal_the_array_rows(model, rng):
+    """rows() (floats, q̇ᵀ Hess dᵢ q̇ without the Hessian) equals the rows built from
+    distances(q, hessian=True), and clearances(kin) the distances' clearances."""
+    damper = make_resolver("obstacle_damper_qp").damper
+    checked = 0
+    for _ in range(40):
+        q, dq = rng.uniform(model.q_min, model.q_max), rng.uniform(-0.5, 0.5, 3)
+        damper.reset(model, q)
+        kin, task = model.compute(q, dq), _task(rng, model)
+        d, grad, hess = damper.distances(q, True)
+        np.testing.assert_allclose(damper.clearances(kin), d, rtol=0, atol=1e-14)
+        G, h = damper.rows(kin, task)
+        active = d < damper.influence_distance
+        xi, kv = task.kp_velocity, task.kv
+        ref_h = (np.einsum("q,kqr,r->k", dq, hess[active], dq)
+                 + kv * (grad[active] @ dq + xi * (d[active] - damper.safety_distance)))
+        assert G.shape == (active.sum(), 3)
+        np.testing.assert_allclose(G, -grad[active], rtol=0, atol=1e-13)
+        np.testing.assert_allclose(h, ref_h, rtol=1e-10, atol=1e-10)
+        checked += bool(active.any())
+    assert checked >= 5
 
 
 @pytest.mark.parametrize("name", ["obstacle_gradient_projection", "obstacle_extended_jacobian",

@@ -9,10 +9,11 @@ import pytest
 import qpsolvers
 
 from puma_redundancy.errors import InvalidParameter
-from puma_redundancy.joint_bounds import (POSITION_MARGIN, VELOCITY_MARGIN, JointLimits, acceleration_bounds,
-                                          velocity_step_bounds)
+from puma_redundancy.joint_bounds import (POSITION_MARGIN, VELOCITY_MARGIN, JointLimits, _far_room,
+                                          _near_limit_bounds, _uncross, acceleration_bounds, velocity_step_bounds)
 from puma_redundancy.model import RobotModel
-from puma_redundancy.qp_solver import FEAS_TOL, ProxsuiteBackend, QPProblem, TaskRelaxingQP
+from puma_redundancy.qp_solver import (FEAS_TOL, ProxsuiteBackend, QPProblem, TaskRelaxingQP, _accept_on_task,
+                                       _accept_on_task_3x2)
 from puma_redundancy.resolvers import TaskCommand, make_resolver
 from puma_redundancy.resolvers.qp import TORQUE_MARGIN, AccelerationQP, ConstraintProvider
 from puma_redundancy.scenarios import run_scenario
@@ -88,6 +89,37 @@ def test_acceleration_bounds_brake_when_not_viable(limits):
     assert lb[0] < ub[0] and lb[1] < ub[1]  # the other joints keep their room
 
 
+def _full_acceleration_bounds(lim, q, dq, dt):
+    """acceleration_bounds with every joint through the full formulas (no far shortcut)."""
+    lb, ub = [], []
+    for a, qdot_max, q_max, q_min, qi, dqi in zip(lim.ddq_max, lim.qdot_max, lim.q_max, lim.q_min, q, dq):
+        hi, lo = _near_limit_bounds(float(a), float(qdot_max) - VELOCITY_MARGIN,
+                                    float(q_max) - POSITION_MARGIN - float(qi),
+                                    float(qi) - float(q_min) - POSITION_MARGIN, float(dqi), dt)
+        lb.append(lo)
+        ub.append(hi)
+    return _uncross(np.array(lb), np.array(ub), -lim.ddq_max, lim.ddq_max)
+
+
+@pytest.mark.parametrize("dt", [DT, 0.01])
+def test_far_from_limits_shortcut_is_exact(limits, rng, dt):
+    """The shortcut of acceleration_bounds (position and viability terms skipped beyond
+    _far_room) gives the same floats as the full formulas, anywhere in and around the
+    range, at any speed, and just beyond the threshold where it starts."""
+    lim = limits
+    for _ in range(2000):
+        q = rng.uniform(lim.q_min - 0.05, lim.q_max + 0.05)
+        dq = rng.uniform(-1.2, 1.2, 3) * lim.qdot_max
+        for got, want in zip(acceleration_bounds(lim, q, dq, dt), _full_acceleration_bounds(lim, q, dq, dt)):
+            np.testing.assert_array_equal(got, want)
+    for _ in range(500):  # at the threshold, at the velocity limit towards the limit
+        far = np.array([_far_room(a, v, dt) for a, v in zip(lim.ddq_max, lim.qdot_max)])
+        q = lim.q_max - POSITION_MARGIN - far * (1 + rng.uniform(1e-12, 1e-6, 3))
+        dq = lim.qdot_max * rng.choice([-1.0, 1.0], 3)
+        for got, want in zip(acceleration_bounds(lim, q, dq, dt), _full_acceleration_bounds(lim, q, dq, dt)):
+            np.testing.assert_array_equal(got, want)
+
+
 def test_velocity_step_bounds_are_chengs(limits):
     lim = limits
     q = np.array([0.0, 1.0, lim.q_max[2] - POSITION_MARGIN - 5e-6])  # wrist 5 µrad inside its bound
@@ -131,10 +163,11 @@ def _reference(p: QPProblem, relaxed: bool, rho: float):
 
 
 @pytest.mark.parametrize("backend", ["proxsuite", "qpsolvers"])
-def test_qp_solution_satisfies_its_constraints_and_is_optimal(backend, rng):
+@pytest.mark.parametrize("n, m, k", [(3, 2, 3), (7, 3, 7)])  # the planar fast path; the general one
+def test_qp_solution_satisfies_its_constraints_and_is_optimal(backend, rng, n, m, k):
     qp = TaskRelaxingQP(backend)
     for _ in range(N_CASES):
-        p = _random_problem(rng)
+        p = _random_problem(rng, n, m, k)
         sol = qp.solve(p)
         assert sol.x is not None and not sol.relaxed
         assert p.violation(sol.x, with_task=True) <= FEAS_TOL
@@ -154,6 +187,35 @@ def test_infeasible_task_is_relaxed_not_failed(rng):
         ref = _reference(p, True, qp.slack_weight)
         np.testing.assert_allclose(sol.x, ref, atol=1e-6)
         assert sol.slack == pytest.approx(np.linalg.norm(p.A @ ref - p.b), rel=1e-6)
+
+
+@pytest.mark.parametrize("k", [0, 3])
+def test_planar_acceptance_matches_the_general_one(rng, k):
+    """_accept_on_task_3x2 (floats, n = 3, m = 2) accepts and rejects exactly where the
+    numpy path does (violation ≤ FEAS_TOL), with the same projection and slack up to
+    round-off: feasible points, points off one constraint by 0.5 or 2 × FEAS_TOL, NaN."""
+    for _ in range(300):
+        p = _random_problem(rng, k=k)
+        x = TaskRelaxingQP("qpsolvers").solve(p).x
+        off = rng.choice([0.0, 0.5, 2.0]) * FEAS_TOL * rng.choice([-1.0, 1.0], 3) * (rng.random(3) < 0.5)
+        for y in (x, x + off, np.where(rng.random(3) < 0.2, np.nan, x)):
+            fast, general = _accept_on_task_3x2(p, y), _accept_on_task(p, y)
+            assert (fast is None) == (general is None), (y, p.violation(y, with_task=True))
+            if fast is not None:
+                np.testing.assert_allclose(fast[0], general[0], rtol=0, atol=1e-14)
+                assert fast[1] == pytest.approx(general[1], abs=1e-14)
+                np.testing.assert_allclose(p.A @ fast[0], p.b, rtol=0, atol=1e-13)
+
+
+def test_planar_acceptance_refuses_a_singular_task(rng):
+    p = _random_problem(rng, k=0)
+    x = (p.lb + p.ub) / 2  # inside the box, on the task: only the projection can fail
+    A = np.vstack([p.A[0], 2 * p.A[0]])  # rank 1: A Aᵀ exactly singular
+    p = p._replace(A=A, b=A @ x)
+    with pytest.raises(np.linalg.LinAlgError):
+        _accept_on_task_3x2(p, x)
+    with pytest.raises(np.linalg.LinAlgError):
+        _accept_on_task(p, x)
 
 
 def test_inconsistent_inequalities_return_no_solution(rng):
@@ -180,6 +242,18 @@ def test_crossed_bounds_are_invalid(field, message, rng):
         with pytest.raises(InvalidParameter) as exc:
             TaskRelaxingQP().solve(bad, check=check)
         assert str(exc.value) == message
+
+
+def test_slightly_crossed_bounds_are_invalid_too(rng):
+    """Crossed by less than FEAS_TOL (a point can meet both within the tolerance, and the
+    planar path only looks for the crossing after its acceptance): still refused."""
+    p = _random_problem(rng)
+    x0 = (p.lb + p.ub) / 2
+    lb, ub = p.lb.copy(), p.ub.copy()
+    lb[1], ub[1] = x0[1] + 1e-9, x0[1]
+    bad = p._replace(lb=lb, ub=ub, b=p.A @ x0)
+    with pytest.raises(InvalidParameter, match="QP variable bound 1: lower bound"):
+        TaskRelaxingQP().solve(bad, check=False)
 
 
 def test_malformed_problem_is_invalid(rng):
@@ -221,6 +295,25 @@ def test_proxsuite_backend_reuses_its_warm_solver(rng):
     x, _ = backend.solve("k", *args)
     assert next(iter(backend._solvers.values())) is solver  # the same ProxQP object, warm
     assert x is not None
+
+
+def test_proxsuite_backend_sends_a_changed_hessian(rng):
+    """P is left out of the warm update only when it is the same read-only array: a
+    writable P changed in place, or another read-only P, reaches the solver."""
+    p = _random_problem(rng)
+    rest = (p.q, p.A, p.b, p.lb, p.ub, p.C, p.l, p.u)
+    backend = ProxsuiteBackend()
+    P = p.P.copy()
+    backend.solve("k", P, *rest)
+    P[:] = 4 * p.P  # in place, same object
+    x, _ = backend.solve("k", P, *rest)
+    np.testing.assert_allclose(x, _reference(p._replace(P=4 * p.P), False, 0.0), atol=1e-6)
+    frozen = 9 * p.P
+    frozen.flags.writeable = False
+    x, _ = backend.solve("k", frozen, *rest)
+    np.testing.assert_allclose(x, _reference(p._replace(P=9 * p.P), False, 0.0), atol=1e-6)
+    x, _ = backend.solve("k", frozen, *rest)  # unchanged: not sent again, same answer
+    np.testing.assert_allclose(x, _reference(p._replace(P=9 * p.P), False, 0.0), atol=1e-6)
 
 
 # -- the resolvers -------------------------------------------------------------------------

@@ -32,12 +32,14 @@ def _rel_err(a, b):
     return np.abs(np.asarray(a) - np.asarray(b)).max() / np.abs(b).max()
 
 
-def planar_3r(lengths) -> RobotModel:
-    """A planar 3R arm (joints about y, links along z) with the given link lengths [m]."""
+def planar_3r(lengths, flipped=()) -> RobotModel:
+    """A planar 3R arm (joints about y, links along z) with the given link lengths [m]; the
+    joints in ``flipped`` turn about −y."""
     model = pin.Model()
     parent, placement = 0, pin.SE3.Identity()
     for i, length in enumerate(lengths):
-        parent = model.addJoint(parent, pin.JointModelRY(), placement, f"joint{i + 1}")
+        joint = pin.JointModelRevoluteUnaligned(0.0, -1.0, 0.0) if i in flipped else pin.JointModelRY()
+        parent = model.addJoint(parent, joint, placement, f"joint{i + 1}")
         model.appendBodyToJoint(parent, pin.Inertia(1.0, np.array([0.0, 0.0, length / 2]), 0.01 * np.eye(3)),
                                 pin.SE3.Identity())
         placement = pin.SE3(np.eye(3), np.array([0.0, 0.0, length]))
@@ -202,6 +204,46 @@ def test_criterion_derivatives_relative_to_their_size(name, puma, rng):
         assert _rel_err(crit.hessian(q, z), _fd(lambda v: crit.gradient(v, z), q)) < 1e-6
 
 
+@pytest.mark.parametrize("name", CRITERIA)
+def test_planar_value_and_gradient_equal_the_array_path(name, puma, rng, sample_state):
+    """The closed form from kin.J (planar arms, what the gradient projections use) equals
+    value() and gradient() of the Pinocchio/array path, also with a joint about −y."""
+    flipped = planar_3r((0.5, 0.4, 0.3), flipped=(1,))
+    for robot in (puma, flipped):
+        crit = make_criterion(name, robot)
+        assert crit._signs is not None
+        for _ in range(10):
+            q, dq = sample_state(puma, rng)  # the PUMA's ranges: well-conditioned on both arms
+            h, grad = crit.value_and_gradient(robot.compute(q, dq))
+            assert h == pytest.approx(crit.value(q, dq), rel=1e-12, abs=1e-300)
+            np.testing.assert_allclose(grad, crit.gradient(q, dq), rtol=1e-9,
+                                       atol=1e-12 * np.abs(crit.gradient(q, dq)).max())
+
+
+def test_planar_minors_against_the_jacobian_derivatives(puma, rng, sample_state):
+    from puma_redundancy.kinematic_derivatives import planar_axis_signs, planar_minors
+
+    flipped = planar_3r((0.5, 0.4, 0.3), flipped=(0, 2))
+    assert planar_axis_signs(flipped) == (-1.0, 1.0, -1.0)
+    for robot in (puma, flipped):
+        for _ in range(5):
+            q, _ = sample_state(puma, rng)
+            d = jacobian_derivatives(robot, q)
+            D, dD = planar_minors(d.J, planar_axis_signs(robot))
+            for (j, l), m, dm in zip([(0, 1), (0, 2), (1, 2)], D, dD):
+                assert m == pytest.approx(np.linalg.det(d.J[:, [j, l]]), abs=1e-14)
+                # ∂_k det[J_j J_l] = det[∂_kJ_j J_l] + det[J_j ∂_kJ_l]
+                ref = [np.linalg.det(np.column_stack([d.H[:, j, k], d.J[:, l]]))
+                       + np.linalg.det(np.column_stack([d.J[:, j], d.H[:, l, k]])) for k in range(3)]
+                np.testing.assert_allclose(dm, ref, rtol=0, atol=1e-14)
+
+
+def test_panda_is_not_planar(panda):
+    from puma_redundancy.kinematic_derivatives import planar_axis_signs
+
+    assert planar_axis_signs(panda) is None
+
+
 def test_criteria_values(puma, rng):
     w, t, p = (make_criterion(n, puma) for n in CRITERIA)
     z = np.zeros(3)
@@ -283,6 +325,24 @@ def test_gradient_projection_ascends_h_without_moving_the_tool(name, puma, rng, 
         projected = grad - np.linalg.pinv(kin.J) @ (kin.J @ grad)
         np.testing.assert_allclose(delta, r.alpha * projected, atol=1e-10)
         assert out.diagnostics["h"] == pytest.approx(r.criterion.value(q, dq))
+
+
+def test_planar_damped_acceleration_equals_the_array_law(puma, rng, sample_state):
+    """damped_acceleration (Python floats for J 2×3, regrouped as v + J⁺(w − J̇q̇ − Jv)) and
+    damped_projection equal J⁺(w − J̇q̇) + (I − J⁺J)(α∇h − k_d q̇) computed with numpy."""
+    from puma_redundancy.linalg import pinv_full_row_rank, project_null
+    from puma_redundancy.resolvers.damped_gradient_projection import damped_acceleration, damped_projection
+
+    for _ in range(10):
+        q, dq = sample_state(puma, rng)
+        kin, task, grad = puma.compute(q, dq), _task(rng.uniform(-5, 5, 2)), rng.uniform(-1, 1, 3)
+        Jp = pinv_full_row_rank(kin.J)
+        ref = Jp @ (task.w - kin.dJdq) + project_null(kin.J, Jp, 200.0 * grad - 16.0 * kin.dq)
+        ddq = damped_acceleration(kin, task, grad, 200.0, 16.0)
+        np.testing.assert_allclose(ddq, ref, rtol=1e-12, atol=1e-12)
+        ddq, Jp2 = damped_projection(kin, task, grad, 200.0, 16.0)
+        np.testing.assert_allclose(ddq, ref, rtol=1e-12, atol=1e-12)
+        np.testing.assert_array_equal(Jp2, Jp)
 
 
 def test_gradient_projection_rejects_bad_parameters():

@@ -39,6 +39,7 @@ distance is C¹, its Hessian jumps where the nearest point moves onto a joint.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -139,6 +140,9 @@ class PlanarLinks:
         if not (np.allclose(axes[[0, 2]], 0.0) and np.allclose(np.abs(axes[1]), 1.0)):
             raise ValueError("PlanarLinks needs every joint axis along ±y (a planar arm in x-z)")
         self.signs = np.sign(axes[1])
+        self.sign_list = self.signs.tolist()
+        #: the model's task is the (x, z) tool position, so kin.x and kin.J give the points
+        self.task_is_xz = tuple(model.task_axes) == (0, 2)
         k = np.arange(n)
         self._moves = k[None, :] < np.arange(n + 1)[:, None]  # point j moves with joints k < j
         self._kl = np.maximum.outer(k, k)  # the later of joints k, l
@@ -152,6 +156,25 @@ class PlanarLinks:
         pin.updateFramePlacement(self.pmodel, data, self.model.frame_id)
         pts = [data.oMi[j].translation for j in range(1, self.pmodel.njoints)]
         return np.array([*pts, data.oMf[self.model.frame_id].translation])[:, ::2]
+
+    def point_list(self, q) -> list[tuple[float, float]]:
+        """:meth:`points` as a list of (x, z) float pairs, from one Pinocchio frame Jacobian
+        (:meth:`points_from`; ≈ 3 µs against ≈ 6 µs for :meth:`points`)."""
+        J6 = pin.computeFrameJacobian(self.pmodel, self.data, np.asarray(q, dtype=float), self.model.frame_id,
+                                      pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        px, _, pz = self.data.oMf[self.model.frame_id].translation.tolist()
+        return self.points_from((px, pz), J6[0:3:2])
+
+    def points_from(self, x, J) -> list[tuple[float, float]]:
+        """The joint origins and the tool point (x, z) [m] from the tool point x (x, z) and the
+        (x, z) rows of the tool Jacobian J (2, n) at the same q: J_k = s_k R (p − o_k), so
+        o_k = p − s_k R⁻¹ J_k = (p_x + s_k J_zk, p_z − s_k J_xk). With the measured state's
+        kin.x and kin.J (task axes x, z) it needs no kinematics at all."""
+        px, pz = x.tolist() if isinstance(x, np.ndarray) else x
+        xs, zs = J.tolist()
+        pts = [(px + s * jz, pz - s * jx) for s, jx, jz in zip(self.sign_list, xs, zs)]
+        pts.append((px, pz))
+        return pts
 
     def at(self, q, hessians: bool = False) -> Links:
         """The n links at q, with endpoint Jacobians (and Hessians if asked)."""
@@ -248,3 +271,219 @@ def link_clearances(model, q, center, radius: float, links: PlanarLinks | None =
     links = PlanarLinks(model) if links is None else links
     at = links.at(q)
     return euclidean(at, center).value - at.radius - radius
+
+
+# --------------------------------------------------------------------------------------
+# Planar fast path: one link at a time, in Python floats
+# --------------------------------------------------------------------------------------
+# The array functions above cost ≈ 60 µs (≈ 120 µs with Hessians) per control step for the
+# PUMA's three links (links.at alone ≈ 16 µs), nearly all of it numpy's per-call overhead
+# on (3, 2, 3) arrays; the resolvers and the obstacle criterion call these instead
+# (≈ 0.5 µs per link for a value, 1–4 µs with derivatives). Both are checked against each
+# other in tests/test_distance.py.
+#
+# A point X rigidly attached to link i (it moves with joints 0..i, like every point of the
+# link at a fixed λ) has, from the module doc's endpoint formulas with u_k = X − o_k,
+#     ∂X/∂q_k = s_k R u_k,   ∂²X/∂q_k∂q_l = −s_k s_l u_max(k,l)   (k, l ≤ i; 0 otherwise).
+
+
+class PlanarQuadratic:
+    r"""f(X) = (X − c)ᵀ A (X − c) + k in the x-z plane (A symmetric 2×2, c [m], k [m²]),
+    minimised along links of a planar arm: the squared distance to a point (A = I, k = 0)
+    and the pseudo-distance of a disc quadric (A = H = I, c its centre, k = −R²).
+
+    Args:
+        A: ((a00, a01), (a01, a11)); center: (cx, cz) [m]; offset: k [m²].
+    """
+
+    def __init__(self, A, center, offset: float = 0.0):
+        (self.a00, self.a01), (_, self.a11) = np.asarray(A, dtype=float).tolist()
+        self.cx, self.cz = (float(v) for v in center)
+        self.k = float(offset)
+
+    @classmethod
+    def squared_distance(cls, center) -> "PlanarQuadratic":
+        """|X − center|² [m²]."""
+        return cls(np.eye(2), center)
+
+    @classmethod
+    def from_quadric(cls, quadric: Quadric) -> "PlanarQuadratic":
+        """S(X) = XᵀHX + ϑᵀX + σ in centred form: c = −½H⁻¹ϑ, k = σ − cᵀHc (H invertible)."""
+        c = -0.5 * np.linalg.solve(quadric.H, quadric.theta)
+        return cls(quadric.H, c, quadric.sigma - c @ quadric.H @ c)
+
+    def value(self, x: float, z: float) -> float:
+        """f at X = (x, z)."""
+        ux, uz = x - self.cx, z - self.cz
+        return ux * (self.a00 * ux + self.a01 * uz) + uz * (self.a01 * ux + self.a11 * uz) + self.k
+
+    def gradient(self, x: float, z: float) -> tuple[float, float]:
+        """g = ∇_X f = 2A(X − c) at X = (x, z)."""
+        ux, uz = x - self.cx, z - self.cz
+        return 2.0 * (self.a00 * ux + self.a01 * uz), 2.0 * (self.a01 * ux + self.a11 * uz)
+
+    def nearest_on_link(self, points, i: int) -> tuple[float, float, float, bool]:
+        """λ* minimising f along link i (points[i] to points[i + 1]), clamped to [0, 1]:
+        (λ*, X(λ*) x, z, whether λ* is interior)."""
+        (ax, az), (bx, bz) = points[i], points[i + 1]
+        ex, ez = bx - ax, bz - az
+        Aex, Aez = self.a00 * ex + self.a01 * ez, self.a01 * ex + self.a11 * ez
+        raw = (Aex * (self.cx - ax) + Aez * (self.cz - az)) / (Aex * ex + Aez * ez)
+        lam = 0.0 if raw < 0.0 else 1.0 if raw > 1.0 else raw
+        return lam, ax + lam * ex, az + lam * ez, 0.0 < raw < 1.0
+
+    def link_values(self, points) -> list[float]:
+        """f* = f(X(λ*)) of every link (values only; :meth:`nearest_on_link` in one loop)."""
+        return [m[0] for m in self.link_minima(points)]
+
+    def link_minima(self, points) -> list[tuple[float, float, float, bool]]:
+        """(f*, X(λ*) x, z, whether λ* is interior) of every link (:meth:`nearest_on_link`
+        in one loop); X feeds :meth:`add_at`."""
+        a00, a01, a11, cx, cz, k = self.a00, self.a01, self.a11, self.cx, self.cz, self.k
+        out = []
+        (ax, az) = points[0]
+        for bx, bz in points[1:]:
+            ex, ez = bx - ax, bz - az
+            Aex, Aez = a00 * ex + a01 * ez, a01 * ex + a11 * ez
+            raw = (Aex * (cx - ax) + Aez * (cz - az)) / (Aex * ex + Aez * ez)
+            lam = 0.0 if raw < 0.0 else 1.0 if raw > 1.0 else raw
+            x, z = ax + lam * ex, az + lam * ez
+            ux, uz = x - cx, z - cz
+            out.append((ux * (a00 * ux + a01 * uz) + uz * (a01 * ux + a11 * uz) + k, x, z, 0.0 < raw < 1.0))
+            ax, az = bx, bz
+        return out
+
+    def at_point(self, points, signs, i: int, x: float, z: float, hessian: bool = False):
+        """(f, ∇f (n,), Hess f (n, n) or None) in q, as lists, at the point X = (x, z)
+        attached to link i: ∇f_k = g·∂X/∂q_k, Hess f_kl = (∂X/∂q_k)ᵀ 2A ∂X/∂q_l + g·∂²X/∂q_k∂q_l,
+        g = 2A(X − c)."""
+        n = len(signs)
+        grad, H = [0.0] * n, [[0.0] * n for _ in range(n)] if hessian else None
+        self.add_at(points, signs, i, x, z, False, grad, H, 1.0, 0.0, 1.0)
+        return self.value(x, z), grad, H
+
+    def at_point_along(self, points, signs, i: int, x: float, z: float, dq):
+        """(f, ∇f (list), q̇ᵀ Hess f q̇) at the point X = (x, z) attached to link i, for joint
+        rates q̇ (list): the second derivative along q̇ without the Hessian,
+        2 Ẋᵀ A Ẋ + g·(q̇ᵀ ∂²X/∂q² q̇) (≈ 1 µs against ≈ 4 µs for the Hessian)."""
+        gx, gz = self.gradient(x, z)
+        grad, vx, vz, ax, az, _ = _rates_along(points, signs, i, x, z, gx, gz, dq)
+        f = self.value(x, z)
+        vAv = vx * (self.a00 * vx + self.a01 * vz) + vz * (self.a01 * vx + self.a11 * vz)
+        return f, grad, 2.0 * vAv + gx * ax + gz * az
+
+    def link_minimum_along(self, points, signs, i: int, dq):
+        """(f*, ∇f*, q̇ᵀ Hess f* q̇, λ*) of the minimum of f along link i, for joint rates q̇
+        (list): :meth:`link_minimum`'s Hessian applied twice to q̇, without forming it."""
+        lam, x, z, interior = self.nearest_on_link(points, i)
+        gx, gz = self.gradient(x, z)
+        grad, vx, vz, ax, az, W = _rates_along(points, signs, i, x, z, gx, gz, dq)
+        f = self.value(x, z)
+        a00, a01, a11 = self.a00, self.a01, self.a11
+        curv = 2.0 * (vx * (a00 * vx + a01 * vz) + vz * (a01 * vx + a11 * vz)) + gx * ax + gz * az
+        if interior:  # − (f_λq·q̇)² / f_λλ, f_λq·q̇ = 2 (Ae)·Ẋ + W_i g·R e
+            (px, pz), (bx, bz) = points[i], points[i + 1]
+            ex, ez = bx - px, bz - pz
+            Aex, Aez = a00 * ex + a01 * ez, a01 * ex + a11 * ez
+            flq = 2.0 * (Aex * vx + Aez * vz) + W * (gx * ez - gz * ex)
+            curv -= flq * flq / (2.0 * (Aex * ex + Aez * ez))
+        return f, grad, curv, lam
+
+    def link_minimum(self, points, signs, i: int, hessian: bool = False):
+        """(f*, ∇f*, Hess f* or None, λ*) of the minimum of f along link i (module doc:
+        envelope theorem, and −f_qλ f_λqᵀ / f_λλ in the Hessian where λ* is interior)."""
+        n = len(signs)
+        grad, H = [0.0] * n, [[0.0] * n for _ in range(n)] if hessian else None
+        lam, x, z, interior = self.nearest_on_link(points, i)
+        self.add_at(points, signs, i, x, z, interior, grad, H, 1.0, 0.0, 1.0)
+        return self.value(x, z), grad, H, lam
+
+    def add_link_minimum(self, points, signs, i: int, grad: list, hess: list | None, c_grad: float,
+                         c_outer: float, c_hess: float) -> None:
+        """grad += c_grad ∇f* and hess += c_outer ∇f*∇f*ᵀ + c_hess Hess f* (in place; hess
+        None: the gradient only) for the minimum f* of f along link i: a criterion
+        Σ P(f*ᵢ) sums its chain rule without a Hessian list per link (≈ 3 µs a link)."""
+        _, x, z, interior = self.nearest_on_link(points, i)
+        self.add_at(points, signs, i, x, z, interior, grad, hess, c_grad, c_outer, c_hess)
+
+    def add_at(self, points, signs, i, x, z, interior, grad, hess, c_grad, c_outer, c_hess):
+        """:meth:`add_link_minimum` at the point X = (x, z) of link i; ``interior`` adds the
+        term −f_qλ f_λqᵀ / f_λλ of a minimum along the link, f_λq_k = 2 (Ae)·∂X/∂q_k +
+        g·∂e/∂q_k (∂e/∂q_k = s_k R e) and f_λλ = 2 eᵀAe."""
+        a00, a01, a11 = self.a00, self.a01, self.a11
+        gx, gz = self.gradient(x, z)
+        if interior:
+            (px, pz), (bx, bz) = points[i], points[i + 1]
+            ex, ez = bx - px, bz - pz
+            Aex, Aez = a00 * ex + a01 * ez, a01 * ex + a11 * ez
+            ge = gx * ez - gz * ex  # g·R e
+            cf = c_hess / (2.0 * (Aex * ex + Aez * ez))
+        cols = []  # per joint k ≤ i: ∂X/∂q_k, A ∂X/∂q_k, ∇f_k, s_k g·u_k, f_λq_k
+        for k in range(i + 1):
+            ox, oz = points[k]
+            sk = signs[k]
+            jx, jz = sk * (z - oz), sk * (ox - x)
+            gk = gx * jx + gz * jz
+            grad[k] += c_grad * gk
+            if hess is not None:
+                cols.append((jx, jz, a00 * jx + a01 * jz, a01 * jx + a11 * jz, gk, gz * jx - gx * jz,
+                             2.0 * (Aex * jx + Aez * jz) + sk * ge if interior else 0.0))
+        if hess is None:
+            return
+        # Hess f_kl = 2 (∂X/∂q_k)ᵀA ∂X/∂q_l − s_k s_l g·u_l (l ≥ k) [− f_λq_k f_λq_l / f_λλ]
+        for k, (jx, jz, _, _, gk, _, fk) in enumerate(cols):
+            row, sk = hess[k], c_hess * signs[k]
+            ck, fk = c_outer * gk, cf * fk if interior else 0.0
+            for l in range(k, i + 1):
+                _, _, ax, az, gl, gul, fl = cols[l]
+                v = ck * gl + 2.0 * c_hess * (jx * ax + jz * az) - sk * gul - fk * fl
+                row[l] += v
+                if l != k:
+                    hess[l][k] += v
+
+
+def _rates_along(points, signs, i, x, z, gx, gz, dq):
+    """For X = (x, z) attached to link i, g = ∇_X f = (gx, gz) and joint rates q̇ (list):
+    ∇f (n-list; g·∂X/∂q_k = s_k g·R u_k), the velocity Ẋ = Σ ∂X/∂q_k q̇_k = R Σ ω_k u_k
+    (ω_k = s_k q̇_k) and q̇ᵀ(∂²X/∂q²)q̇ = −Σ_m u_m (W_m² − W_{m−1}²), W_m = ω_0 + … + ω_m
+    (the Hessian's entries −s_k s_l u_max(k,l) summed over k, l). Returns
+    (∇f, Ẋ x, Ẋ z, that acceleration x, z, W_i)."""
+    grad = []
+    yx = yz = ax = az = W = 0.0
+    for s, (ox, oz), v in zip(signs[:i + 1], points, dq):
+        ux, uz = x - ox, z - oz
+        grad.append(s * (gx * uz - gz * ux))
+        om = s * v
+        yx, yz = yx + om * ux, yz + om * uz
+        dW2 = om * (om + 2.0 * W)  # W_m² − W_{m−1}²
+        ax, az = ax - dW2 * ux, az - dW2 * uz
+        W += om
+    grad += [0.0] * (len(signs) - i - 1)
+    return grad, yz, -yx, ax, az, W
+
+
+def distance_from_squared(f: float, grad: list, hess: list | None):
+    """d = √f [m], ∇d = ∇f/(2d) and Hess d = (Hess f − 2∇d∇dᵀ)/(2d), lists, from a squared
+    distance and its derivatives (∇d = 0 where d = 0, as :func:`euclidean`)."""
+    d = math.sqrt(f)
+    if not d > 0.0:
+        return d, [0.0] * len(grad), None if hess is None else [[0.5 * v for v in row] for row in hess]
+    inv = 0.5 / d
+    g = [v * inv for v in grad]
+    if hess is None:
+        return d, g, None
+    return d, g, [[(h - 2.0 * a * b) * inv for h, b in zip(row, g)] for row, a in zip(hess, g)]
+
+
+def distance_from_squared_along(f: float, grad: list, curvature: float, dq):
+    """:func:`distance_from_squared` with the second derivative along q̇ (list) only:
+    (d, ∇d, q̇ᵀ Hess d q̇ = (q̇ᵀ Hess f q̇ − 2 (∇d·q̇)²)/(2d))."""
+    d = math.sqrt(f)
+    if not d > 0.0:
+        return d, [0.0] * len(grad), 0.5 * curvature
+    inv = 0.5 / d
+    g = [v * inv for v in grad]
+    rate = 0.0  # ∇d·q̇
+    for a, b in zip(g, dq):
+        rate += a * b
+    return d, g, (curvature - 2.0 * rate * rate) * inv

@@ -66,6 +66,8 @@ class JointLimits:
             v = np.asarray(getattr(self, name), dtype=float)
             if v.shape != (n,) or not np.all(np.isfinite(v)):
                 raise InvalidParameter(f"joint limits {name} must be {n} finite numbers, got {v.tolist()}")
+            v = v.copy()
+            v.flags.writeable = False  # read-only: the per-joint floats below stay valid
             object.__setattr__(self, name, v)
         for i in range(n):
             if not self.q_min[i] + 2 * POSITION_MARGIN < self.q_max[i]:
@@ -79,6 +81,10 @@ class JointLimits:
             if len(bad):
                 raise InvalidParameter(
                     f"joint {bad[0] + 1}: {name} = {v[bad[0]]:.6g} must be > 0 (a symmetric limit)")
+        # (q̈_max, q̇_max, q_max, q_min) per joint as Python floats, converted once
+        object.__setattr__(self, "_floats", tuple(zip(self.ddq_max.tolist(), self.qdot_max.tolist(),
+                                                      self.q_max.tolist(), self.q_min.tolist())))
+        object.__setattr__(self, "_far_rooms", {})  # dt → far_room per joint (_far_room)
 
     @classmethod
     def of(cls, model, ddq_max) -> "JointLimits":
@@ -91,23 +97,46 @@ class JointLimits:
 def _per_joint(lim: JointLimits, q, dq):
     """(q̈_max, q̇_max, q_max, q_min, q, q̇) per joint as Python floats: the bounds below are
     written per joint with floats, ≈ 3–5× faster than numpy on 3 joints (they run every
-    control step); tolist() converts each array once instead of once per element."""
-    return zip(lim.ddq_max.tolist(), lim.qdot_max.tolist(), lim.q_max.tolist(), lim.q_min.tolist(),
-               np.asarray(q, dtype=float).tolist(), np.asarray(dq, dtype=float).tolist())
+    control step); the limits' floats are converted once (JointLimits), q and q̇ once per call."""
+    return zip(lim._floats, np.asarray(q, dtype=float).tolist(), np.asarray(dq, dtype=float).tolist())
 
 
 def velocity_step_bounds(lim: JointLimits, q, dq, dt) -> tuple[np.ndarray, np.ndarray]:
     """Cheng et al.'s (lb, ub) on the next velocity q̇⁺ [rad/s] (module doc), inside the
     safety margins. Where they cross (a state already outside a limit) both are set to
     the bound that brings the joint back fastest the acceleration limit allows."""
-    lb, ub, lo_brake, hi_brake = [], [], [], []
-    for a, qdot_max, q_max, q_min, qi, dqi in _per_joint(lim, q, dq):
+    lb, ub = [], []
+    crossed = False
+    for (a, qdot_max, q_max, q_min), qi, dqi in _per_joint(lim, q, dq):
         v, step = qdot_max - VELOCITY_MARGIN, a * dt
-        lo_brake.append(dqi - step)
-        hi_brake.append(dqi + step)
-        lb.append(max((q_min + POSITION_MARGIN - qi) / dt, -v, dqi - step))
-        ub.append(min((q_max - POSITION_MARGIN - qi) / dt, v, dqi + step))
-    return _uncross(np.array(lb), np.array(ub), np.array(lo_brake), np.array(hi_brake))
+        lo = max((q_min + POSITION_MARGIN - qi) / dt, -v, dqi - step)
+        hi = min((q_max - POSITION_MARGIN - qi) / dt, v, dqi + step)
+        crossed = crossed or lo > hi
+        lb.append(lo)
+        ub.append(hi)
+    if not crossed:  # the common case: no arrays of the braking bounds
+        return np.array(lb), np.array(ub)
+    dq = np.asarray(dq, dtype=float)
+    step = lim.ddq_max * dt
+    return _uncross(np.array(lb), np.array(ub), dq - step, dq + step)
+
+
+#: [rad] slack added to :func:`_far_room`: far from a limit by this much more, the
+#: skipped bounds exceed q̈_max by ≫ their round-off (≥ 2000 rad/s² for the position bound
+#: and ≈ 5 rad/s² for the viability root at Δt = 1 ms), so the shortcut is exact.
+FAR_SLACK = 1e-3
+
+
+def _far_room(a: float, qdot_max: float, dt: float) -> float:
+    r"""Distance to a position limit [rad] beyond which, for |q̇| ≤ q̇_max, neither the
+    one-step position bound nor the viability bound can be below q̈_max = ``a``.
+
+    The module doc's quadratic f(q̈) = Δt²q̈² + Δt(2q̇ + aΔt)q̈ + q̇² − 2a(room − Δt q̇)
+    at q̈ = a is q̇² + 4aΔt q̇ + 2a²Δt² − 2a·room, negative for room > R =
+    (q̇_max² + 4aΔt q̇_max + 2a²Δt²)/(2a) whatever |q̇| ≤ q̇_max: the larger root then
+    exceeds a. R also exceeds Δt q̇ + aΔt²/2, where the position bound 2(room − Δt q̇)/Δt²
+    reaches a. Plus :data:`FAR_SLACK`."""
+    return (qdot_max**2 + 4 * a * dt * qdot_max + 2 * a**2 * dt**2) / (2 * a) + FAR_SLACK
 
 
 def acceleration_bounds(lim: JointLimits, q, dq, dt) -> tuple[np.ndarray, np.ndarray]:
@@ -119,29 +148,49 @@ def acceleration_bounds(lim: JointLimits, q, dq, dt) -> tuple[np.ndarray, np.nda
     braking away from the violated limit (see :func:`_uncross`).
 
     Written per joint with floats: for 3 joints this is ≈ 5× faster than the same
-    formulas on numpy arrays, and it runs at every control step."""
+    formulas on numpy arrays (it runs at every control step). A joint farther than
+    :func:`_far_room` from both limits, at most at its velocity limit, skips the position
+    and viability terms, which cannot bind there (the same floats: min() picks q̈_max or
+    the velocity term either way); most joints are far most of the time, and the
+    shortcut took the planar arm's bounds from ≈ 6 to ≈ 3 µs."""
+    far = lim._far_rooms.get(dt)
+    if far is None:
+        far = lim._far_rooms[dt] = [_far_room(a, qdot_max, dt) for a, qdot_max, _, _ in lim._floats]
     lb, ub = [], []
-    for a, qdot_max, q_max, q_min, qi, dqi in _per_joint(lim, q, dq):
+    crossed = False
+    for ((a, qdot_max, q_max, q_min), qi, dqi), far_room in zip(_per_joint(lim, q, dq), far):
         v = qdot_max - VELOCITY_MARGIN
         room_hi = q_max - POSITION_MARGIN - qi
         room_lo = qi - q_min - POSITION_MARGIN
-        ub.append(min(a, (v - dqi) / dt, 2 * (room_hi - dt * dqi) / dt**2,
-                      _viable_upper(a, room_hi, dqi, dt)))
-        lb.append(-min(a, (v + dqi) / dt, 2 * (room_lo + dt * dqi) / dt**2,
-                       _viable_upper(a, room_lo, -dqi, dt)))
+        if room_hi > far_room and room_lo > far_room and abs(dqi) <= qdot_max:
+            hi, lo = min(a, (v - dqi) / dt), -min(a, (v + dqi) / dt)
+        else:
+            hi, lo = _near_limit_bounds(a, v, room_hi, room_lo, dqi, dt)
+        crossed = crossed or lo > hi
+        lb.append(lo)
+        ub.append(hi)
+    if not crossed:  # the common case: no array work for the braking bounds
+        return np.array(lb), np.array(ub)
     return _uncross(np.array(lb), np.array(ub), -lim.ddq_max, lim.ddq_max)
 
 
-def _viable_upper(a: float, room: float, v: float, dt: float) -> float:
-    """Largest q̈ after which a joint at distance ``room`` [rad] below its limit, moving at
-    ``v`` [rad/s] towards it, can still stop with deceleration ``a`` (larger root of the
-    module doc's quadratic; −a where there is no root: not viable any more)."""
-    b = dt * (2 * v + a * dt)
-    c = v**2 - 2 * a * (room - dt * v)
-    disc = b**2 - 4 * dt**2 * c
-    if disc < 0:
-        return -a
-    return max((-b + math.sqrt(disc)) / (2 * dt**2), -a)
+def _near_limit_bounds(a, v, room_hi, room_lo, dqi, dt) -> tuple[float, float]:
+    """(ub, lb) of one joint [rad/s²]: q̈_max = ``a``, the velocity limit ``v``, the one-step
+    position bounds (``room_hi``, ``room_lo`` [rad] to the limits) and the viability
+    bounds, the larger root of the module doc's quadratic for the upper limit (moving at
+    q̇ = ``dqi`` towards it) and for the lower one (at −q̇); −a where there is no root, i.e.
+    the joint can no longer stop in time."""
+    dt2 = dt**2
+    adt, dq2, ddt = a * dt, dqi**2, dt * dqi
+    b = dt * (2 * dqi + adt)
+    disc = b**2 - 4 * dt2 * (dq2 - 2 * a * (room_hi - ddt))
+    viable_hi = -a if disc < 0 else max((-b + math.sqrt(disc)) / (2 * dt2), -a)
+    b = dt * (2 * -dqi + adt)
+    disc = b**2 - 4 * dt2 * (dq2 - 2 * a * (room_lo - dt * -dqi))
+    viable_lo = -a if disc < 0 else max((-b + math.sqrt(disc)) / (2 * dt2), -a)
+    hi = min(a, (v - dqi) / dt, 2 * (room_hi - ddt) / dt2, viable_hi)
+    lo = -min(a, (v + dqi) / dt, 2 * (room_lo + ddt) / dt2, viable_lo)
+    return hi, lo
 
 
 def _uncross(lb, ub, lo_brake, hi_brake):

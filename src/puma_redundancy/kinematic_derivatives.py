@@ -71,3 +71,39 @@ def jacobian_derivatives(model, q: np.ndarray) -> JacobianDerivatives:
     T3 = _cross(dw[:, a, ll], Jv[:, b]) + _cross(w[:, a], H3[:, b, ll])
     ax = list(model.task_axes)
     return JacobianDerivatives(Jv[ax], H3[ax], T3[ax])
+
+
+def planar_axis_signs(model) -> tuple[float, ...] | None:
+    """Signs s_k of the joint axes s_k ŷ when ``model`` (a RobotModel) is a planar arm in the
+    x-z plane with the task (x, z), else None. Rotations about ±y keep every later axis
+    along ±y, so the check at the neutral configuration holds at every q."""
+    if tuple(model.task_axes) != (0, 2):
+        return None
+    J6 = pin.computeFrameJacobian(model.model, model.model.createData(), pin.neutral(model.model),
+                                  model.frame_id, _LWA)
+    axes = J6[3:]
+    if not (np.allclose(axes[[0, 2]], 0.0, atol=1e-12) and np.allclose(np.abs(axes[1]), 1.0)):
+        return None
+    return tuple(float(s) for s in np.sign(axes[1]))
+
+
+def planar_minors(J: np.ndarray, signs) -> tuple[tuple, tuple]:
+    r"""The 2×2 minors (D_01, D_02, D_12), D_jl = det(J_j, J_l), of a planar 3-joint arm's task
+    Jacobian J (2, 3) [m²/rad²] and their gradients (∇D_01, ∇D_02, ∇D_12) in q [m²/rad³],
+    as Python floats.
+
+    With J_k = s_k R (p − o_k) and R a quarter turn, ∂J_i/∂q_k = s_min(i,k) R J_max(i,k);
+    det(R u, v) = u·v = −det(u, R v), hence, with G_ab = J_a·J_b,
+
+        ∂_k D_jl = 0 (k ≤ j),   s_j G_kl − s_k G_jl (j < k < l),   s_j G_kl − s_l G_jk (k ≥ l).
+
+    Exists because the array path (:func:`jacobian_derivatives` and the Gram matrices) cost
+    ≈ 150 µs per control step of a gradient projection; this one ≈ 1 µs."""
+    (x0, x1, x2), (z0, z1, z2) = J.tolist()
+    s0, s1, s2 = signs
+    g01, g02, g11, g12, g22 = x0 * x1 + z0 * z1, x0 * x2 + z0 * z2, x1 * x1 + z1 * z1, x1 * x2 + z1 * z2, \
+        x2 * x2 + z2 * z2
+    d12 = s0 * g12 - s1 * g02  # ∂D_01/∂q_2 = ∂D_02/∂q_1
+    minors = (x0 * z1 - x1 * z0, x0 * z2 - x2 * z0, x1 * z2 - x2 * z1)
+    return minors, ((0.0, s0 * g11 - s1 * g01, d12), (0.0, d12, s0 * g22 - s2 * g02),
+                    (0.0, 0.0, s1 * g22 - s2 * g12))

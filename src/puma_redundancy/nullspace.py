@@ -91,3 +91,44 @@ NULL_SPACE_METHODS = {
     "split": (null_space_split, null_space_split_derivative),
     "minors": (null_space_minors, null_space_minors_derivative),
 }
+
+
+# -- planar fast path: m = 2, n = 3, Python floats -------------------------------------
+# numpy's solve/det/einsum on these 2×3 sizes cost ≈ 5–15 µs of call overhead each; the
+# extended Jacobian evaluates a basis and its derivative three times per control step, and
+# only needs ∂N/∂q contracted with the criterion gradient, ∇hᵀ∂N/∂q_k (its ∂g/∂q). Measured
+# per evaluation: ≈ 25 µs (split) / ≈ 70 µs (minors) through the general functions above,
+# ≈ 1 µs for the closed forms below. J is a nested list [[J00, J01, J02], [J10, J11, J12]], H
+# a nested list H[a][i][k] = ∂J_ai/∂q_k, v 3 floats; both return N and vᵀ∂N/∂q as 3-lists.
+
+
+def split_planar(J, H, v):
+    """Column-split N = [−J_a⁻¹ J_b ; 1] and vᵀ∂N/∂q_k = λᵀ(∂J/∂q_k N), λ = −J_a⁻ᵀ v_top
+    (from ∂N_top/∂q_k = −J_a⁻¹ ∂J/∂q_k N, ∂N₂ = 0), for a 2×3 J. Raises LinAlgError where
+    J_a is exactly singular, as the general path."""
+    (a, b, c), (d, e, f) = J
+    det = a * e - b * d
+    if det == 0.0:
+        raise np.linalg.LinAlgError("Singular matrix")
+    n0, n1 = (b * f - c * e) / det, (c * d - a * f) / det  # −J_a⁻¹ J_b by Cramer's rule
+    l0, l1 = (d * v[1] - e * v[0]) / det, (b * v[0] - a * v[1]) / det
+    H0, H1 = H
+    return [n0, n1, 1.0], [l0 * (H0[0][k] * n0 + H0[1][k] * n1 + H0[2][k])
+                           + l1 * (H1[0][k] * n0 + H1[1][k] * n1 + H1[2][k]) for k in range(3)]
+
+
+def minors_planar(J, H, v):
+    """Signed minors N = r₀ × r₁ (the rows of a 2×3 J) and vᵀ∂N/∂q_k =
+    v·(∂r₀/∂q_k × r₁ + r₀ × ∂r₁/∂q_k) = ∂r₀/∂q_k·(r₁ × v) + ∂r₁/∂q_k·(v × r₀)."""
+    (a, b, c), (d, e, f) = J
+    v0, v1, v2 = v
+    x0, x1, x2 = e * v2 - f * v1, f * v0 - d * v2, d * v1 - e * v0  # r₁ × v
+    y0, y1, y2 = v1 * c - v2 * b, v2 * a - v0 * c, v0 * b - v1 * a  # v × r₀
+    H0, H1 = H
+    return [b * f - c * e, c * d - a * f, a * e - b * d], [
+        H0[0][k] * x0 + H0[1][k] * x1 + H0[2][k] * x2 + H1[0][k] * y0 + H1[1][k] * y1 + H1[2][k] * y2
+        for k in range(3)]
+
+
+#: name → planar (N, vᵀ∂N/∂q) in floats, the fast path of :data:`NULL_SPACE_METHODS`.
+PLANAR_NULL_SPACE_METHODS = {"split": split_planar, "minors": minors_planar}

@@ -19,17 +19,19 @@ documented fallback. A solution is only accepted after its constraint residuals 
 checked here (:data:`FEAS_TOL`), whatever status the solver reports.
 
 Backends (``backend``): ``"proxsuite"`` keeps one ProxQP dense solver per problem size
-and warm-starts it from the previous step's solution (the default; ≈ 20 µs for the
-3-variable problems here); ``"qpsolvers"`` goes through ``qpsolvers.solve_problem`` with
-``solver="proxqp"``, warm-started by ``initvals`` (a new solver each call: slower, the
+and warm-starts it from the previous step's solution (the default; ≈ 10 µs for the
+3-variable problems here, with the proximal parameters of :data:`PROX_RHO`); ``"qpsolvers"``
+goes through ``qpsolvers.solve_problem`` with ``solver="proxqp"``, warm-started by
+``initvals`` (a new solver each call, ProxQP's default proximal parameters: slower, the
 reference implementation). Both use the same tolerances.
 """
 
 from __future__ import annotations
 
 import math
+import operator
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -49,17 +51,32 @@ FEAS_TOL = 10 * EPS_ABS
 #: task's residual outweighs the regularisation a million times, yet P stays well
 #: conditioned enough (cond ≈ 1e6) for ProxQP at EPS_ABS.
 SLACK_WEIGHT = 1e6
+#: ProxQP's proximal parameters (primal ρ, dual μ_eq and μ_in) of the ``"proxsuite"``
+#: backend's *warm* steps, at the small end of ProxQP's range (it lowers μ ten-fold per
+#: outer iteration, down to 1e-9 and 1e-8). Its defaults (1e-6, 1e-3, 1e-1) suit a cold
+#: start from far away, and the cold solves keep them: with these small values from a far
+#: iterate ProxQP often stops on a spurious infeasibility (random problems of
+#: tests/test_qp.py). From the previous step's solution, these small, well-scaled problems
+#: then take ≈ 1 outer iteration instead of 2–3: measured 12.4 → 8.5 µs (velocity QP) and
+#: 17.5 → 9.7 µs (acceleration QP, torque rows) per update + solve. The solutions meet the
+#: same tolerances; along the chapter's runs both settings agree with DAQP's to ≈ 1e-8
+#: (worst step) after the task projection. A failed warm step is retried cold, as before.
+#: (None, None, None) keeps ProxQP's own values: the previous results to round-off, but
+#: ≈ 7–10 µs more per step (2–3 iterations).
+PROX_RHO, PROX_MU_EQ, PROX_MU_IN = 1e-9, 1e-7, 1e-6
 
 BACKENDS = ("proxsuite", "qpsolvers")
 
 
-@dataclass(frozen=True)
-class QPProblem:
+class QPProblem(NamedTuple):
     """min ½ xᵀPx + qᵀx s.t. A x = b, lb ≤ x ≤ ub, l ≤ C x ≤ u (module doc).
 
     Shapes: P (n, n), q (n,), A (m, n), b (m,), lb, ub (n,), C (k, n), l, u (k,); k may be 0.
     Infinite entries of lb, ub, l, u mean "no bound". :meth:`check` raises
     InvalidParameter on a malformed problem (e.g. a lower bound above its upper bound).
+
+    An immutable record built every control step: a NamedTuple, whose construction costs
+    ≈ 0.3 µs against ≈ 1.5 µs for the frozen dataclass it was.
     """
 
     P: np.ndarray
@@ -112,9 +129,8 @@ class QPProblem:
         return max(0.0, v) if v == v else math.inf
 
 
-@dataclass(frozen=True)
-class QPSolution:
-    """Result of :meth:`TaskRelaxingQP.solve`.
+class QPSolution(NamedTuple):
+    """Result of :meth:`TaskRelaxingQP.solve` (a NamedTuple, as :class:`QPProblem`).
 
     Attributes:
         x: the solution, or None when both phases failed.
@@ -143,7 +159,11 @@ class ProxsuiteBackend(QPBackend):
     """ProxQP dense solvers kept between calls (one per key and size), warm-started with
     the previous solution. When a warm solve fails it is retried once from a cold start,
     and a solver that failed is dropped, so a bad iterate never seeds the next step
-    (ProxQP then reports a spurious infeasibility)."""
+    (ProxQP then reports a spurious infeasibility). Warm steps use the small proximal
+    parameters of :data:`PROX_RHO`, cold solves ProxQP's defaults. A P that is the very
+    read-only array of the key's previous call is taken as unchanged and not sent again
+    (the resolvers' constant I; whoever passes a read-only P must not change it through
+    another view)."""
 
     def __init__(self):
         from proxsuite import proxqp
@@ -151,6 +171,7 @@ class ProxsuiteBackend(QPBackend):
         self._proxqp = proxqp
         self._solved = proxqp.QPSolverOutput.PROXQP_SOLVED  # looked up once, not per step
         self._solvers: dict = {}
+        self._hessians: dict = {}  # per key: the P of the solver's last update
 
     def _new(self, n, n_eq, n_in):
         px = self._proxqp
@@ -162,32 +183,41 @@ class ProxsuiteBackend(QPBackend):
         return qp
 
     def solve(self, key, P, q, A, b, lb, ub, C, l, u):
-        n, n_eq, n_in = len(q), len(b), len(l)
-        k = (key, n, n_eq, n_in)
-        args = (P, q, A if n_eq else None, b if n_eq else None, C if n_in else None, l if n_in else None,
-                u if n_in else None)
+        n_eq, n_in = len(b), len(l)
+        k = (key, len(q), n_eq, n_in)
+        if not n_eq:
+            A = b = None
+        if not n_in:
+            C = l = u = None
         iters = 0
-        qp = self._solvers.pop(k, None)
+        qp = self._solvers.get(k)
         if qp is not None:  # warm: the previous step's solution and preconditioner
-            qp.update(*args, l_box=lb, u_box=ub)
+            # the same read-only P as last time (the resolvers' constant I) is not sent again
+            # (≈ 0.3 µs per step; ProxQP keeps its H)
+            same_P = P is self._hessians.get(k) and isinstance(P, np.ndarray) and not P.flags.writeable
+            qp.update(None if same_P else P, q, A, b, C, l, u, l_box=lb, u_box=ub)
+            self._hessians[k] = P
             qp.solve()
             res = qp.results
             info = res.info
             iters += int(info.iter)
             if info.status == self._solved:
-                self._solvers[k] = qp
                 return res.x.copy(), iters
+            del self._solvers[k]  # a failed solver never seeds the next step
         # cold: a fresh solver (first call, or the warm start failed: a warm start from a
         # far-away iterate can stall where a cold start converges, measured on the
         # relaxed problems of qp_acceleration_infeasible)
-        qp = self._new(n, n_eq, n_in)
-        qp.init(*args, l_box=lb, u_box=ub)
+        qp = self._new(len(q), n_eq, n_in)
+        qp.init(P, q, A, b, C, l, u, l_box=lb, u_box=ub)  # ProxQP's default proximal parameters
+        self._hessians[k] = P
         qp.solve()
         iters += int(qp.results.info.iter)
         if qp.results.info.status != self._solved:
             return None, iters
+        x = qp.results.x.copy()
+        qp.update(rho=PROX_RHO, mu_eq=PROX_MU_EQ, mu_in=PROX_MU_IN)  # for its warm steps
         self._solvers[k] = qp
-        return qp.results.x.copy(), iters
+        return x, iters
 
 
 class QpsolversBackend(QPBackend):
@@ -250,16 +280,27 @@ class TaskRelaxingQP:
         """Phase 1 (task hard), then phase 2 (task relaxed) if needed; x None if both fail.
         A phase-1 solution is projected exactly onto the task, x + A⁺(b − Ax) (a
         correction of the solver's tolerance, ≈ EPS_ABS). ``check``: validate the problem
-        first (:meth:`QPProblem.check`); a crossed bound is refused in any case."""
+        first (:meth:`QPProblem.check`); a crossed bound is refused in any case.
+
+        The acceptance of phase 1 (residual check, projection, slack) takes the float fast
+        path :func:`_accept_on_task_3x2` for 3 variables and 2 task rows (the planar arm),
+        :func:`_accept_on_task` (numpy) for any other size. The fast path also refuses
+        crossed bounds on its own floats, so there the crossing is looked for only once
+        phase 1 failed (≈ 1 µs less per step; a crossed problem still raises, after a
+        wasted solve)."""
+        planar = p.A.shape == (2, 3)
         if check:
             p.check()
-        elif (p.lb > p.ub).any() or (p.l > p.u).any():
+        elif not planar and _crossed(p):
             p.check()  # raises, naming the crossed bound
         x, it1 = self.backend.solve(key + ":hard", p.P, p.q, p.A, p.b, p.lb, p.ub, p.C, p.l, p.u)
-        if x is not None and p.violation(x, with_task=True) <= FEAS_TOL:
-            if len(p.b):  # A⁺(b − Ax) for the full-row-rank task Jacobian
-                x = x + pinv_full_row_rank(p.A) @ (p.b - p.A @ x)
-            return QPSolution(x, False, _slack(p, x), it1)
+        if x is not None:
+            accepted = _accept_on_task_3x2(p, x) if planar else _accept_on_task(p, x)
+            if accepted is not None:
+                x, slack = accepted
+                return QPSolution(x, False, slack, it1)
+        if planar and not check and _crossed(p):
+            p.check()  # raises: a crossed bound is refused, not relaxed
         # ½xᵀPx + qᵀx + ½ρ‖Ax − b‖², divided by ρ (same minimiser): ProxQP's absolute
         # dual tolerance then applies to gradients of the task's size, not ρ times it
         # (unscaled, relaxed steps stalled at the iteration cap).
@@ -271,6 +312,58 @@ class TaskRelaxingQP:
         if x is not None and p.violation(x, with_task=False) <= FEAS_TOL:
             return QPSolution(x, True, _slack(p, x), it1 + it2)
         return QPSolution(None, True, np.nan, it1 + it2)
+
+
+def _crossed(p: QPProblem) -> bool:
+    """A lower bound above its upper bound (lb > ub or l > u), compared as Python floats
+    (≈ 3× cheaper than the numpy comparisons on 3-vectors)."""
+    return any(map(operator.gt, p.lb.tolist(), p.ub.tolist())) or any(map(operator.gt, p.l.tolist(),
+                                                                             p.u.tolist()))
+
+
+def _accept_on_task(p: QPProblem, x) -> tuple[np.ndarray, float] | None:
+    """Phase 1's acceptance: None if a constraint of x (the task included) is off by more
+    than FEAS_TOL; else (x + A⁺(b − Ax), the slack ‖Ax − b‖ after that exact projection)."""
+    if not p.violation(x, with_task=True) <= FEAS_TOL:
+        return None
+    if len(p.b):  # A⁺(b − Ax) for the full-row-rank task Jacobian
+        x = x + pinv_full_row_rank(p.A) @ (p.b - p.A @ x)
+    return x, _slack(p, x)
+
+
+def _accept_on_task_3x2(p: QPProblem, x) -> tuple[np.ndarray, float] | None:
+    r""":func:`_accept_on_task` for 3 variables and a 2-row task (the planar arm), written
+    out with Python floats: the same checks (every box, row and task residual ≤ FEAS_TOL;
+    NaN fails; also None where a lower bound is above its upper one), projection x + Aᵀ(AAᵀ)⁻¹(b − Ax) and slack, equal up to round-off
+    (tests/test_qp.py compares the two). The numpy form cost ≈ 10 µs per step on the
+    shared machine (violation ≈ 4, projection ≈ 5, slack ≈ 1.5: ≈ 1 µs per numpy call on
+    3-vectors), this one ≈ 2.5 µs. Raises LinAlgError where AAᵀ is singular, as
+    :func:`~.linalg.pinv_full_row_rank` does."""
+    x0, x1, x2 = x.tolist()
+    tol = FEAS_TOL
+    (l0, l1, l2), (u0, u1, u2) = p.lb.tolist(), p.ub.tolist()
+    if not (l0 - x0 <= tol and l1 - x1 <= tol and l2 - x2 <= tol and x0 - u0 <= tol and x1 - u1 <= tol
+            and x2 - u2 <= tol and l0 <= u0 and l1 <= u1 and l2 <= u2):
+        return None
+    for (c0, c1, c2), lo, hi in zip(p.C.tolist(), p.l.tolist(), p.u.tolist()):
+        cx = c0 * x0 + c1 * x1 + c2 * x2
+        if not (lo - cx <= tol and cx - hi <= tol and lo <= hi):
+            return None
+    (a0, a1, a2), (c0, c1, c2) = p.A.tolist()
+    b0, b1 = p.b.tolist()
+    r0 = b0 - (a0 * x0 + a1 * x1 + a2 * x2)
+    r1 = b1 - (c0 * x0 + c1 * x1 + c2 * x2)
+    if not (abs(r0) <= tol and abs(r1) <= tol):
+        return None
+    g00, g01, g11 = a0 * a0 + a1 * a1 + a2 * a2, a0 * c0 + a1 * c1 + a2 * c2, c0 * c0 + c1 * c1 + c2 * c2
+    det = g00 * g11 - g01 * g01
+    if not det != 0.0:
+        raise np.linalg.LinAlgError("Singular matrix")
+    y0, y1 = (g11 * r0 - g01 * r1) / det, (g00 * r1 - g01 * r0) / det  # (AAᵀ)⁻¹ r
+    x0, x1, x2 = x0 + a0 * y0 + c0 * y1, x1 + a1 * y0 + c1 * y1, x2 + a2 * y0 + c2 * y1
+    s0 = a0 * x0 + a1 * x1 + a2 * x2 - b0
+    s1 = c0 * x0 + c1 * x1 + c2 * x2 - b1
+    return np.array([x0, x1, x2]), math.sqrt(s0 * s0 + s1 * s1)
 
 
 def _slack(p: QPProblem, x) -> float:

@@ -38,16 +38,22 @@ C¹). Registered as ``obstacle_external``, ``obstacle_internal`` and
 ``obstacle_bounded_external``; built with defaults they use :data:`DEFAULT_OBSTACLE`,
 the ``obstacle_pinv`` scenario's cylinder, so that the generic finite-difference test
 of ``tests/test_criteria.py`` checks them where links really cross it.
+
+The criterion is evaluated one link at a time in Python floats
+(:class:`..distance.PlanarQuadratic`; ≈ 10 µs against ≈ 60 µs for the array functions
+of :mod:`..distance`, which stay the reference: :meth:`ObstacleAvoidance._evaluate_arrays`,
+``arrays=True``, tested equal to round-off).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .. import puma560_params as P
-from ..distance import PlanarLinks, Quadric, pseudo, squared_distance
+from ..distance import PlanarLinks, PlanarQuadratic, Quadric, pseudo, squared_distance
 from ..checks import number
 from ..errors import InvalidParameter
 from .base import Criterion, register_criterion
@@ -94,6 +100,14 @@ class Penalty:
     def __call__(self, D: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover
         raise NotImplementedError
 
+    def one(self, D: float, link: int) -> tuple[float, float, float]:  # pragma: no cover
+        """P, P′, P″ of one link's constraint value D (a float; np.where costs ≈ 1 µs a call)."""
+        raise NotImplementedError
+
+    def zero_below(self, link: int) -> float:
+        """A D at or below which P = P′ = P″ = 0 for this link (−inf: none)."""
+        return -math.inf
+
 
 class ExternalPenalty(Penalty):
     """P = D² Heav(D) (zero while D ≤ 0)."""
@@ -101,6 +115,12 @@ class ExternalPenalty(Penalty):
     def __call__(self, D):
         on = D > 0
         return np.where(on, D * D, 0.0), np.where(on, 2.0 * D, 0.0), np.where(on, 2.0, 0.0)
+
+    def one(self, D, link):
+        return (D * D, 2.0 * D, 2.0) if D > 0 else (0.0, 0.0, 0.0)
+
+    def zero_below(self, link):
+        return 0.0
 
 
 class InternalPenalty(Penalty):
@@ -121,17 +141,32 @@ class InternalPenalty(Penalty):
                 np.where(barrier, 1.0 / Db**2, -(2.0 * u - 3.0) / a**2),
                 np.where(barrier, -2.0 / Db**3, -2.0 / a**3))
 
+    def one(self, D, link):
+        a = self.D0
+        if D <= a:
+            return -1.0 / D, 1.0 / D**2, -2.0 / D**3
+        u = D / a
+        return -(u * u - 3.0 * u + 3.0) / a, -(2.0 * u - 3.0) / a**2, -2.0 / a**3
+
 
 class BoundedExternalPenalty(Penalty):
     """P = (D − D_b)² Heav(D − D_b), D_b < 0 the band's outer edge (one per link)."""
 
     def __init__(self, D_b):
         self.D_b = np.asarray(D_b, dtype=float)
+        self._D_b = np.atleast_1d(self.D_b).tolist()
 
     def __call__(self, D):
         u = D - self.D_b
         on = u > 0
         return np.where(on, u * u, 0.0), np.where(on, 2.0 * u, 0.0), np.where(on, 2.0, 0.0)
+
+    def one(self, D, link):
+        u = D - self._D_b[link if len(self._D_b) > 1 else 0]
+        return (u * u, 2.0 * u, 2.0) if u > 0 else (0.0, 0.0, 0.0)
+
+    def zero_below(self, link):
+        return self._D_b[link if len(self._D_b) > 1 else 0]
 
 
 def _positive(name, v):
@@ -179,12 +214,17 @@ class ObstacleAvoidance(Criterion):
         weight: ρ, one number or one per link.
         band: [m] width of the bounded external penalty's band beyond the safety circle.
         link_radius: capsule radius per link [m].
+        arrays: evaluate with the array functions of :mod:`..distance`
+            (:meth:`_evaluate_arrays`) instead of the float path: the same values to
+            round-off, and bit for bit those the committed baselines' start configurations
+            were computed with (see ``ObstacleExtendedJacobian.start_configuration``).
     """
 
     variable = "q"
 
     def __init__(self, model, obstacle=None, penalty="bounded_external", distance="pseudo",
-                 safety_distance=SAFETY_DISTANCE, weight=1.0, band=BAND, link_radius=P.LINK_RADIUS):
+                 safety_distance=SAFETY_DISTANCE, weight=1.0, band=BAND, link_radius=P.LINK_RADIUS,
+                 arrays: bool = False):
         if model is None:
             from ..model import RobotModel
 
@@ -209,8 +249,22 @@ class ObstacleAvoidance(Criterion):
         #: S* of the disc grown by rᵢ is S* of the obstacle's disc less 2 r rᵢ + rᵢ²
         self.grow = 2.0 * r * ri + ri**2
         self.penalty = penalty
+        self.arrays = bool(arrays)
         self.penalty_function = self._penalty(penalty, Ds, band)
-        self._memo: dict = {}
+        self._memo: list = []  # (q.tobytes(), Evaluation), newest first
+        # the float path's per-link constants and f: d² (Euclidean) or S* (pseudo) of link i's axis
+        self._form = (PlanarQuadratic.squared_distance(self.center) if distance == "euclidean"
+                      else PlanarQuadratic.from_quadric(self.quadric))
+        # D_i = D0_i − f_i / D_s,i² and d_i² = f_i + d2_i, f = d² (Euclidean) or S* (pseudo)
+        scale = 1.0 / Ds**2
+        euclid = distance == "euclidean"
+        D0 = np.ones_like(scale) if euclid else scale * (self.margin_sq + self.grow)
+        d2 = np.zeros_like(scale) if euclid else np.full_like(scale, r * r)
+        # per link: D0_i, 1/D_s,i², ρ_i, d2_i, r_i + r (clearance = d − r_i − r), and the D at or
+        # below which the penalty is flat (zero)
+        flat = [self.penalty_function.zero_below(i) for i in range(n)]
+        self._per_link = list(zip(D0.tolist(), scale.tolist(), self.weight.tolist(), d2.tolist(),
+                                  (ri + r).tolist(), flat))
 
     @staticmethod
     def _penalty(name, Ds, band):
@@ -234,23 +288,66 @@ class ObstacleAvoidance(Criterion):
         HD = None if m.hessian is None else -scale[:, None, None] * m.hessian
         return d2, D, gD, HD
 
-    def evaluate(self, q, hessian: bool = False) -> Evaluation:
-        """h, ∇h (and Hess h) and each link's clearance, from one pass over the links.
+    def evaluate_at(self, kin) -> Evaluation:
+        """h, ∇h and the clearances at the state of ``kin`` (a Kinematics), not memoised: what
+        a gradient projection asks once per control step (the memo of :meth:`evaluate` would
+        cost ≈ 1 µs and never hit there)."""
+        links = self.links
+        if self.arrays or not links.task_is_xz:
+            return self.evaluate(kin.q, kin=kin)
+        return self._evaluate(links.points_from(kin.x, kin.J), False)
+
+    def evaluate(self, q, hessian: bool = False, kin=None) -> Evaluation:
+        """h, ∇h (and Hess h) and each link's clearance, from one pass over the links;
+        ``kin``, the Kinematics at this q if the caller has it, gives the link points
+        without a Pinocchio call (:meth:`PlanarLinks.points_from`).
 
         The last :data:`MEMO_SIZE` evaluations are memoised on the exact q (a pure function
         of q: the extended Jacobian asks for ∇h and Hess h at q and q ± δ in each step)."""
         key = np.asarray(q, dtype=float).tobytes()
-        hit = self._memo.get(key)
-        if hit is not None and (hit.hessian is not None or not hessian):
-            return hit
-        ev = self._evaluate(q, hessian)
-        self._memo.pop(key, None)
-        self._memo[key] = ev
-        if len(self._memo) > MEMO_SIZE:
-            self._memo.pop(next(iter(self._memo)))
+        for k, hit in self._memo:  # newest first
+            if k == key and (hit.hessian is not None or not hessian):
+                return hit
+        links = self.links
+        if self.arrays:
+            ev = self._evaluate_arrays(q, hessian)
+        else:
+            ev = self._evaluate(links.points_from(kin.x, kin.J) if kin is not None and links.task_is_xz
+                                else links.point_list(q), hessian)
+        self._memo.insert(0, (key, ev))
+        del self._memo[MEMO_SIZE:]
         return ev
 
-    def _evaluate(self, q, hessian):
+    def _evaluate(self, points, hessian):
+        """:meth:`_evaluate_arrays` one link at a time in Python floats, from the link points
+        (:meth:`PlanarLinks.point_list`): the array form cost ≈ 60 µs per evaluation (≈ 120 µs
+        with the Hessian), nearly all numpy call overhead on (3, 2, 3) arrays; this one
+        ≈ 8–12 µs (≈ 11–18 µs with the Hessian), link points included. A link whose penalty
+        is flat there (P′ = P″ = 0) adds nothing to ∇h or Hess h: its derivatives are skipped."""
+        form, signs, penalty = self._form, self.links.sign_list, self.penalty_function
+        n = len(signs)
+        value, grad, clearance = 0.0, [0.0] * n, []
+        hess = [[0.0] * n for _ in range(n)] if hessian else None
+        per_link = zip(form.link_minima(points), self._per_link)
+        for i, ((f, x, z, interior), (D0, scale, w, d2, surface, flat)) in enumerate(per_link):
+            d2 += f
+            clearance.append((math.sqrt(d2) if d2 > 0.0 else 0.0) - surface)
+            D = D0 - scale * f
+            if D <= flat:  # P = P′ = P″ = 0: nothing to add
+                continue
+            p, dp, ddp = penalty.one(D, i)
+            value += w * p
+            if dp == 0.0 and not (hessian and ddp != 0.0):
+                continue
+            # ∇D = −∇f/D_s², so ∇h += w P′ ∇D and Hess h += w P″ ∇D∇Dᵀ + w P′ Hess D
+            c = -w * dp * scale
+            form.add_at(points, signs, i, x, z, interior, grad, hess, c, w * ddp * scale * scale, c)
+        return Evaluation(value, np.array(grad), None if hess is None else np.array(hess),
+                          np.array(clearance))
+
+    def _evaluate_arrays(self, q, hessian):
+        """:meth:`evaluate` with the array functions of :mod:`..distance` (the reference
+        the float path is tested against)."""
         d2, D, gD, HD = self.constraints(q, hessian)
         p, dp, ddp = self.penalty_function(D)
         w = self.weight

@@ -17,14 +17,23 @@ All are criteria of q. With A = JJᵀ (m, m), ∂_k = ∂/∂q_k and H_k = ∂J/
 so gradients and Hessians are analytic (checked by finite differences in
 tests/test_criteria.py). They are defined where J has full rank (A invertible); at an
 exact singularity w and 1/tr(A⁻¹) are zero and not differentiable.
+
+**Planar fast path** (:meth:`value_and_gradient`, what the gradient projections call once
+per control step): on a planar 3-joint arm every criterion is a function of the minors D_jl of J
+alone (det A = Σ D_jl², tr A = Σ |J_i|²), and their derivatives follow from J itself
+(:func:`..kinematic_derivatives.planar_minors`), so h and ∇h come from the measured
+state's J in Python floats, with no Pinocchio call: ≈ 3 µs instead of ≈ 150 µs (value()
+and gradient() through :func:`..kinematic_derivatives.jacobian_derivatives`).
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..errors import InvalidParameter
-from ..kinematic_derivatives import LEVI_CIVITA, jacobian_derivatives
+from ..kinematic_derivatives import LEVI_CIVITA, jacobian_derivatives, planar_axis_signs, planar_minors
 from .base import Criterion, register_criterion
 
 
@@ -56,13 +65,39 @@ class _LastQ:
         return self.value
 
 
-class _GramCriterion(Criterion):
+class _JacobianCriterion(Criterion):
+    """A criterion of J(q); ``value_and_gradient`` takes the measured state's J."""
+
     variable = "q"
 
     def __init__(self, model=None):
         if model is None:
             raise InvalidParameter(f"criterion {type(self).__name__} needs a robot model (model=RobotModel)")
         self.model = model
+        self._signs = planar_axis_signs(model)
+
+    def value_and_gradient(self, kin) -> tuple[float, np.ndarray]:
+        """h and ∇h at the state of ``kin`` (a Kinematics): from kin.J in closed form on a
+        planar arm (module doc), else :meth:`value` and :meth:`gradient` at kin.q."""
+        if self._signs is None or self.model.nq != 3:
+            return self.value(kin.q, kin.dq), self.gradient(kin.q, kin.dq)
+        h, grad = self._planar(kin.J, *planar_minors(kin.J, self._signs))
+        return h, np.array(grad)
+
+    def _planar(self, J, D, dD) -> tuple[float, list]:  # pragma: no cover
+        """h and ∇h (list) from the minors D and their derivatives dD (planar_minors)."""
+        raise NotImplementedError
+
+
+def _planar_det(D, dD) -> tuple[float, list]:
+    """det JJᵀ = Σ D_jl² (Cauchy–Binet) and its gradient 2 Σ D_jl ∇D_jl, from planar_minors."""
+    (a, b, c), (da, db, dc) = D, dD
+    return a * a + b * b + c * c, [2.0 * (a * x + b * y + c * z) for x, y, z in zip(da, db, dc)]
+
+
+class _GramCriterion(_JacobianCriterion):
+    def __init__(self, model=None):
+        super().__init__(model)
         self._terms = _LastQ(self._compute_terms)
 
     def _compute_terms(self, q):
@@ -94,6 +129,13 @@ class Manipulability(_GramCriterion):
         dg = np.trace(Ainv @ ddA, axis1=2, axis2=3) - np.einsum("lab,kba->kl", X, X)
         return 0.25 * w * np.outer(g, g) + 0.5 * w * dg
 
+    def _planar(self, J, D, dD):
+        det, ddet = _planar_det(D, dD)
+        w = math.sqrt(det)  # = ‖(D_jl)‖, the value's Cauchy–Binet form
+        if not w > 0.0:
+            raise np.linalg.LinAlgError("Singular matrix")  # as inv(JJᵀ) in the array path
+        return w, [0.5 * x / w for x in ddet]
+
 
 @register_criterion("trace_criterion")
 class TraceCriterion(_GramCriterion):
@@ -122,17 +164,26 @@ class TraceCriterion(_GramCriterion):
         t, dt, ddt = self._trace_terms(q)
         return -ddt / t**2 + 2.0 * np.outer(dt, dt) / t**3
 
+    def _planar(self, J, D, dD):
+        # h = 1/tr(A⁻¹) = det A / tr A for 2×2 A; ∂_k tr A = 2 Σ_i J_i·∂_kJ_i = 2 Σ_{i<k} s_i D_ik
+        det, ddet = _planar_det(D, dD)
+        if not det > 0.0:
+            raise np.linalg.LinAlgError("Singular matrix")  # as inv(JJᵀ) in the array path
+        (x0, x1, x2), (z0, z1, z2) = J.tolist()
+        s0, s1, _ = self._signs
+        tr = x0 * x0 + z0 * z0 + x1 * x1 + z1 * z1 + x2 * x2 + z2 * z2
+        dtr = (0.0, 2.0 * s0 * D[0], 2.0 * (s0 * D[1] + s1 * D[2]))
+        return det / tr, [(a * tr - det * b) / (tr * tr) for a, b in zip(ddet, dtr)]
+
 
 @register_criterion("minors_product")
-class MinorsProduct(Criterion):
+class MinorsProduct(_JacobianCriterion):
     r"""h = Mn1 Mn2 Mn3, the product of the signed 2×2 minors of the 2×3 task Jacobian
     (digest §5, after Chang 1989): Mn = r1 × r2 with r1, r2 the rows of J (so J Mn = 0).
 
     It vanishes at a singularity (all minors zero) but also wherever any single minor is
     zero, which happens at regular configurations; its sign changes there, so maximising
     it is not the same as keeping J away from rank loss (the thesis found it fails)."""
-
-    variable = "q"
 
     def __init__(self, model=None):
         if model is None:
@@ -141,7 +192,7 @@ class MinorsProduct(Criterion):
             raise InvalidParameter(
                 f"minors_product needs a 2-row task on 3 joints (the planar arm), got m = {model.m}, "
                 f"n = {model.nq}")
-        self.model = model
+        super().__init__(model)
         self._minors = _LastQ(self._compute_minors)
 
     def _compute_minors(self, q):
@@ -175,3 +226,9 @@ class MinorsProduct(Criterion):
                 if i != j:
                     hess += mn[3 - i - j] * np.outer(dmn[i], dmn[j])
         return hess
+
+    def _planar(self, J, D, dD):
+        # Mn = r1 × r2 = (D_12, −D_02, D_01)
+        m0, m1, m2 = D[2], -D[1], D[0]
+        d0, d1, d2 = dD[2], dD[1], dD[0]
+        return m0 * m1 * m2, [m1 * m2 * a - m0 * m2 * b + m0 * m1 * c for a, b, c in zip(d0, d1, d2)]

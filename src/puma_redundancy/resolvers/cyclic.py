@@ -66,6 +66,8 @@ spring torque), and the arm returns to it whenever the tool returns to the start
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..criteria import make_criterion
@@ -74,7 +76,8 @@ from ..errors import InvalidParameter
 from ..linalg import project_null
 from .damped_gradient_projection import damped_projection
 from .base import Resolver, ResolverOutput, register_resolver
-from .extended_jacobian import FD_STEP, optimality, project_onto_optimality
+from .extended_jacobian import (FD_STEP, _is_planar, _task_hessian_planar, fd_points, optimality,
+                                project_onto_optimality)
 
 #: The thesis's joint compliance [rad/(N m)] (digest §7): 1e-3 diag(0.5, 0.5, 5), the
 #: wrist ten times softer than the shoulder and the elbow, so it takes most of the
@@ -142,7 +145,21 @@ class MidRangeSelfMotion(Resolver):
         ddq, Jp = damped_projection(kin, task, grad, -self.gain, self.damping)
         # g = N̂ᵀ∇h1 with N̂ the unit null vector: the distance to the manifold, in ∇h1 units
         return ResolverOutput(ddq, {"h": self.criterion.value(kin.q, kin.dq),
-                                    "g": float(np.linalg.norm(project_null(kin.J, Jp, grad)))})
+                                    "g": null_component(kin.J, Jp, grad)})
+
+
+def null_component(J, J_pinv, v) -> float:
+    """‖(I − J⁺J) v‖, the length of v's null-space part. For a 2×3 J (one degree of
+    redundancy) |N·v|/‖N‖ with N = r₀ × r₁ in floats (the projector is N Nᵀ/‖N‖²): ≈ 1 µs
+    against ≈ 3 µs for the two numpy mat-vecs of the general path."""
+    if J.shape == (2, 3):
+        (a, b, c), (d, e, f) = J.tolist()
+        n0, n1, n2 = b * f - c * e, c * d - a * f, a * e - b * d
+        nn = n0 * n0 + n1 * n1 + n2 * n2
+        if nn > 0.0:  # else J has lost rank in floats: the general path
+            v0, v1, v2 = v.tolist()
+            return abs(n0 * v0 + n1 * v1 + n2 * v2) / math.sqrt(nn)
+    return float(np.linalg.norm(project_null(J, J_pinv, v)))
 
 
 @register_resolver("cyclic_z_h1")
@@ -175,6 +192,53 @@ def integrable_map(model, K, rest, q) -> np.ndarray:
     _, A, _ = equilibrium_terms(model, K, rest, q, J)
     n, m = A.shape[0], J.shape[0]
     return np.linalg.solve(_kkt(A, J), np.vstack([np.zeros((n, m)), np.eye(m)]))[:n]
+
+
+def _equilibrium_planar(k, rest, q, J, H):
+    r"""The planar (n = 3, m = 2) form of :func:`equilibrium_terms` in Python floats, for a
+    diagonal stiffness K = diag(k) [N m/rad] (the resolver's): with N = r₀ × r₁ the
+    signed-minors null vector (J N = 0), returns (N, AN, s = NᵀAN, torque K(q − q_r),
+    f = (JJᵀ)⁻¹Jτ, JJᵀ as (p00, p01, p11, det)); AN = K N − Σ_a f_a ∇²x_a N without A.
+    J, H nested lists (H[a][i][k] as :func:`..extended_jacobian._task_hessian_planar`).
+    Raises LinAlgError where JJᵀ or NᵀAN is exactly singular, as the KKT solve would."""
+    torque = [ki * (x - r) for ki, x, r in zip(k, q.tolist(), rest)]
+    (a, b, c), (d, e, f) = J
+    p00, p01, p11 = a * a + b * b + c * c, a * d + b * e + c * f, d * d + e * e + f * f
+    det = p00 * p11 - p01 * p01
+    if det == 0.0:
+        raise np.linalg.LinAlgError("Singular matrix")
+    y0 = a * torque[0] + b * torque[1] + c * torque[2]
+    y1 = d * torque[0] + e * torque[1] + f * torque[2]
+    f0, f1 = (p11 * y0 - p01 * y1) / det, (p00 * y1 - p01 * y0) / det
+    n0, n1, n2 = b * f - c * e, c * d - a * f, a * e - b * d
+    H0, H1 = H
+    AN = [k[i] * Ni - f0 * (H0[i][0] * n0 + H0[i][1] * n1 + H0[i][2] * n2)
+          - f1 * (H1[i][0] * n0 + H1[i][1] * n1 + H1[i][2] * n2) for i, Ni in enumerate((n0, n1, n2))]
+    s = n0 * AN[0] + n1 * AN[1] + n2 * AN[2]
+    if s == 0.0:
+        raise np.linalg.LinAlgError("Singular matrix")
+    return [n0, n1, n2], AN, s, torque, (f0, f1), (p00, p01, p11, det)
+
+
+def _apply_integrable_map(J, N, AN, s, gram, v):
+    r"""G v (3-list) for a task vector v (2 floats), G = (I − N (AN)ᵀ/s) J⁺, J⁺ = Jᵀ(JJᵀ)⁻¹:
+    the KKT solution of :func:`integrable_map` (J G = I and Nᵀ A G = 0, which fix G since
+    [J ; NᵀA] is invertible where s ≠ 0, the KKT system's own condition), by one degree of
+    redundancy instead of a 5×5 solve."""
+    p00, p01, p11, det = gram
+    v0, v1 = v
+    u0, u1 = (p11 * v0 - p01 * v1) / det, (p00 * v1 - p01 * v0) / det  # (JJᵀ)⁻¹ v
+    (a, b, c), (d, e, f) = J
+    y = [a * u0 + d * u1, b * u0 + e * u1, c * u0 + f * u1]  # J⁺ v
+    t = (AN[0] * y[0] + AN[1] * y[1] + AN[2] * y[2]) / s
+    return [y[0] - N[0] * t, y[1] - N[1] * t, y[2] - N[2] * t]
+
+
+def _integrable_velocity_planar(model, k, rest, q, v):
+    """G(q) v [rad/s per m/s of v] for n = 3, m = 2 (:func:`_apply_integrable_map`)."""
+    J, H = _task_hessian_planar(model, q)
+    N, AN, s, _, _, gram = _equilibrium_planar(k, rest, q, J, H)
+    return _apply_integrable_map(J, N, AN, s, gram, v)
 
 
 class IntegrableInverse(Resolver):
@@ -222,11 +286,16 @@ class IntegrableInverse(Resolver):
         super().reset(model, q0)
         self.rest = self._rest(q0)
         self.criterion = ComplianceEnergy(self.compliance, self.rest)
+        self._planar = _is_planar(model)
+        # the planar path's K = diag(1/C) and q_r as floats
+        self._stiffness, self._rest_list = np.diag(self.K).tolist(), self.rest.tolist()
 
     def diagnostic_names(self):
         return ("energy", "g", "tool_force")
 
     def solve(self, kin, task):
+        if self._planar:
+            return self._solve_planar(kin, task)
         model, q, dq = self.model, kin.q, kin.dq
         n, m = len(q), len(kin.x)
         f, A, torque = equilibrium_terms(model, self.K, self.rest, q, kin.J)
@@ -249,6 +318,37 @@ class IntegrableInverse(Resolver):
         g = optimality(model, self.criterion, "minors", q, kin.J)[0]
         return ResolverOutput(ddq, {"energy": self.criterion.value(q, dq), "g": float(np.linalg.norm(g)),
                                     "tool_force": float(np.linalg.norm(f))})
+
+    def _solve_planar(self, kin, task):
+        """:meth:`solve` for n = 3, m = 2 in Python floats (:func:`_equilibrium_planar`):
+        the same law, with P z = N (AN·z)/s (P = I − GJ, the projector onto N along the
+        range of G) and Ġ J q̇ the same central difference, of G(q ± FD_STEP u) J q̇.
+        Measured: ≈ 40 µs per control step against ≈ 300 µs for the numpy path."""
+        model, k, rest, q, dq = self.model, self._stiffness, self._rest_list, kin.q, kin.dq
+        J = kin.J.tolist()
+        N, AN, s, torque, f, gram = _equilibrium_planar(k, rest, q, J, _task_hessian_planar(model, q)[1])
+        d = dq.tolist()
+        dx = [r[0] * d[0] + r[1] * d[1] + r[2] * d[2] for r in J]
+        speed = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        if speed > 0:
+            qp, qm = fd_points(q, d, speed)
+            Gp = _integrable_velocity_planar(model, k, rest, qp, dx)
+            Gm = _integrable_velocity_planar(model, k, rest, qm, dx)
+            scale = speed / (2 * FD_STEP)
+            dGdx = [(p - m) * scale for p, m in zip(Gp, Gm)]
+        else:
+            dGdx = [0.0, 0.0, 0.0]
+        kp = task.kp if self.kp is None else self.kp
+        kv = task.kv if self.kv is None else self.kv
+        g = N[0] * torque[0] + N[1] * torque[1] + N[2] * torque[2]  # Nᵀ∇E, ∇E = K(q − q_r)
+        tP = kv * (AN[0] * d[0] + AN[1] * d[1] + AN[2] * d[2]) / s  # P q̇ = N tP / kv
+        z = [dGdx[i] - tP * N[i] - kp * (N[i] * g / s) for i in range(3)]  # e = N g/s
+        tz = (AN[0] * z[0] + AN[1] * z[1] + AN[2] * z[2]) / s  # P z = N tz
+        (w0, w1), (a0, a1) = task.w.tolist(), kin.dJdq.tolist()
+        Gv = _apply_integrable_map(J, N, AN, s, gram, (w0 - a0, w1 - a1))
+        ddq = np.array([Gv[i] + N[i] * tz for i in range(3)])
+        energy = 0.5 * sum(t * (x - r) for t, x, r in zip(torque, q.tolist(), rest))  # ½ (q − q_r)ᵀK(q − q_r)
+        return ResolverOutput(ddq, {"energy": energy, "g": abs(g), "tool_force": math.hypot(*f)})
 
 
 def _is_number(v) -> bool:

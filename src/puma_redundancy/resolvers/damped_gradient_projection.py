@@ -29,7 +29,38 @@ def damped_projection(kin, task, gradient: np.ndarray, alpha: float, damping: fl
     r"""q̈ = J⁺(w − J̇q̇) + (I − J⁺J)(α ∇h − k_d q̇), the law of every damped gradient
     projection here (singularity, obstacle, cyclic z-level); also returns J⁺."""
     Jp = pinv_full_row_rank(kin.J)
+    if kin.J.shape == (2, 3):
+        return damped_acceleration_planar(kin, task, gradient, alpha, damping), Jp
     return Jp @ (task.w - kin.dJdq) + project_null(kin.J, Jp, alpha * gradient - damping * kin.dq), Jp
+
+
+def damped_acceleration(kin, task, gradient: np.ndarray, alpha: float, damping: float) -> np.ndarray:
+    """q̈ of :func:`damped_projection` alone (J⁺ is not formed on the planar arm)."""
+    if kin.J.shape == (2, 3):
+        return damped_acceleration_planar(kin, task, gradient, alpha, damping)
+    return damped_projection(kin, task, gradient, alpha, damping)[0]
+
+
+def damped_acceleration_planar(kin, task, gradient: np.ndarray, alpha: float, damping: float) -> np.ndarray:
+    r"""q̈ of :func:`damped_projection` for J (2, 3), written out in Python floats and regrouped
+    as q̈ = v + Jᵀ(JJᵀ)⁻¹(w − J̇q̇ − J v), v = α∇h − k_d q̇. The numpy form costs ≈ 6 µs per
+    control step in call overheads (ten small array operations), this one ≈ 1.3 µs.
+    Raises LinAlgError where JJᵀ is singular, like :func:`pinv_full_row_rank`."""
+    (x0, x1, x2), (z0, z1, z2) = kin.J.tolist()
+    a = x0 * x0 + x1 * x1 + x2 * x2  # J Jᵀ = [[a, b], [b, c]]
+    b = x0 * z0 + x1 * z1 + x2 * z2
+    c = z0 * z0 + z1 * z1 + z2 * z2
+    det = a * c - b * b
+    if not det != 0.0:
+        raise np.linalg.LinAlgError("Singular matrix")
+    g0, g1, g2 = gradient.tolist()
+    d0, d1, d2 = kin.dq.tolist()
+    v0, v1, v2 = alpha * g0 - damping * d0, alpha * g1 - damping * d1, alpha * g2 - damping * d2
+    (w0, w1), (f0, f1) = task.w.tolist(), kin.dJdq.tolist()
+    e0 = w0 - f0 - (x0 * v0 + x1 * v1 + x2 * v2)  # w − J̇q̇ − J v
+    e1 = w1 - f1 - (z0 * v0 + z1 * v1 + z2 * v2)
+    u0, u1 = (c * e0 - b * e1) / det, (a * e1 - b * e0) / det  # (J Jᵀ)⁻¹ e
+    return np.array([v0 + x0 * u0 + z0 * u1, v1 + x1 * u0 + z1 * u1, v2 + x2 * u0 + z2 * u1])
 
 
 class DampedGradientProjection(Resolver):
@@ -61,9 +92,17 @@ class DampedGradientProjection(Resolver):
         return ("h",)
 
     def solve(self, kin, task):
-        grad = self.criterion.gradient(kin.q, kin.dq)
-        ddq, _ = damped_projection(kin, task, grad, self.alpha, self.damping)
-        return ResolverOutput(ddq, {"h": self.criterion.value(kin.q, kin.dq)})
+        h, grad = value_and_gradient(self.criterion, kin)
+        return ResolverOutput(damped_acceleration(kin, task, grad, self.alpha, self.damping), {"h": h})
+
+
+def value_and_gradient(criterion, kin) -> tuple[float, np.ndarray]:
+    """h and ∇h at the measured state: the criterion's own ``value_and_gradient(kin)`` where it
+    has one (the singularity criteria take them from kin.J), else value and gradient at kin.q."""
+    fast = getattr(criterion, "value_and_gradient", None)
+    if fast is not None:
+        return fast(kin)
+    return criterion.value(kin.q, kin.dq), criterion.gradient(kin.q, kin.dq)
 
 
 #: Self-motion damping k_d [1/s] of the registered variants: 16 1/s (time constant

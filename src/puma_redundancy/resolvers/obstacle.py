@@ -52,16 +52,19 @@ metrics report contact steps and the tracking error. Only the QP of
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..criteria.base import Criterion
 from ..criteria.obstacle import (BAND, DEFAULT_OBSTACLE, SAFETY_DISTANCE, Evaluation, ObstacleAvoidance,
                                  check_obstacle, check_penalty_params)
-from ..distance import PlanarLinks, euclidean, point_distance
+from ..distance import (PlanarLinks, PlanarQuadratic, distance_from_squared_along, euclidean,
+                        point_distance)
 from ..checks import number
 from ..errors import InvalidParameter
 from ..linalg import null_projector, pinv_full_row_rank
-from .damped_gradient_projection import damped_projection
+from .damped_gradient_projection import damped_acceleration
 from .base import Resolver, ResolverOutput, register_resolver
 from .extended_jacobian import ExtendedJacobian, project_onto_optimality
 
@@ -129,6 +132,8 @@ class Posture(Criterion):
     def __init__(self, posture, weight: float):
         self.posture = np.asarray(posture, dtype=float)
         self.weight = float(weight)
+        self._hessian = self.weight * np.eye(len(self.posture))  # constant: built once (np.eye ≈ 1 µs)
+        self._hessian.flags.writeable = False
 
     def value(self, q, dq=None):
         e = np.asarray(q) - self.posture
@@ -138,7 +143,7 @@ class Posture(Criterion):
         return self.weight * (np.asarray(q, dtype=float) - self.posture)
 
     def hessian(self, q, dq=None):
-        return self.weight * np.eye(len(self.posture))
+        return self._hessian
 
 
 class _NoObstacle(Criterion):
@@ -155,13 +160,16 @@ class _NoObstacle(Criterion):
     def hessian(self, q, dq=None):
         return np.zeros((len(q), len(q)))
 
-    def evaluate(self, q, hessian=False):
+    def evaluate_at(self, kin):
+        return self.evaluate(kin.q)
+
+    def evaluate(self, q, hessian=False, kin=None):
         n = len(q)
         return Evaluation(0.0, np.zeros(n), np.zeros((n, n)) if hessian else None, np.full(3, np.inf))
 
 
-def _penalty(model, obstacle, params):
-    return _NoObstacle() if obstacle is None else ObstacleAvoidance(model, obstacle, **params)
+def _penalty(model, obstacle, params, arrays=False):
+    return _NoObstacle() if obstacle is None else ObstacleAvoidance(model, obstacle, **params, arrays=arrays)
 
 
 def _as_obstacle(obstacle) -> dict:
@@ -193,9 +201,9 @@ class ObstacleGradientProjection(Resolver):
         return ("h", "clearance")
 
     def solve(self, kin, task):
-        ev = self.criterion.evaluate(kin.q)
-        ddq, _ = damped_projection(kin, task, ev.gradient, -self.gain, self.damping)
-        return ResolverOutput(ddq, {"h": ev.value, "clearance": float(ev.clearance.min())})
+        ev = self.criterion.evaluate_at(kin)
+        ddq = damped_acceleration(kin, task, ev.gradient, -self.gain, self.damping)
+        return ResolverOutput(ddq, {"h": ev.value, "clearance": min(ev.clearance.tolist())})
 
 
 class ObstacleExtendedJacobian(ExtendedJacobian):
@@ -220,25 +228,31 @@ class ObstacleExtendedJacobian(ExtendedJacobian):
         self.posture = posture
         self.posture_weight = _gain("posture_weight", posture_weight, positive=True)
 
-    def _criterion(self, model, q):
+    def _criterion(self, model, q, arrays=False):
         posture = q if self.posture is None else self.posture
-        penalty = _penalty(model, self.obstacle, self.criterion_params)
+        penalty = _penalty(model, self.obstacle, self.criterion_params, arrays)
         return _Sum(Posture(posture, self.posture_weight), penalty)
 
     def start_configuration(self, model, q):
-        return project_onto_optimality(model, self._criterion(model, q), self.method, q)
+        """The point of g = 0 nearest q (:func:`.extended_jacobian.project_onto_optimality`).
+        The penalty is evaluated with the array functions here: the start configuration is
+        stored to the last bit in the scenario baselines, and the float path (the control
+        step's) differs from them by round-off."""
+        return project_onto_optimality(model, self._criterion(model, q, arrays=True), self.method, q)
 
     def reset(self, model, q0):
-        Resolver.reset(self, model, q0)
+        super().reset(model, q0)  # the extended Jacobian's own set-up; its criterion is replaced
         self.criterion = self._criterion(model, np.asarray(q0, dtype=float))
 
     def diagnostic_names(self):
         return (*super().diagnostic_names(), "clearance")
 
     def solve(self, kin, task):
+        # evaluated first with kin's link points (no kinematics call); the extended Jacobian's
+        # own calls at kin.q then hit the penalty's memo
+        clear = min(self.criterion.penalty.evaluate(kin.q, True, kin=kin).clearance.tolist())
         out = super().solve(kin, task)
-        clear = self.criterion.penalty.evaluate(kin.q, True).clearance.min()
-        return ResolverOutput(out.ddq, {**out.diagnostics, "clearance": float(clear)})
+        return ResolverOutput(out.ddq, {**out.diagnostics, "clearance": clear})
 
 
 def smoothstep(d: float, full: float, zero: float) -> float:
@@ -286,6 +300,11 @@ class ObstacleTaskPriority(Resolver):
         r = self.links.radii
         #: capsule radius at each moving joint (elbow, wrist): the larger adjacent link's
         self.joint_radius = np.maximum(r[:-1], r[1:])
+        if self.obstacle is not None:
+            R = self.obstacle["radius"]
+            self._sq = PlanarQuadratic.squared_distance(self.obstacle["center"])
+            self._link_surface = (r + R).tolist()  # clearance = d − rᵢ − R
+            self._joint_surface = (self.joint_radius + R).tolist()
 
     def diagnostic_names(self):
         """clearance: the smallest link clearance [m]; critical_index: the critical point's
@@ -311,7 +330,47 @@ class ObstacleTaskPriority(Resolver):
         i = int(np.argmin(ends))
         return ends[i], m.gradient[i], m.hessian[i], i, clear
 
+    def critical_point_along(self, kin):
+        """:meth:`critical_point` at the state of ``kin`` in Python floats, with the clearance's
+        second derivative along q̇ in place of its Hessian: (d, ∇d (list), q̇ᵀ Hess d q̇,
+        index, every link's clearance (list)). The array form with the Hessian cost
+        ≈ 100 µs per control step, this one ≈ 7 µs (:class:`..distance.PlanarQuadratic`)."""
+        points = self._points(kin)
+        d, i, clear = self._critical_clearance(points)
+        return (d, *self._critical_derivatives(points, i, kin.dq.tolist()), i, clear)
+
+    def _points(self, kin):
+        links = self.links
+        return links.points_from(kin.x, kin.J) if links.task_is_xz else links.point_list(kin.q)
+
+    def _critical_clearance(self, points):
+        """(d [m], index, every link's clearance (list)) of the critical point (floats)."""
+        clear = [math.sqrt(f) - s for f, s in zip(self._sq.link_values(points), self._link_surface)]
+        if self.critical == "links":
+            i = clear.index(min(clear))
+            return clear[i], i, clear
+        # the joints the self-motion moves: elbow and wrist (the tool point is the task)
+        ends = [math.sqrt(self._sq.value(*p)) - s for p, s in zip(points[1:-1], self._joint_surface)]
+        i = ends.index(min(ends))
+        return ends[i], i, clear
+
+    def _critical_derivatives(self, points, i, dq):
+        """(∇d (list), q̇ᵀ Hess d q̇) of critical point ``i`` for joint rates q̇ (list)."""
+        sq, signs = self._sq, self.links.sign_list
+        if self.critical == "links":
+            f, grad, curv, _ = sq.link_minimum_along(points, signs, i, dq)
+        else:  # joint i + 1 (elbow, wrist) moves with the joints up to i
+            f, grad, curv = sq.at_point_along(points, signs, i, *points[i + 1], dq)
+        _, grad, curv = distance_from_squared_along(f, grad, curv, dq)
+        return grad, curv
+
     def solve(self, kin, task):
+        if kin.J.shape == (2, 3) and self.obstacle is not None:
+            return self._solve_planar(kin, task)
+        return self._solve_arrays(kin, task)
+
+    def _solve_arrays(self, kin, task):
+        """:meth:`solve` with numpy, any n (and the reference of the planar path's test)."""
         Jp = pinv_full_row_rank(kin.J)
         Pn = null_projector(kin.J, Jp)
         ddq = Jp @ (task.w - kin.dJdq) - self.damping * (Pn @ kin.dq)
@@ -328,6 +387,41 @@ class ObstacleTaskPriority(Resolver):
             ddq = ddq + a * A * (dd_cmd - kin.dq @ Ho @ kin.dq - Jo @ ddq) / (Jo @ A + self.sr_damping**2)
         diag = {"clearance": float(links.min()), "critical_index": float(i), "activation": a}
         return ResolverOutput(ddq, diag)
+
+    def _solve_planar(self, kin, task):
+        """:meth:`solve` for J (2, 3) in Python floats: P = n̂n̂ᵀ with n = r₀ × r₁ (one degree of
+        redundancy), so P v = n (n·v)/|n|² and (J_o P)ᵀ = n (n·J_o)/|n|². The array form cost
+        ≈ 120 µs per control step, this one ≈ 8 µs; the critical point's derivatives are only
+        computed where the escape acts (α_h > 0)."""
+        (x0, x1, x2), (z0, z1, z2) = kin.J.tolist()
+        n0, n1, n2 = x1 * z2 - x2 * z1, x2 * z0 - x0 * z2, x0 * z1 - x1 * z0
+        nn = n0 * n0 + n1 * n1 + n2 * n2
+        if not nn > 0.0:
+            raise np.linalg.LinAlgError("Singular matrix")
+        a = x0 * x0 + x1 * x1 + x2 * x2  # J Jᵀ = [[a, b], [b, c]], det = |n|²
+        b = x0 * z0 + x1 * z1 + x2 * z2
+        c = z0 * z0 + z1 * z1 + z2 * z2
+        (w0, w1), (f0, f1) = task.w.tolist(), kin.dJdq.tolist()
+        e0, e1 = w0 - f0, w1 - f1
+        u0, u1 = (c * e0 - b * e1) / nn, (a * e1 - b * e0) / nn  # (J Jᵀ)⁻¹ (w − J̇q̇)
+        dq = kin.dq.tolist()
+        k = self.damping * (n0 * dq[0] + n1 * dq[1] + n2 * dq[2]) / nn  # q̈₁ = J⁺(w − J̇q̇) − k_d P q̇
+        ddq = [x0 * u0 + z0 * u1 - k * n0, x1 * u0 + z1 * u1 - k * n1, x2 * u0 + z2 * u1 - k * n2]
+        points = self._points(kin)
+        d, i, links = self._critical_clearance(points)
+        act = smoothstep(d, self.safety_distance, self.activation_distance)
+        if act > 0.0:  # the escape acts: the critical point's ∇d and q̇ᵀ Hess d q̇
+            Jo, curv = self._critical_derivatives(points, i, dq)
+            ke = task.kp_velocity if self.escape_gain is None else self.escape_gain
+            ko = task.kv if self.escape_damping is None else self.escape_damping
+            escape = ke * (self.activation_distance - d)  # ẋ_o, the escape velocity [m/s]
+            dd_cmd = ko * (escape - (Jo[0] * dq[0] + Jo[1] * dq[1] + Jo[2] * dq[2]))  # d̈ that realises it
+            nJ = (n0 * Jo[0] + n1 * Jo[1] + n2 * Jo[2]) / nn  # (J_o P)ᵀ = n nJ
+            gain = act * nJ * (dd_cmd - curv - (Jo[0] * ddq[0] + Jo[1] * ddq[1] + Jo[2] * ddq[2])) / (
+                nJ * nJ * nn + self.sr_damping**2)
+            ddq = [ddq[0] + gain * n0, ddq[1] + gain * n1, ddq[2] + gain * n2]
+        diag = {"clearance": min(links), "critical_index": float(i), "activation": act}
+        return ResolverOutput(np.array(ddq), diag)
 
 
 @register_resolver("obstacle_gradient_projection")

@@ -34,15 +34,23 @@ Only if the relaxed QP is infeasible too does the QP's fallback drop the damper 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..criteria.obstacle import BAND, DEFAULT_OBSTACLE, SAFETY_DISTANCE
-from ..distance import PlanarLinks, euclidean
+from ..distance import PlanarLinks, PlanarQuadratic, distance_from_squared_along, euclidean
 from ..errors import InvalidParameter
 from ..qp_solver import SLACK_WEIGHT
 from .base import ResolverOutput, register_resolver
 from .obstacle import _as_obstacle, _gain
 from .qp import POSTURE_DAMPING, POSTURE_STIFFNESS, AccelerationQP
+
+
+#: No damper rows on the planar arm: (G (0, 3), h (0,)), read-only, built once.
+_NO_ROWS = (np.zeros((0, 3)), np.zeros(0))
+for _a in _NO_ROWS:
+    _a.flags.writeable = False
 
 
 class ObstacleDamper:
@@ -67,9 +75,14 @@ class ObstacleDamper:
         self.rate = None if rate is None else _gain("rate", rate, positive=True)
         self.damping = None if damping is None else _gain("damping", damping, positive=True)
         self.links = None
+        self._last = None  # (kin, clearances) of the last rows() call
 
     def reset(self, model, q0):
         self.links = PlanarLinks(model)
+        self._last = None  # (kin, clearances) of the last rows() call
+        if self.obstacle is not None:
+            self._sq = PlanarQuadratic.squared_distance(self.obstacle["center"])
+            self._surface = (self.links.radii + self.obstacle["radius"]).tolist()  # clearance = d − rᵢ − r
 
     def distances(self, q, hessian: bool = False):
         """(clearance dᵢ [m] (n,), ∇dᵢ (n, nq), Hess dᵢ (n, nq, nq) or None) of every link."""
@@ -77,10 +90,21 @@ class ObstacleDamper:
         m = euclidean(at, self.obstacle["center"], hessian)
         return m.value - at.radius - self.obstacle["radius"], m.gradient, m.hessian
 
+    def clearances(self, kin) -> list[float]:
+        """Every link's clearance dᵢ [m] at the state of ``kin`` (floats; the one :meth:`rows`
+        computed for this ``kin`` when it has)."""
+        if self._last is not None and self._last[0] is kin:
+            return self._last[1]
+        links = self.links
+        points = links.points_from(kin.x, kin.J) if links.task_is_xz else links.point_list(kin.q)
+        return [math.sqrt(f) - s for f, s in zip(self._sq.link_values(points), self._surface)]
+
     def rows(self, kin, task):
         n = len(kin.q)
         if self.obstacle is None:
             return np.zeros((0, n)), np.zeros(0)
+        if n == 3:
+            return self._rows_planar(kin, task)
         d, grad, hess = self.distances(kin.q, hessian=True)
         active = d < self.influence_distance
         if not np.any(active):
@@ -91,6 +115,29 @@ class ObstacleDamper:
         rate = grad @ kin.dq
         curvature = np.einsum("q,kqr,r->k", kin.dq, hess, kin.dq)  # J̇_w q̇ along the normal
         return -grad, curvature + kv * (rate + xi * (d - self.safety_distance))
+
+    def _rows_planar(self, kin, task):
+        """:meth:`rows` in Python floats, with q̇ᵀ Hess dᵢ q̇ from
+        :meth:`..distance.PlanarQuadratic.link_minimum_along` (no Hessian formed; the array
+        form cost ≈ 110 µs per control step, this one ≈ 6 µs)."""
+        links, sq = self.links, self._sq
+        points = links.points_from(kin.x, kin.J) if links.task_is_xz else links.point_list(kin.q)
+        clear = [math.sqrt(f) - s for f, s in zip(sq.link_values(points), self._surface)]
+        self._last = (kin, clear)
+        active = [i for i, d in enumerate(clear) if d < self.influence_distance]
+        if not active:
+            return _NO_ROWS
+        xi = task.kp_velocity if self.rate is None else self.rate
+        kv = task.kv if self.damping is None else self.damping
+        dq = kin.dq.tolist()
+        G, h = [], []
+        for i in active:
+            f, grad, curv, _ = sq.link_minimum_along(points, links.sign_list, i, dq)
+            _, grad, curv = distance_from_squared_along(f, grad, curv, dq)
+            rate = grad[0] * dq[0] + grad[1] * dq[1] + grad[2] * dq[2]
+            G.append([-v for v in grad])
+            h.append(curv + kv * (rate + xi * (clear[i] - self.safety_distance)))
+        return np.array(G), np.array(h)
 
 
 class ObstacleDamperQP(AccelerationQP):
@@ -106,7 +153,7 @@ class ObstacleDamperQP(AccelerationQP):
 
     def solve(self, kin, task):
         out = super().solve(kin, task)
-        clear = np.inf if self.damper.obstacle is None else float(self.damper.distances(kin.q)[0].min())
+        clear = np.inf if self.damper.obstacle is None else min(self.damper.clearances(kin))
         return ResolverOutput(out.ddq, {**out.diagnostics, "clearance": clear})
 
 

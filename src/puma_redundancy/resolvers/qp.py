@@ -166,6 +166,14 @@ class _QPResolver:
         for a in (self._eye, self._no_rows, self._no_bounds):
             a.flags.writeable = False
 
+    def _gain_vector(self, gain: float) -> np.ndarray:
+        """A scalar gain as a read-only vector of n entries, built once per run: array × array
+        costs ≈ 0.25 µs per step, a Python float × array ≈ 0.45 µs (the scalar's conversion);
+        the products are the same floats."""
+        v = np.full(len(self._eye), gain)
+        v.flags.writeable = False
+        return v
+
 
 #: Fallback levels of :meth:`AccelerationQP.solve`: (torque rows, provider rows) kept, and
 #: the warm-start key of each.
@@ -208,8 +216,11 @@ class AccelerationQP(_QPResolver, Resolver):
         self.limits = self._limits(model)
         self.q_mid = (model.q_min + model.q_max) / 2
         self.tau_max = np.asarray(model.tau_max, dtype=float)
+        room = self.tau_max - TORQUE_MARGIN
+        self._tau_lo, self._tau_hi = -room, room  # τ bounds of the torque rows, before − nle
         self.qp = TaskRelaxingQP(self.backend, self.qp.slack_weight)  # fresh warm starts per run
         self._constant_rows(model.nq)
+        self._kp, self._kd = self._gain_vector(self.kp_posture), self._gain_vector(self.kd_posture)
         for c in self.extra_constraints:
             if hasattr(c, "reset"):
                 c.reset(model, q0)
@@ -217,30 +228,30 @@ class AccelerationQP(_QPResolver, Resolver):
     def problem(self, kin: Kinematics, task: TaskCommand, torque: bool = True,
                 extra: bool = True) -> QPProblem:
         """The QP of one step (rows of the torque limits and providers as asked)."""
-        n = len(kin.q)
         lb, ub = acceleration_bounds(self.limits, kin.q, kin.dq, task.dt)
-        ref = self.kp_posture * (self.q_mid - kin.q) - self.kd_posture * kin.dq
-        C, lo, hi = [], [], []
+        # the cost's linear term −q̈_ref = k_d q̇ + k_p (q − q̄), written without the negation
+        # (one numpy call fewer, the same floats)
+        g = self._kd * kin.dq + self._kp * (kin.q - self.q_mid)
         if torque and self.torque_limits:
-            room = self.tau_max - TORQUE_MARGIN
-            C.append(kin.M)
-            lo.append(-room - kin.nle)
-            hi.append(room - kin.nle)
-        if extra:
-            for c in self.extra_constraints:
-                G, h = c.rows(kin, task)
-                G = np.atleast_2d(np.asarray(G, dtype=float)).reshape(-1, n)
-                h = np.asarray(h, dtype=float).ravel()
-                C.append(G)
-                lo.append(np.full(len(h), -np.inf))
-                hi.append(h)
-        if not C:
-            C, lo, hi = self._no_rows, self._no_bounds, self._no_bounds
-        elif len(C) == 1:  # the common case (torque rows only): no stacking copy
-            C, lo, hi = C[0], lo[0], hi[0]
+            C, lo, hi = kin.M, self._tau_lo - kin.nle, self._tau_hi - kin.nle
         else:
-            C, lo, hi = np.vstack(C), np.concatenate(lo), np.concatenate(hi)
-        return QPProblem(self._eye, -ref, kin.J, task.w - kin.dJdq, lb, ub, C, lo, hi)
+            C, lo, hi = self._no_rows, self._no_bounds, self._no_bounds
+        if extra and self.extra_constraints:
+            C, lo, hi = self._with_provider_rows(kin, task, C, lo, hi)
+        return QPProblem(self._eye, g, kin.J, task.w - kin.dJdq, lb, ub, C, lo, hi)
+
+    def _with_provider_rows(self, kin, task, C, lo, hi):
+        """(C, l, u) with the rows G q̈ ≤ h of every provider stacked below."""
+        n = len(kin.q)
+        Cs, los, his = [C], [lo], [hi]
+        for c in self.extra_constraints:
+            G, h = c.rows(kin, task)
+            G = np.atleast_2d(np.asarray(G, dtype=float)).reshape(-1, n)
+            h = np.asarray(h, dtype=float).ravel()
+            Cs.append(G)
+            los.append(np.full(len(h), -np.inf))
+            his.append(h)
+        return np.vstack(Cs), np.concatenate(los), np.concatenate(his)
 
     def solve(self, kin, task):
         iters = 0
@@ -281,11 +292,12 @@ class VelocityQP(_QPResolver, VelocityResolver):
         self.q_mid = (model.q_min + model.q_max) / 2
         self.qp = TaskRelaxingQP(self.backend, self.qp.slack_weight)
         self._constant_rows(model.nq)
+        self._kp = self._gain_vector(self.kp_posture)
 
     def problem(self, kin, task, dx_cmd) -> QPProblem:
         lb, ub = velocity_step_bounds(self.limits, kin.q, kin.dq, task.dt)
-        ref = self.kp_posture * (self.q_mid - kin.q)
-        return QPProblem(self._eye, -ref, kin.J, np.asarray(dx_cmd, dtype=float), lb, ub, self._no_rows,
+        g = self._kp * (kin.q - self.q_mid)  # −q̇_ref, without the negation (same floats)
+        return QPProblem(self._eye, g, kin.J, np.asarray(dx_cmd, dtype=float), lb, ub, self._no_rows,
                          self._no_bounds, self._no_bounds)
 
     def solve_velocity(self, kin, task, dx_cmd):
