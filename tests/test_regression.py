@@ -48,3 +48,23 @@ def test_compare_refuses_a_baseline_of_other_parameters():
 
 def test_wall_time_is_never_compared():
     assert "wall_s" not in TOLERANCES and "steps_per_s" not in TOLERANCES
+
+
+def test_computed_parameters_may_move_by_round_off_only():
+    base = baseline_of(_doc())
+    base["params"] = {"initial": {"q0_deg": [-30.0, 100.0, 12.345678901234]}, "resolver": "x", "n": 3}
+    doc = copy.deepcopy(_doc())
+    doc["params"] = copy.deepcopy(base["params"])
+    doc["params"]["initial"]["q0_deg"][2] *= 1 + 1e-14  # round-off of a projected start
+    assert compare(base, doc) == []
+    for key, value in (("q0_deg", [-30.0, 100.0, 12.3457]), ("resolver", "y")):
+        moved = copy.deepcopy(doc)
+        if key == "q0_deg":
+            moved["params"]["initial"]["q0_deg"] = value
+        else:
+            moved["params"][key] = value
+        (msg,) = compare(base, moved)
+        assert "parameters changed" in msg
+    moved = copy.deepcopy(doc)
+    moved["params"]["n"] = 3.0000001  # an int parameter changed into a float
+    assert "parameters changed" in compare(base, moved)[0]

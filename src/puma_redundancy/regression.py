@@ -80,9 +80,30 @@ def _moved(metric: str, base, new) -> str | None:
     return None
 
 
+#: Relative tolerance of a float parameter between a baseline and a run: some parameters
+#: are computed (the start configuration a resolver projects onto its manifold, e.g. the
+#: extended Jacobian's g = 0, found by a Newton iteration), and a change of round-off in
+#: that code moves them by ≈ 1e-15 relative; a deliberate change of a parameter moves it by
+#: far more than this.
+PARAM_RTOL = 1e-9
+
+
+def same_params(a, b) -> bool:
+    """Equal parameter trees, floats equal within :data:`PARAM_RTOL` (other leaves exactly)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(same_params(a[k], b[k]) for k in a)
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(same_params(x, y) for x, y in zip(a, b))
+    if isinstance(a, float) or isinstance(b, float):
+        if isinstance(a, bool) or isinstance(b, bool) or not all(isinstance(v, (int, float)) for v in (a, b)):
+            return False
+        return abs(a - b) <= PARAM_RTOL * max(abs(a), abs(b), 1e-300) or a == b
+    return a == b
+
+
 def compare(baseline: dict, doc: dict) -> list[str]:
     """What moved past its tolerance between ``baseline`` and a new document (empty: none)."""
-    if baseline["params"] != doc["params"]:
+    if not same_params(baseline["params"], doc["params"]):
         return ["the scenario's parameters changed since its baseline; if that is meant, regenerate it: "
                 f"python scripts/run_batch.py --update-baselines {doc['scenario']}"]
     problems = []
