@@ -56,8 +56,11 @@ def test_torque_schemes_minimise_their_cost_on_the_task(name, weighted, model, r
     W = torque_weights(model) if weighted else np.ones(3)
     for kin, task in _cases(model, rng, sample_state):
         r.reset(model, kin.q)
-        ddq = r.solve(kin, task).ddq
+        out = r.solve(kin, task)
+        ddq = out.ddq
         np.testing.assert_allclose(kin.J @ ddq, task.w - kin.dJdq, atol=1e-10)
+        tau = kin.M @ ddq + kin.nle  # the diagnostic is the cost of the torque the loop sends
+        assert out.diagnostics["torque_cost"] == pytest.approx(float(np.sum((tau / model.tau_max) ** 2)), rel=1e-9)
         n = orthonormal_null_basis(kin.J)[:, 0]
         best = _cost(kin, ddq, W)
         for step in (1e-3, -1e-3, 0.1, -0.1, 5.0, -5.0):  # the cost is a parabola along n

@@ -76,12 +76,15 @@ class _TorqueResolver(Resolver):
         self.tau_mid = np.zeros(model.nq)  # (τ_max + τ_min)/2 with τ_min = −τ_max
         self.W = torque_weights(model) if self.weighted else np.ones(model.nq)
         self.tau_max = np.asarray(model.tau_max, dtype=float)
+        self._W_col = self.W[:, None]  # W as a column, indexed once per run
 
     def diagnostic_names(self):
         return ("torque_cost",)
 
-    def _out(self, kin, ddq):
-        e = kin.M @ ddq + kin.nle - self.tau_mid
+    def _out(self, kin, ddq, e=None):
+        """The output with the torque cost of τ − τ_mid = ``e`` (computed from q̈ if None)."""
+        if e is None:
+            e = kin.M @ ddq + kin.nle - self.tau_mid
         r = e / self.tau_max
         return ResolverOutput(ddq, {"torque_cost": float(r @ r)})
 
@@ -109,7 +112,7 @@ class TorqueSelfMotion(_TorqueResolver):
             WMN = self.W * MN
             return self._out(kin, ddq_p - (WMN @ (tau_p - self.tau_mid)) / (MN @ WMN) * n)
         MN = kin.M @ N
-        WMN = self.W[:, None] * MN
+        WMN = self._W_col * MN
         y = -small_inverse(MN.T @ WMN) @ (WMN.T @ (tau_p - self.tau_mid))
         return self._out(kin, ddq_p + N @ y)
 
@@ -125,9 +128,11 @@ class WeightedInverseTorque(_TorqueResolver):
         Minv = small_inverse(kin.M)  # closed form for 3×3 (numpy's solve: ≈ 5 µs a call)
         ddq_f = Minv @ (self.tau_mid - kin.nle)
         # A⁻¹ Jᵀ with A = M W M: M⁻¹ W⁻¹ M⁻¹ Jᵀ
-        AinvJt = Minv @ ((Minv @ kin.J.T) / self.W[:, None])
+        Z = (Minv @ kin.J.T) / self._W_col  # W⁻¹ M⁻¹ Jᵀ
+        AinvJt = Minv @ Z
         lam = small_inverse(kin.J @ AinvJt) @ (b - kin.J @ ddq_f)
-        return self._out(kin, ddq_f + AinvJt @ lam)
+        # τ − τ_mid = M (q̈ − q̈_f) = M A⁻¹Jᵀλ = W⁻¹M⁻¹Jᵀλ = Z λ (no second M product)
+        return self._out(kin, ddq_f + AinvJt @ lam, Z @ lam)
 
 
 @register_resolver("torque_self_motion")
