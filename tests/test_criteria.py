@@ -75,3 +75,38 @@ def test_unknown_criterion_lists_the_valid_names(model):
     msg = str(exc.value)
     assert "no_such_criterion" in msg
     assert all(n in msg for n in CRITERIA.names())
+
+
+@pytest.mark.parametrize("name", CRITERIA.names())
+def test_hessian_rate_against_finite_differences(name, model, rng, sample_state, fd):
+    """hessian_rate(q, q̇, v) = d/ds Hess h at s = 0, the variable moved by s v: against a
+    central difference of the Hessian along v (the default implementation is one too, with
+    another step; the closed-form overrides are checked here)."""
+    crit = make_criterion(name, model)
+    for _ in range(N_STATES):
+        q, dq = sample_state(model, rng)
+        v = rng.normal(size=len(q))
+        if crit.variable == "q":
+            at, hess = q, (lambda x: np.asarray(crit.hessian(x, dq), dtype=float))
+        else:
+            at, hess = dq, (lambda x: np.asarray(crit.hessian(q, x), dtype=float))
+        numeric = fd(lambda s: hess(at + s[0] * v), np.zeros(1), H)[..., 0]
+        _close(crit.hessian_rate(q, dq, v), numeric, f"{name} Hessian rate")
+    np.testing.assert_array_equal(crit.hessian_rate(q, dq, np.zeros(len(q))), 0.0)
+
+
+@pytest.mark.parametrize("name", CRITERIA.names())
+def test_float_derivatives_are_the_array_methods(name, model, rng, sample_state):
+    """float_derivatives (the planar extended Jacobian's one call per step) gives value,
+    gradient, Hessian and Hessian rate of the array methods, to round-off."""
+    crit = make_criterion(name, model)
+    for _ in range(N_STATES):
+        q, dq = sample_state(model, rng)
+        v = rng.normal(size=len(q))
+        h, grad, hess, rate = crit.float_derivatives(q, dq, v)
+        assert isinstance(h, float) and all(isinstance(x, float) for x in grad)
+        assert h == pytest.approx(crit.value(q, dq), rel=1e-14)
+        for got, ref in ((grad, crit.gradient(q, dq)), (hess, crit.hessian(q, dq)),
+                         (rate, crit.hessian_rate(q, dq, v))):
+            ref = np.asarray(ref, dtype=float)
+            np.testing.assert_allclose(np.array(got), ref, rtol=0, atol=1e-13 * max(1.0, np.abs(ref).max()))

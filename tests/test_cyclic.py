@@ -190,10 +190,39 @@ def test_planar_integrable_solve_matches_general_path(model, rng, sample_state, 
         r._planar = False
         slow = r.solve(kin, task)
         r._planar = True
-        # central difference of G: the round-off of G over 2 FD_STEP, ≈ 1e-11 relative
-        np.testing.assert_allclose(fast.ddq, slow.ddq, rtol=0, atol=1e-9 * np.abs(slow.ddq).max())
+        # the general path's Ġ is a central difference of step FD_STEP: its truncation error
+        # (≤ 2e-8 relative at these states, up to q̇_max; see the next test) bounds the agreement
+        np.testing.assert_allclose(fast.ddq, slow.ddq, rtol=0, atol=5e-8 * np.abs(slow.ddq).max())
         for key, value in slow.diagnostics.items():
             assert fast.diagnostics[key] == pytest.approx(value, rel=1e-10, abs=1e-12)
+
+
+def test_planar_integrable_rate_is_the_derivative_of_G_v(model, rng, sample_state):
+    """The exact d/ds [G(q + s u) v] against central differences of the planar G v: the
+    difference's error falls as h² (≥ 50× from h = 1e-4 to 1e-5) towards the exact value."""
+    from puma_redundancy.kinematic_derivatives import planar_task_hessian, planar_task_rates
+    from puma_redundancy.resolvers.extended_jacobian import _planar_signs
+
+    rest, signs = np.deg2rad(REST_DEG).tolist(), _planar_signs(model)
+    k = np.diag(K).tolist()
+    for _ in range(6):
+        q, u = sample_state(model, rng)
+        v = rng.normal(size=2).tolist()
+        J = model.jacobian(q).tolist()
+        H = planar_task_hessian(J, signs)
+        dJ, dH = planar_task_rates(J, signs, u.tolist())
+        exact = np.array(cyclic._integrable_velocity_rate(k, J, H, dJ, dH, u.tolist(),
+                                                          cyclic._equilibrium_planar(k, rest, q, J, H), v))
+
+        def error(h):
+            plus = cyclic._integrable_velocity_planar(model, k, rest, q + h * u, v)
+            minus = cyclic._integrable_velocity_planar(model, k, rest, q - h * u, v)
+            return np.abs((np.array(plus) - np.array(minus)) / (2 * h) - exact).max() / np.abs(exact).max()
+
+        coarse, fine = error(1e-4), error(1e-5)
+        assert fine < 1e-7 and fine < coarse / 50, (coarse, fine)
+    assert cyclic._integrable_velocity_rate(k, J, H, *planar_task_rates(J, signs, [0.0] * 3), [0.0] * 3,
+                                            cyclic._equilibrium_planar(k, rest, q, J, H), v) == [0.0] * 3
 
 
 def test_null_component_is_the_projected_length(model, rng, sample_state):

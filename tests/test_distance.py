@@ -7,9 +7,8 @@ import numpy as np
 import pytest
 
 from puma_redundancy import puma560_params as P
-from puma_redundancy.distance import (PlanarLinks, PlanarQuadratic, Quadric, distance_from_squared,
-                                      distance_from_squared_along, euclidean, link_clearances, point_distance,
-                                      pseudo, squared_distance)
+from puma_redundancy.distance import (PlanarLinks, PlanarQuadratic, Quadric, distance_from_squared_along,
+                                      euclidean, link_clearances, point_distance, pseudo, squared_distance)
 from puma_redundancy.plant import Obstacle, Plant
 
 #: Central-difference step [rad] and tolerance relative to the derivative's size (as
@@ -188,8 +187,8 @@ def test_point_lists_are_the_link_points(links, model, rng):
 
 @pytest.mark.parametrize("kind", ["squared", "pseudo_disc", "pseudo_ellipse"])
 def test_planar_quadratic_equals_the_array_functions(kind, links, model, rng):
-    """link_minimum (value, ∇, Hess, λ*), add_link_minimum, and the second derivative along
-    q̇ of link_minimum_along equal squared_distance / pseudo, on interior and clamped λ*."""
+    """link_minima (value, X(λ*), interior), and link_minimum_along (value, ∇, the second
+    derivative along q̇, λ*) equal squared_distance / pseudo, on interior and clamped λ*."""
     interior = clamped = 0
     for q, c in _states(rng, model):
         at, pts, s = links.at(q, True), links.point_list(q), links.sign_list
@@ -204,19 +203,11 @@ def test_planar_quadratic_equals_the_array_functions(kind, links, model, rng):
             assert inside == (0.0 < lam_ref < 1.0)
         dq = rng.uniform(-1, 1, 3)
         for i in range(3):
-            f, grad, hess, lam = form.link_minimum(pts, s, i, hessian=True)
+            f, grad, curv, lam = form.link_minimum_along(pts, s, i, dq.tolist())
             scale = max(1.0, np.abs(ref.hessian[i]).max())
             assert lam == pytest.approx(ref.lam[i], abs=1e-12)
             assert f == pytest.approx(ref.value[i], rel=1e-12, abs=1e-14)
             np.testing.assert_allclose(grad, ref.gradient[i], rtol=0, atol=1e-13 * scale)
-            np.testing.assert_allclose(hess, ref.hessian[i], rtol=0, atol=1e-13 * scale)
-            g, H = [1.0, 2.0, 3.0], [[1.0] * 3 for _ in range(3)]
-            form.add_link_minimum(pts, s, i, g, H, 2.0, 3.0, -0.5)
-            np.testing.assert_allclose(g, np.add([1.0, 2.0, 3.0], 2.0 * ref.gradient[i]), atol=1e-12 * scale)
-            np.testing.assert_allclose(H, 1.0 + 3.0 * np.outer(ref.gradient[i], ref.gradient[i])
-                                       - 0.5 * ref.hessian[i], atol=1e-12 * scale**2)
-            f2, grad2, curv, _ = form.link_minimum_along(pts, s, i, dq.tolist())
-            assert f2 == f and grad2 == grad
             assert curv == pytest.approx(dq @ ref.hessian[i] @ dq, rel=1e-10, abs=1e-13 * scale)
             interior += 0.0 < lam < 1.0
             clamped += lam in (0.0, 1.0)
@@ -224,22 +215,22 @@ def test_planar_quadratic_equals_the_array_functions(kind, links, model, rng):
 
 
 def test_planar_point_distance_equals_point_distance(links, model, rng):
-    """at_point on a joint point with distance_from_squared(_along) equals point_distance."""
+    """at_point_along on a joint point with distance_from_squared_along equals point_distance
+    (d, ∇d, q̇ᵀ Hess d q̇), and on a link minimum euclidean."""
     for q, c in _states(rng, model, 20):
         at, pts, s = links.at(q, True), links.point_list(q), links.sign_list
         ref = point_distance(at.b, at.Jb, at.Hb, c, hessian=True)
         sq = PlanarQuadratic.squared_distance(c)
         dq = rng.uniform(-1, 1, 3)
         for i in range(3):  # the point b of link i (elbow, wrist, tool) moves with joints 0..i
-            d, grad, hess = distance_from_squared(*sq.at_point(pts, s, i, *pts[i + 1], hessian=True))
+            along = sq.at_point_along(pts, s, i, *pts[i + 1], dq.tolist())
+            d, grad, curv = distance_from_squared_along(*along, dq.tolist())
             assert d == pytest.approx(ref.value[i], rel=1e-14)
             np.testing.assert_allclose(grad, ref.gradient[i], rtol=0, atol=1e-13)
-            np.testing.assert_allclose(hess, ref.hessian[i], rtol=0, atol=1e-12)
-            along = sq.at_point_along(pts, s, i, *pts[i + 1], dq.tolist())
-            d2, grad2, curv = distance_from_squared_along(*along, dq.tolist())
-            assert d2 == d and grad2 == pytest.approx(grad, rel=1e-15, abs=1e-300)
             assert curv == pytest.approx(dq @ ref.hessian[i] @ dq, rel=1e-10, abs=1e-12)
     e = euclidean(links.at(q, True), c, True)  # and of a link minimum: euclidean's ∇d, Hess d
-    d, grad, hess = distance_from_squared(*sq.link_minimum(pts, s, 2, True)[:3])
+    along = sq.link_minimum_along(pts, s, 2, dq.tolist())[:3]
+    d, grad, curv = distance_from_squared_along(*along, dq.tolist())
     assert d == pytest.approx(e.value[2], rel=1e-14)
-    np.testing.assert_allclose(hess, e.hessian[2], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(grad, e.gradient[2], rtol=0, atol=1e-13)
+    assert curv == pytest.approx(dq @ e.hessian[2] @ dq, rel=1e-10, abs=1e-12)

@@ -242,19 +242,46 @@ def in_range_states(puma, n_states=5, seed=11):
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("name", PLANAR_CRITERIA)
 def test_planar_terms_match_general_path(puma, method, name):
-    """The float fast path gives the numpy path's g, ∂g/∂q and (d/dt ∂g/∂q) q̇ to round-off
-    (the last amplified by the central difference's 1/FD_STEP: ≈ 1e-11 relative)."""
+    """The float fast path gives the numpy path's g and ∂g/∂q to round-off, and its exact
+    (d/dt ∂g/∂q) q̇ equals the general path's central difference to the difference's
+    accuracy (:data:`FD_STEP`: ≤ 5e-9 relative on random states, 8.8e-9 at the third state
+    here, near a pole of the split's N where the term is ≈ −640; the exact value agrees with
+    a Richardson extrapolation there to 1e-13, see the next test)."""
     crit = make_criterion(name, puma)
+    signs = EJ._planar_signs(puma)
     for q, dq in zip(*in_range_states(puma)):
         kin = puma.compute(q, dq)
-        g, G = optimality(puma, crit, method, q, kin.J)
-        gf, Gf = EJ._optimality_planar(puma, crit, method, q, kin.J)
+        g, G = EJ._optimality_general(puma, crit, method, q, kin.J)
+        h, gf, Gf, dGdq = EJ._planar_terms(crit, method, signs, q, kin.J.tolist(), dq)
         assert gf == pytest.approx(g[0], rel=1e-12, abs=1e-12 * np.abs(G).max())
         np.testing.assert_allclose(Gf, G[0], rtol=0, atol=1e-12 * np.abs(G).max())
+        gp, Gp = optimality(puma, crit, method, q, kin.J)  # the public function takes the fast path
+        assert gp[0] == gf and Gp[0].tolist() == Gf
         t = EJ._extended_terms_general(puma, crit, method, kin)
-        h, _, _, dGdq = EJ._extended_terms_planar(puma, crit, method, kin)
-        assert h == t.h
-        assert dGdq == pytest.approx(t.dJe_dq[2], rel=1e-8, abs=1e-9 * np.abs(t.dJe_dq).max())
+        assert h == pytest.approx(t.h, rel=1e-15)
+        assert dGdq == pytest.approx(t.dJe_dq[2], rel=1e-8, abs=5e-9 * np.abs(t.dJe_dq).max())
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("name", PLANAR_CRITERIA)
+def test_planar_rate_is_the_derivative_of_dg_dq(puma, method, name):
+    """The exact (d/dt ∂g/∂q) q̇ is linear in the direction: at a state at rest it is 0, and
+    the rate along q̇ of the planar ∂g/∂q matches a Richardson-extrapolated central difference
+    of ∂g/∂q itself (the rate's own definition, independent of the numpy path)."""
+    crit = make_criterion(name, puma)
+    signs = EJ._planar_signs(puma)
+    for q, dq in zip(*in_range_states(puma, seed=5)):
+        J = puma.jacobian(q).tolist()
+        assert EJ._planar_terms(crit, method, signs, q, J, np.zeros(3))[3] == 0.0
+        exact = EJ._planar_terms(crit, method, signs, q, J, dq)[3]
+
+        def dG(step):
+            Gp = EJ._planar_terms(crit, method, signs, q + step * dq, puma.jacobian(q + step * dq).tolist())[2]
+            Gm = EJ._planar_terms(crit, method, signs, q - step * dq, puma.jacobian(q - step * dq).tolist())[2]
+            return (np.array(Gp) - np.array(Gm)) @ dq / (2 * step)
+
+        ref = (4 * dG(1e-4) - dG(2e-4)) / 3
+        assert exact == pytest.approx(ref, rel=1e-8, abs=1e-9 * max(1.0, abs(ref)))
 
 
 def test_planar_task_hessian_is_the_models(puma):
@@ -272,7 +299,7 @@ def test_planar_solve_matches_lapack(puma, crit, method):
         kin = puma.compute(q, dq)
         ref = Reference(kin.x + rng.normal(scale=0.01, size=2), rng.normal(size=2), rng.normal(size=2))
         task = task_command(0.0, ref, ref, kin)
-        terms = EJ._extended_terms_planar(puma, crit, method, kin)
+        terms = EJ._planar_terms(crit, method, EJ._planar_signs(puma), q, kin.J.tolist(), dq)
         fast = EJ._solve_planar(kin, task, KP, KV, *terms)
         slow = EJ._solve_general(kin, task, KP, KV, EJ.extended_terms(puma, crit, method, kin))
         np.testing.assert_allclose(fast.ddq, slow.ddq, rtol=0, atol=1e-12 * np.abs(slow.ddq).max())

@@ -106,3 +106,20 @@ def test_payload_is_a_point_mass_at_the_tool(puma, rng, mass):
     assert puma.payload_mass == mass
     with pytest.raises(ValueError, match="payload mass must be >= 0"):
         puma.set_payload(-1.0)
+
+
+def test_planar_task_hessian_and_rates_from_J(puma, rng, sample_state, fd):
+    """The planar closed forms from J alone: H against RobotModel.jacobian_hessian, and the
+    rates ∂J u, ∂H u along a direction u against central differences of J and of the
+    model's H (the third derivatives of x(q))."""
+    from puma_redundancy.kinematic_derivatives import planar_axis_signs, planar_task_hessian, planar_task_rates
+
+    signs = planar_axis_signs(puma)
+    assert signs is not None
+    for _ in range(N_STATES):
+        q, u = sample_state(puma, rng)
+        J = puma.jacobian(q).tolist()
+        np.testing.assert_allclose(planar_task_hessian(J, signs), puma.jacobian_hessian(q), rtol=0, atol=1e-15)
+        dJ, dH = planar_task_rates(J, signs, u.tolist())
+        _close(np.array(dJ), fd(lambda t: puma.jacobian(q + t[0] * u), np.zeros(1), H)[..., 0], "∂J u")
+        _close(np.array(dH), fd(lambda t: puma.jacobian_hessian(q + t[0] * u), np.zeros(1), H)[..., 0], "∂H u")

@@ -8,6 +8,7 @@ from puma_redundancy.model import RobotModel
 from puma_redundancy.nullspace import (
     NULL_SPACE_METHODS,
     PLANAR_NULL_SPACE_METHODS,
+    PLANAR_NULL_SPACE_RATES,
     null_space_minors,
     null_space_minors_derivative,
     null_space_split,
@@ -141,6 +142,30 @@ def test_planar_fast_path_matches_general(puma, method):
         ref = v @ dbasis(J, H)[:, 0, :]
         scale = np.abs(v).max() * np.abs(dbasis(J, H)).max()
         np.testing.assert_allclose(vdN, ref, rtol=0, atol=1e-12 * scale)
+
+
+@pytest.mark.parametrize("method", sorted(PLANAR_NULL_SPACE_RATES))
+def test_planar_rates_are_derivatives_of_the_planar_outputs(method):
+    """(N, vᵀ∂N, dN, d(vᵀ∂N)) of the rate functions: the first two are the planar function's,
+    the rates match a central difference of them along a path J(s), H(s), v(s) on random
+    affine Jacobians (J linear in q, H its constant derivative plus a linear term)."""
+    rng = np.random.default_rng(9)
+    for _ in range(8):
+        J0, dJ = rng.normal(size=(2, 3)), rng.normal(size=(2, 3))
+        H0, dH = rng.normal(size=(2, 3, 3)), rng.normal(size=(2, 3, 3))
+        v0, dv = rng.normal(size=3), rng.normal(size=3)
+
+        def at(s):
+            return PLANAR_NULL_SPACE_METHODS[method]((J0 + s * dJ).tolist(), (H0 + s * dH).tolist(),
+                                                     (v0 + s * dv).tolist())
+
+        N, vdN, dN, dvdN = PLANAR_NULL_SPACE_RATES[method](J0.tolist(), H0.tolist(), dJ.tolist(), dH.tolist(),
+                                                            v0.tolist(), dv.tolist())
+        assert (N, vdN) == at(0.0)
+        (Np, vp), (Nm, vm) = at(FD), at(-FD)
+        for rate, plus, minus in ((dN, Np, Nm), (dvdN, vp, vm)):
+            numeric = (np.array(plus) - np.array(minus)) / (2 * FD)
+            np.testing.assert_allclose(rate, numeric, rtol=0, atol=1e-7 * max(1.0, np.abs(numeric).max()))
 
 
 def test_planar_split_raises_where_the_first_columns_are_singular():

@@ -74,6 +74,16 @@ def test_penalty_derivatives(penalty):
     assert np.all(np.isfinite(p))
 
 
+@pytest.mark.parametrize("penalty", [ExternalPenalty(), InternalPenalty(), BoundedExternalPenalty(-0.5)])
+def test_penalty_third_derivative(penalty):
+    """Penalty.third (P‴, for the Hessian's rate) against a central difference of P″ (one link)."""
+    D = np.linspace(-3.0, 0.9, 397)
+    D = D[(np.abs(D) > 1e-3) & (np.abs(D + 0.5) > 1e-3)
+          & (np.abs(D - getattr(penalty, "D0", 1.0)) > 1e-3)]  # away from the pieces' joins
+    num = [(penalty.one(d + H, 0)[2] - penalty.one(d - H, 0)[2]) / (2 * H) for d in D]
+    _close([penalty.third(d, 0) for d in D], num, "P‴")
+
+
 def test_penalty_shapes():
     D = np.array([-2.0, -0.6, -0.4, -0.01, 0.3])
     assert ExternalPenalty()(D)[0].tolist() == [0.0, 0.0, 0.0, 0.0, 0.3**2]  # acts once violated
@@ -134,16 +144,15 @@ def test_criterion_derivatives_where_the_penalty_acts(model, rng, fd, penalty, d
 @pytest.mark.parametrize("distance", ["euclidean", "pseudo"])
 @pytest.mark.parametrize("penalty", ["external", "internal", "bounded_external"])
 def test_criterion_float_path_equals_the_array_path(model, rng, penalty, distance):
-    """evaluate() (Python floats, link points from q or from kin) equals _evaluate_arrays()
-    and the arrays=True criterion, active links or not."""
+    """evaluate() (Python floats, link points from q or from kin) equals _evaluate_arrays(),
+    active links or not."""
     obstacle = {"center": [0.45, -0.05], "radius": 0.1}
     params = dict(obstacle=obstacle, penalty=penalty, distance=distance, weight=[1.0, 2.0, 0.5])
-    crit, ref = ObstacleAvoidance(model, **params), ObstacleAvoidance(model, **params, arrays=True)
+    crit = ObstacleAvoidance(model, **params)
     active = 0
     for _ in range(40):
         q = rng.uniform(model.q_min, model.q_max)
-        a, b = ref.evaluate(q, True), crit._evaluate_arrays(q, True)
-        assert a.value == b.value and np.array_equal(a.hessian, b.hessian)
+        b = crit._evaluate_arrays(q, True)
         kin = model.compute(q, np.zeros(3))
         gradient_only = crit.evaluate_at(kin)
         np.testing.assert_allclose(gradient_only.gradient, b.gradient, rtol=0,
@@ -163,6 +172,43 @@ def test_criterion_float_path_equals_the_array_path(model, rng, penalty, distanc
         np.testing.assert_allclose(crit.evaluate(q2).gradient, crit._evaluate_arrays(q2, False).gradient,
                                    rtol=0, atol=1e-12 * max(1.0, np.abs(b.gradient).max()))
     assert active >= 5
+
+
+@pytest.mark.parametrize("distance", ["euclidean", "pseudo"])
+@pytest.mark.parametrize("penalty", ["external", "internal", "bounded_external"])
+def test_criterion_hessian_rate_against_finite_differences(model, rng, penalty, distance):
+    """The closed-form rate of Hess h along v (the extended Jacobian's) against central
+    differences of the Hessian at two steps (the error must fall as the step², i.e. the
+    closed form is the derivative, not a difference), active links, interior and clamped λ*."""
+    crit = ObstacleAvoidance(model, obstacle={"center": [0.45, -0.05], "radius": 0.1}, penalty=penalty,
+                             distance=distance, weight=[1.0, 2.0, 0.5])
+    active = 0
+    while active < 10:
+        q, v = rng.uniform(model.q_min, model.q_max), rng.uniform(-1.0, 1.0, 3)
+        if not np.any(crit.evaluate(q, True).hessian):
+            continue
+        active += 1
+        rate = crit.hessian_rate(q, None, v)
+        scale = max(1.0, np.abs(rate).max())
+        for step, tol in ((1e-4, 1e-6), (1e-5, 1e-8)):
+            num = (crit.hessian(q + step * v) - crit.hessian(q - step * v)) / (2 * step)
+            np.testing.assert_allclose(rate, num, rtol=0, atol=tol * scale)
+        np.testing.assert_allclose(rate, rate.T, rtol=0, atol=1e-12 * scale)
+
+
+def test_posture_sum_float_derivatives_equal_its_array_methods(model, rng):
+    """The obstacle extended Jacobian's criterion (posture + penalty): float_derivatives (one
+    evaluation, lists) equals value, gradient, hessian and hessian_rate."""
+    r = make_resolver("obstacle_extended_jacobian", obstacle={"center": [0.45, -0.05], "radius": 0.1})
+    r.reset(model, rng.uniform(model.q_min, model.q_max))
+    crit = r.criterion
+    for _ in range(10):
+        q, v = rng.uniform(model.q_min, model.q_max), rng.uniform(-1.0, 1.0, 3)
+        h, grad, hess, rate = crit.float_derivatives(q, np.zeros(3), v)
+        assert h == pytest.approx(crit.value(q), rel=1e-13)
+        np.testing.assert_allclose(grad, crit.gradient(q), rtol=1e-13, atol=1e-15)
+        np.testing.assert_allclose(hess, crit.hessian(q), rtol=1e-13, atol=1e-15)
+        np.testing.assert_array_equal(rate, crit.hessian_rate(q, None, v))
 
 
 def test_criterion_bad_parameters(model):

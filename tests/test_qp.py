@@ -131,6 +131,34 @@ def test_velocity_step_bounds_are_chengs(limits):
     assert ub[2] == pytest.approx((lim.q_max[2] - POSITION_MARGIN - q[2]) / DT)  # one-step position term
 
 
+def test_velocity_step_bounds_are_the_numpy_formulas(limits, rng):
+    """The float loop with the per-dt constants gives the very floats of Cheng's formulas
+    written on arrays (module doc), wherever the bounds do not cross."""
+    lim = limits
+    for dt in (DT, 0.01):
+        for _ in range(500):
+            q = rng.uniform(lim.q_min - 0.01, lim.q_max + 0.01)
+            dq = rng.uniform(-1.2, 1.2, 3) * lim.qdot_max
+            v, step = lim.qdot_max - VELOCITY_MARGIN, lim.ddq_max * dt
+            lo = np.maximum(np.maximum((lim.q_min + POSITION_MARGIN - q) / dt, -v), dq - step)
+            hi = np.minimum(np.minimum((lim.q_max - POSITION_MARGIN - q) / dt, v), dq + step)
+            if np.any(lo > hi):
+                continue
+            got_lo, got_hi = velocity_step_bounds(lim, q, dq, dt)
+            np.testing.assert_array_equal(got_lo, lo)
+            np.testing.assert_array_equal(got_hi, hi)
+
+
+def test_velocity_command_is_the_numpy_formula(rng):
+    """TaskCommand.velocity_command in floats: the same floats as ẋd⁺ + k (xd − x) on arrays."""
+    for m in (2, 3):
+        for _ in range(50):
+            task = _task(rng, m)
+            x = rng.uniform(-1, 1, m)
+            want = task.ref_next.dx + task.kp_velocity * (task.ref.x - x)
+            np.testing.assert_array_equal(task.velocity_command(x), want)
+
+
 def test_joint_limits_refuse_crossed_or_bad_limits(model):
     with pytest.raises(InvalidParameter, match="joint 2: lower position limit .* not below the upper"):
         JointLimits(np.zeros(3), np.array([1.0, -1.0, 1.0]), np.ones(3), np.ones(3))
@@ -291,10 +319,15 @@ def test_proxsuite_backend_reuses_its_warm_solver(rng):
     p = _random_problem(rng)
     args = (p.P, p.q, p.A, p.b, p.lb, p.ub, p.C, p.l, p.u)
     backend.solve("k", *args)
-    solver = next(iter(backend._solvers.values()))
+    solver = next(iter(backend._solvers.values()))[0]
     x, _ = backend.solve("k", *args)
-    assert next(iter(backend._solvers.values())) is solver  # the same ProxQP object, warm
+    assert next(iter(backend._solvers.values()))[0] is solver  # the same ProxQP object, warm
     assert x is not None
+    x_before = x.copy()
+    p2 = p._replace(q=2 * p.q)
+    x2, _ = backend.solve("k", *p2)
+    np.testing.assert_array_equal(x, x_before)  # a returned x is a copy: later solves leave it
+    np.testing.assert_allclose(x2, _reference(p2, False, 0.0), atol=1e-6)  # the warm solve's own x
 
 
 def test_proxsuite_backend_sends_a_changed_hessian(rng):
@@ -394,6 +427,37 @@ def test_constraint_providers_add_rows(model, q0):
     b = capped.solve(kin, task)
     assert b.ddq[2] <= cap.cap + FEAS_TOL and b.diagnostics["relaxed"] == 0.0
     np.testing.assert_allclose(kin.J @ b.ddq, task.w - kin.dJdq, atol=1e-10)  # task kept, via self-motion
+
+
+def test_providers_without_rows_leave_the_problem_as_it_is(model, rng, sample_state):
+    """An inactive provider adds nothing: the torque rows' own C (kin.M, not a copy), the
+    same l, u and the same step as without providers; an active one stacks its rows below
+    the torque rows with l = −∞."""
+    for q, dq in _states(model, rng, sample_state, n=5):
+        kin = model.compute(q, dq)
+        task = _task(rng, model.m)
+        plain, idle, capped = AccelerationQP(), AccelerationQP(extra_constraints=[_Inactive()]), \
+            AccelerationQP(extra_constraints=[_Inactive(), _JointCap(1, 0.5), _JointCap(2, 0.25)])
+        for r in (plain, idle, capped):
+            r.reset(model, q)
+        p, p_idle, p_cap = plain.problem(kin, task), idle.problem(kin, task), capped.problem(kin, task)
+        assert p_idle.C is p.C is kin.M
+        np.testing.assert_array_equal(p_idle.l, p.l)
+        np.testing.assert_array_equal(p_idle.u, p.u)
+        np.testing.assert_array_equal(idle.solve(kin, task).ddq, plain.solve(kin, task).ddq)
+        np.testing.assert_array_equal(p_cap.C, np.vstack([p.C, np.eye(3)[1:]]))
+        np.testing.assert_array_equal(p_cap.l, np.concatenate([p.l, [-np.inf, -np.inf]]))
+        np.testing.assert_array_equal(p_cap.u, np.concatenate([p.u, [0.5, 0.25]]))
+
+
+def test_acceleration_qp_linear_term_is_the_numpy_formula(model, rng, sample_state):
+    """The cost's linear term in floats: the floats of k_d q̇ + k_p (q − q̄) on arrays."""
+    r = AccelerationQP(posture_stiffness=3.7, damping=6.1)
+    r.reset(model, model.q_min / 2 + model.q_max / 2)
+    for q, dq in _states(model, rng, sample_state, n=10):
+        kin = model.compute(q, dq)
+        g = r.problem(kin, _task(rng, model.m)).q
+        np.testing.assert_array_equal(g, np.full(3, 6.1) * dq + np.full(3, 3.7) * (q - r.q_mid))
 
 
 def test_conflicting_provider_triggers_the_documented_fallback(model, q0):

@@ -205,19 +205,76 @@ def test_criterion_derivatives_relative_to_their_size(name, puma, rng):
 
 
 @pytest.mark.parametrize("name", CRITERIA)
-def test_planar_value_and_gradient_equal_the_array_path(name, puma, rng, sample_state):
-    """The closed form from kin.J (planar arms, what the gradient projections use) equals
-    value() and gradient() of the Pinocchio/array path, also with a joint about −y."""
+def test_planar_closed_form_equals_the_array_path(name, puma, rng, sample_state):
+    """The planar closed form (value, gradient, Hessian from one frame Jacobian at q, and
+    value_and_gradient_at from the measured kin.J) equals the Pinocchio/array path
+    (_general_*, the Panda's), also with a joint about −y."""
     flipped = planar_3r((0.5, 0.4, 0.3), flipped=(1,))
     for robot in (puma, flipped):
         crit = make_criterion(name, robot)
-        assert crit._signs is not None
+        assert crit._is_planar
         for _ in range(10):
             q, dq = sample_state(puma, rng)  # the PUMA's ranges: well-conditioned on both arms
-            h, grad = crit.value_and_gradient(robot.compute(q, dq))
-            assert h == pytest.approx(crit.value(q, dq), rel=1e-12, abs=1e-300)
-            np.testing.assert_allclose(grad, crit.gradient(q, dq), rtol=1e-9,
-                                       atol=1e-12 * np.abs(crit.gradient(q, dq)).max())
+            h_ref, grad_ref = crit._general_value(q), crit._general_gradient(q)
+            hess_ref = crit._general_hessian(q)
+            for h, grad in (crit.value_and_gradient_at(robot.compute(q, dq)), crit.value_and_gradient(q, dq),
+                            (crit.value(q, dq), crit.gradient(q, dq))):
+                assert h == pytest.approx(h_ref, rel=1e-12, abs=1e-300)
+                np.testing.assert_allclose(grad, grad_ref, rtol=1e-9, atol=1e-12 * np.abs(grad_ref).max())
+            np.testing.assert_allclose(crit.hessian(q, dq), hess_ref, rtol=1e-9,
+                                       atol=1e-11 * np.abs(hess_ref).max())
+
+
+@pytest.mark.parametrize("name", CRITERIA)
+def test_planar_hessian_rate_against_finite_differences(name, puma, rng, sample_state):
+    """The closed-form rate of Hess h along v (the extended Jacobian's) against central
+    differences of the Hessian at two steps (the error falls as the step²: it is the
+    derivative), also with joints about −y; float_derivatives gives the same four terms."""
+    flipped = planar_3r((0.5, 0.4, 0.3), flipped=(0, 2))
+    for robot in (puma, flipped):
+        crit = make_criterion(name, robot)
+        for _ in range(5):
+            q, _ = sample_state(puma, rng)
+            v = rng.uniform(-1.0, 1.0, 3)
+            rate = crit.hessian_rate(q, None, v)
+            scale = np.abs(rate).max()
+            for step, tol in ((1e-4, 1e-6), (1e-5, 1e-8)):
+                num = (crit.hessian(q + step * v) - crit.hessian(q - step * v)) / (2 * step)
+                np.testing.assert_allclose(rate, num, rtol=0, atol=tol * scale)
+            h, grad, hess, rate2 = crit.float_derivatives(q, np.zeros(3), v)
+            assert h == crit.value(q)
+            np.testing.assert_array_equal(grad, crit.gradient(q))
+            np.testing.assert_array_equal(hess, crit.hessian(q))
+            np.testing.assert_array_equal(rate2, rate)
+
+
+def test_planar_minor_hessians_against_finite_differences(puma, rng, sample_state):
+    from puma_redundancy.criteria.singularity import planar_minor_hessians, planar_task_jacobian
+    from puma_redundancy.kinematic_derivatives import planar_axis_signs, planar_minors
+
+    flipped = planar_3r((0.5, 0.4, 0.3), flipped=(0, 2))
+    for robot in (puma, flipped):
+        signs = planar_axis_signs(robot)
+        for _ in range(5):
+            q, _ = sample_state(puma, rng)
+            D, _ = planar_minors(planar_task_jacobian(robot, q), signs)
+            fd = _fd(lambda v: np.array(planar_minors(planar_task_jacobian(robot, v), signs)[1]), q)
+            for (h11, h12, h22), ref in zip(planar_minor_hessians(D, signs), fd):
+                np.testing.assert_allclose([[0, 0, 0], [0, h11, h12], [0, h12, h22]], ref, rtol=0, atol=1e-8)
+
+
+def test_singular_jacobian_has_no_derivative_but_a_value(puma):
+    """Where all minors vanish w and the trace criterion are 0 and not differentiable: the
+    planar path gives h = 0 and no derivatives, which gradient() turns into LinAlgError, as
+    inv(JJᵀ) raises in the array path."""
+    from puma_redundancy.criteria.singularity import _differentiable
+
+    zero = ((0.0,) * 3,) * 3
+    for name in ("manipulability", "trace_criterion"):
+        crit = make_criterion(name, puma)
+        assert crit._planar((0.0, 0.0, 0.0), zero, zero, puma.jacobian(np.zeros(3))) == (0.0, None, None)
+    with pytest.raises(np.linalg.LinAlgError):
+        _differentiable(None)
 
 
 def test_planar_minors_against_the_jacobian_derivatives(puma, rng, sample_state):

@@ -278,9 +278,10 @@ def link_clearances(model, q, center, radius: float, links: PlanarLinks | None =
 # --------------------------------------------------------------------------------------
 # The array functions above cost ≈ 60 µs (≈ 120 µs with Hessians) per control step for the
 # PUMA's three links (links.at alone ≈ 16 µs), nearly all of it numpy's per-call overhead
-# on (3, 2, 3) arrays; the resolvers and the obstacle criterion call these instead
-# (≈ 0.5 µs per link for a value, 1–4 µs with derivatives). Both are checked against each
-# other in tests/test_distance.py.
+# on (3, 2, 3) arrays; the task-priority and QP resolvers call these instead (≈ 0.5 µs per
+# link for a value, ≈ 1 µs with the derivatives along q̇), checked against the arrays in
+# tests/test_distance.py. The obstacle criterion's Hessian for the disc (A = I) is summed
+# over the links without per-link Hessians (:meth:`..criteria.obstacle.ObstacleAvoidance._evaluate`).
 #
 # A point X rigidly attached to link i (it moves with joints 0..i, like every point of the
 # link at a fixed λ) has, from the module doc's endpoint formulas with u_k = X − o_k,
@@ -338,7 +339,7 @@ class PlanarQuadratic:
 
     def link_minima(self, points) -> list[tuple[float, float, float, bool]]:
         """(f*, X(λ*) x, z, whether λ* is interior) of every link (:meth:`nearest_on_link`
-        in one loop); X feeds :meth:`add_at`."""
+        in one loop)."""
         a00, a01, a11, cx, cz, k = self.a00, self.a01, self.a11, self.cx, self.cz, self.k
         out = []
         (ax, az) = points[0]
@@ -353,19 +354,11 @@ class PlanarQuadratic:
             ax, az = bx, bz
         return out
 
-    def at_point(self, points, signs, i: int, x: float, z: float, hessian: bool = False):
-        """(f, ∇f (n,), Hess f (n, n) or None) in q, as lists, at the point X = (x, z)
-        attached to link i: ∇f_k = g·∂X/∂q_k, Hess f_kl = (∂X/∂q_k)ᵀ 2A ∂X/∂q_l + g·∂²X/∂q_k∂q_l,
-        g = 2A(X − c)."""
-        n = len(signs)
-        grad, H = [0.0] * n, [[0.0] * n for _ in range(n)] if hessian else None
-        self.add_at(points, signs, i, x, z, False, grad, H, 1.0, 0.0, 1.0)
-        return self.value(x, z), grad, H
-
     def at_point_along(self, points, signs, i: int, x: float, z: float, dq):
         """(f, ∇f (list), q̇ᵀ Hess f q̇) at the point X = (x, z) attached to link i, for joint
-        rates q̇ (list): the second derivative along q̇ without the Hessian,
-        2 Ẋᵀ A Ẋ + g·(q̇ᵀ ∂²X/∂q² q̇) (≈ 1 µs against ≈ 4 µs for the Hessian)."""
+        rates q̇ (list): ∇f_k = g·∂X/∂q_k and the second derivative along q̇ without the
+        Hessian, 2 Ẋᵀ A Ẋ + g·(q̇ᵀ ∂²X/∂q² q̇), g = 2A(X − c) (≈ 1 µs against ≈ 4 µs for the
+        Hessian)."""
         gx, gz = self.gradient(x, z)
         grad, vx, vz, ax, az, _ = _rates_along(points, signs, i, x, z, gx, gz, dq)
         f = self.value(x, z)
@@ -374,7 +367,8 @@ class PlanarQuadratic:
 
     def link_minimum_along(self, points, signs, i: int, dq):
         """(f*, ∇f*, q̇ᵀ Hess f* q̇, λ*) of the minimum of f along link i, for joint rates q̇
-        (list): :meth:`link_minimum`'s Hessian applied twice to q̇, without forming it."""
+        (list): the minimum's Hessian (module doc: f_qq, less f_qλ f_λqᵀ / f_λλ where λ* is
+        interior) applied twice to q̇, without forming it."""
         lam, x, z, interior = self.nearest_on_link(points, i)
         gx, gz = self.gradient(x, z)
         grad, vx, vz, ax, az, W = _rates_along(points, signs, i, x, z, gx, gz, dq)
@@ -388,58 +382,6 @@ class PlanarQuadratic:
             flq = 2.0 * (Aex * vx + Aez * vz) + W * (gx * ez - gz * ex)
             curv -= flq * flq / (2.0 * (Aex * ex + Aez * ez))
         return f, grad, curv, lam
-
-    def link_minimum(self, points, signs, i: int, hessian: bool = False):
-        """(f*, ∇f*, Hess f* or None, λ*) of the minimum of f along link i (module doc:
-        envelope theorem, and −f_qλ f_λqᵀ / f_λλ in the Hessian where λ* is interior)."""
-        n = len(signs)
-        grad, H = [0.0] * n, [[0.0] * n for _ in range(n)] if hessian else None
-        lam, x, z, interior = self.nearest_on_link(points, i)
-        self.add_at(points, signs, i, x, z, interior, grad, H, 1.0, 0.0, 1.0)
-        return self.value(x, z), grad, H, lam
-
-    def add_link_minimum(self, points, signs, i: int, grad: list, hess: list | None, c_grad: float,
-                         c_outer: float, c_hess: float) -> None:
-        """grad += c_grad ∇f* and hess += c_outer ∇f*∇f*ᵀ + c_hess Hess f* (in place; hess
-        None: the gradient only) for the minimum f* of f along link i: a criterion
-        Σ P(f*ᵢ) sums its chain rule without a Hessian list per link (≈ 3 µs a link)."""
-        _, x, z, interior = self.nearest_on_link(points, i)
-        self.add_at(points, signs, i, x, z, interior, grad, hess, c_grad, c_outer, c_hess)
-
-    def add_at(self, points, signs, i, x, z, interior, grad, hess, c_grad, c_outer, c_hess):
-        """:meth:`add_link_minimum` at the point X = (x, z) of link i; ``interior`` adds the
-        term −f_qλ f_λqᵀ / f_λλ of a minimum along the link, f_λq_k = 2 (Ae)·∂X/∂q_k +
-        g·∂e/∂q_k (∂e/∂q_k = s_k R e) and f_λλ = 2 eᵀAe."""
-        a00, a01, a11 = self.a00, self.a01, self.a11
-        gx, gz = self.gradient(x, z)
-        if interior:
-            (px, pz), (bx, bz) = points[i], points[i + 1]
-            ex, ez = bx - px, bz - pz
-            Aex, Aez = a00 * ex + a01 * ez, a01 * ex + a11 * ez
-            ge = gx * ez - gz * ex  # g·R e
-            cf = c_hess / (2.0 * (Aex * ex + Aez * ez))
-        cols = []  # per joint k ≤ i: ∂X/∂q_k, A ∂X/∂q_k, ∇f_k, s_k g·u_k, f_λq_k
-        for k in range(i + 1):
-            ox, oz = points[k]
-            sk = signs[k]
-            jx, jz = sk * (z - oz), sk * (ox - x)
-            gk = gx * jx + gz * jz
-            grad[k] += c_grad * gk
-            if hess is not None:
-                cols.append((jx, jz, a00 * jx + a01 * jz, a01 * jx + a11 * jz, gk, gz * jx - gx * jz,
-                             2.0 * (Aex * jx + Aez * jz) + sk * ge if interior else 0.0))
-        if hess is None:
-            return
-        # Hess f_kl = 2 (∂X/∂q_k)ᵀA ∂X/∂q_l − s_k s_l g·u_l (l ≥ k) [− f_λq_k f_λq_l / f_λλ]
-        for k, (jx, jz, _, _, gk, _, fk) in enumerate(cols):
-            row, sk = hess[k], c_hess * signs[k]
-            ck, fk = c_outer * gk, cf * fk if interior else 0.0
-            for l in range(k, i + 1):
-                _, _, ax, az, gl, gul, fl = cols[l]
-                v = ck * gl + 2.0 * c_hess * (jx * ax + jz * az) - sk * gul - fk * fl
-                row[l] += v
-                if l != k:
-                    hess[l][k] += v
 
 
 def _rates_along(points, signs, i, x, z, gx, gz, dq):
@@ -462,22 +404,10 @@ def _rates_along(points, signs, i, x, z, gx, gz, dq):
     return grad, yz, -yx, ax, az, W
 
 
-def distance_from_squared(f: float, grad: list, hess: list | None):
-    """d = √f [m], ∇d = ∇f/(2d) and Hess d = (Hess f − 2∇d∇dᵀ)/(2d), lists, from a squared
-    distance and its derivatives (∇d = 0 where d = 0, as :func:`euclidean`)."""
-    d = math.sqrt(f)
-    if not d > 0.0:
-        return d, [0.0] * len(grad), None if hess is None else [[0.5 * v for v in row] for row in hess]
-    inv = 0.5 / d
-    g = [v * inv for v in grad]
-    if hess is None:
-        return d, g, None
-    return d, g, [[(h - 2.0 * a * b) * inv for h, b in zip(row, g)] for row, a in zip(hess, g)]
-
-
 def distance_from_squared_along(f: float, grad: list, curvature: float, dq):
-    """:func:`distance_from_squared` with the second derivative along q̇ (list) only:
-    (d, ∇d, q̇ᵀ Hess d q̇ = (q̇ᵀ Hess f q̇ − 2 (∇d·q̇)²)/(2d))."""
+    """d = √f [m], ∇d = ∇f/(2d) and the second derivative along q̇ (list),
+    q̇ᵀ Hess d q̇ = (q̇ᵀ Hess f q̇ − 2 (∇d·q̇)²)/(2d), from a squared distance f, its gradient
+    (list) and q̇ᵀ Hess f q̇ (∇d = 0 where d = 0, as :func:`euclidean`)."""
     d = math.sqrt(f)
     if not d > 0.0:
         return d, [0.0] * len(grad), 0.5 * curvature

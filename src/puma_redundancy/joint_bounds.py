@@ -84,7 +84,7 @@ class JointLimits:
         # (q̈_max, q̇_max, q_max, q_min) per joint as Python floats, converted once
         object.__setattr__(self, "_floats", tuple(zip(self.ddq_max.tolist(), self.qdot_max.tolist(),
                                                       self.q_max.tolist(), self.q_min.tolist())))
-        object.__setattr__(self, "_far_rooms", {})  # dt → far_room per joint (_far_room)
+        object.__setattr__(self, "_per_dt", {})  # (kind, dt) → per-joint constants (_constants)
 
     @classmethod
     def of(cls, model, ddq_max) -> "JointLimits":
@@ -94,23 +94,52 @@ class JointLimits:
         return cls(model.q_min, model.q_max, model.qdot_max, a)
 
 
-def _per_joint(lim: JointLimits, q, dq):
-    """(q̈_max, q̇_max, q_max, q_min, q, q̇) per joint as Python floats: the bounds below are
-    written per joint with floats, ≈ 3–5× faster than numpy on 3 joints (they run every
-    control step); the limits' floats are converted once (JointLimits), q and q̇ once per call."""
-    return zip(lim._floats, np.asarray(q, dtype=float).tolist(), np.asarray(dq, dtype=float).tolist())
+def _constants(lim: JointLimits, kind: str, dt: float) -> tuple:
+    """Per-joint float constants of the bounds below at step ``dt``, computed once per
+    (kind, dt) and kept on ``lim``: every term that does not depend on the state, each
+    the very float the formula gives (q_max − POSITION_MARGIN is the first operation of
+    q_max − POSITION_MARGIN − q in Python's left-to-right order). ``kind``:
+
+    * "velocity": (q_min + margin, q_max − margin, −v, v, q̈_max Δt) with v = q̇_max − margin;
+    * "acceleration": (q̈_max, v, q_max − margin, q_min, q̇_max, far room (:func:`_far_room`))."""
+    key = (kind, dt)
+    c = lim._per_dt.get(key)
+    if c is None:
+        if kind == "velocity":
+            c = tuple((q_min + POSITION_MARGIN, q_max - POSITION_MARGIN, -(qdot_max - VELOCITY_MARGIN),
+                       qdot_max - VELOCITY_MARGIN, a * dt) for a, qdot_max, q_max, q_min in lim._floats)
+        else:
+            c = tuple((a, qdot_max - VELOCITY_MARGIN, q_max - POSITION_MARGIN, q_min, qdot_max,
+                       _far_room(a, qdot_max, dt)) for a, qdot_max, q_max, q_min in lim._floats)
+        lim._per_dt[key] = c
+    return c
 
 
 def velocity_step_bounds(lim: JointLimits, q, dq, dt) -> tuple[np.ndarray, np.ndarray]:
     """Cheng et al.'s (lb, ub) on the next velocity q̇⁺ [rad/s] (module doc), inside the
     safety margins. Where they cross (a state already outside a limit) both are set to
-    the bound that brings the joint back fastest the acceleration limit allows."""
+    the bound that brings the joint back fastest the acceleration limit allows.
+
+    Written per joint with Python floats and the state-free terms of :func:`_constants`
+    (≈ 3–5× faster than numpy on 3 joints; with the constants and the comparisons instead
+    of max()/min() it went from ≈ 2.7 to ≈ 2 µs per call)."""
     lb, ub = [], []
     crossed = False
-    for (a, qdot_max, q_max, q_min), qi, dqi in _per_joint(lim, q, dq):
-        v, step = qdot_max - VELOCITY_MARGIN, a * dt
-        lo = max((q_min + POSITION_MARGIN - qi) / dt, -v, dqi - step)
-        hi = min((q_max - POSITION_MARGIN - qi) / dt, v, dqi + step)
+    terms, qs, dqs = _constants(lim, "velocity", dt), np.asarray(q).tolist(), np.asarray(dq).tolist()
+    for (p_lo, p_hi, v_lo, v_hi, step), qi, dqi in zip(terms, qs, dqs):
+        # max(position, velocity, acceleration term) and min(...) as comparisons, in the
+        # builtins' order (a later item wins only if strictly greater / smaller): the same
+        # result, without ≈ 0.1 µs per max()/min() call
+        lo = (p_lo - qi) / dt
+        if v_lo > lo:
+            lo = v_lo
+        if dqi - step > lo:
+            lo = dqi - step
+        hi = (p_hi - qi) / dt
+        if v_hi < hi:
+            hi = v_hi
+        if dqi + step < hi:
+            hi = dqi + step
         crossed = crossed or lo > hi
         lb.append(lo)
         ub.append(hi)
@@ -152,18 +181,20 @@ def acceleration_bounds(lim: JointLimits, q, dq, dt) -> tuple[np.ndarray, np.nda
     :func:`_far_room` from both limits, at most at its velocity limit, skips the position
     and viability terms, which cannot bind there (the same floats: min() picks q̈_max or
     the velocity term either way); most joints are far most of the time, and the
-    shortcut took the planar arm's bounds from ≈ 6 to ≈ 3 µs."""
-    far = lim._far_rooms.get(dt)
-    if far is None:
-        far = lim._far_rooms[dt] = [_far_room(a, qdot_max, dt) for a, qdot_max, _, _ in lim._floats]
+    shortcut took the planar arm's bounds from ≈ 6 to ≈ 3 µs, the state-free terms of
+    :func:`_constants` and min() as a comparison to ≈ 2 µs."""
     lb, ub = [], []
     crossed = False
-    for ((a, qdot_max, q_max, q_min), qi, dqi), far_room in zip(_per_joint(lim, q, dq), far):
-        v = qdot_max - VELOCITY_MARGIN
-        room_hi = q_max - POSITION_MARGIN - qi
+    terms, qs, dqs = _constants(lim, "acceleration", dt), np.asarray(q).tolist(), np.asarray(dq).tolist()
+    for (a, v, p_hi, q_min, qdot_max, far_room), qi, dqi in zip(terms, qs, dqs):
+        room_hi = p_hi - qi
         room_lo = qi - q_min - POSITION_MARGIN
         if room_hi > far_room and room_lo > far_room and abs(dqi) <= qdot_max:
-            hi, lo = min(a, (v - dqi) / dt), -min(a, (v + dqi) / dt)
+            # min(a, velocity term) as a comparison (min()'s result, ≈ 0.1 µs less each)
+            hi, lo = (v - dqi) / dt, (v + dqi) / dt
+            if not hi < a:
+                hi = a
+            lo = -a if not lo < a else -lo
         else:
             hi, lo = _near_limit_bounds(a, v, room_hi, room_lo, dqi, dt)
         crossed = crossed or lo > hi

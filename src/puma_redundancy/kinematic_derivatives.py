@@ -107,3 +107,38 @@ def planar_minors(J: np.ndarray, signs) -> tuple[tuple, tuple]:
     minors = (x0 * z1 - x1 * z0, x0 * z2 - x2 * z0, x1 * z2 - x2 * z1)
     return minors, ((0.0, s0 * g11 - s1 * g01, d12), (0.0, d12, s0 * g22 - s2 * g02),
                     (0.0, 0.0, s1 * g22 - s2 * g12))
+
+
+def planar_task_hessian(J, signs):
+    r"""H[a][i][k] = ∂J_ai/∂q_k [m/rad²] (nested lists, 2×3×3) of a planar arm (axes s_k ŷ,
+    task (x, z); :func:`planar_axis_signs`) from its task Jacobian J (nested 2×3 list) alone:
+    ∂J_i/∂q_k = s_a R J_b, a = min(i, k), b = max(i, k), R (x, z) = (z, −x) the quarter
+    turn ŷ × (·). Equal to :meth:`RobotModel.jacobian_hessian` to round-off (tested)."""
+    (x0, x1, x2), (z0, z1, z2) = J
+    s0, s1, s2 = signs
+    return ([[s0 * z0, s0 * z1, s0 * z2], [s0 * z1, s1 * z1, s1 * z2], [s0 * z2, s1 * z2, s2 * z2]],
+            [[-s0 * x0, -s0 * x1, -s0 * x2], [-s0 * x1, -s1 * x1, -s1 * x2], [-s0 * x2, -s1 * x2, -s2 * x2]])
+
+
+def planar_task_rates(J, signs, u):
+    r"""Rates of J and H along a joint direction u (3 floats) for the planar arm of
+    :func:`planar_task_hessian`: dJ = ∂J u [m/rad per rad of u] (2×3) and dH[a][i][k] =
+    Σ_l ∂²J_ai/∂q_k∂q_l u_l (2×3×3), both nested lists.
+
+    The axes are parallel (∂ω = 0) and J_i ⊥ ŷ, so with P_b = Σ_l s_min(b,l) u_l J_max(b,l)
+    (2-vectors): dJ_b = R P_b and dH_ik = s_a R dJ_b = −s_a P_b (R² = −1). Exact: the third
+    derivatives of x(q) that a central difference of H would stand in for."""
+    (x0, x1, x2), (z0, z1, z2) = J
+    s0, s1, s2 = signs
+    u0, u1, u2 = u
+    a0, a1, a2 = s0 * u0, s0 * u1, s0 * u2  # b = 0: min(0, l) = 0, max(0, l) = l
+    c1, e1 = a0 + s1 * u1, s1 * u2  # b = 1: J_1 for l = 0, 1; s1 u2 J_2 for l = 2
+    c2 = c1 + s2 * u2  # b = 2: max(2, l) = 2 for every l
+    p0x, p0z = a0 * x0 + a1 * x1 + a2 * x2, a0 * z0 + a1 * z1 + a2 * z2
+    p1x, p1z = c1 * x1 + e1 * x2, c1 * z1 + e1 * z2
+    p2x, p2z = c2 * x2, c2 * z2
+    dJ = [[p0z, p1z, p2z], [-p0x, -p1x, -p2x]]
+    return dJ, ([[-s0 * p0x, -s0 * p1x, -s0 * p2x], [-s0 * p1x, -s1 * p1x, -s1 * p2x],
+                 [-s0 * p2x, -s1 * p2x, -s2 * p2x]],
+                [[-s0 * p0z, -s0 * p1z, -s0 * p2z], [-s0 * p1z, -s1 * p1z, -s1 * p2z],
+                 [-s0 * p2z, -s1 * p2z, -s2 * p2z]])

@@ -102,33 +102,104 @@ NULL_SPACE_METHODS = {
 # a nested list H[a][i][k] = ∂J_ai/∂q_k, v 3 floats; both return N and vᵀ∂N/∂q as 3-lists.
 
 
-def split_planar(J, H, v):
-    """Column-split N = [−J_a⁻¹ J_b ; 1] and vᵀ∂N/∂q_k = λᵀ(∂J/∂q_k N), λ = −J_a⁻ᵀ v_top
-    (from ∂N_top/∂q_k = −J_a⁻¹ ∂J/∂q_k N, ∂N₂ = 0), for a 2×3 J. Raises LinAlgError where
-    J_a is exactly singular, as the general path."""
+def _contract(H, x, y):
+    """Σ_i (H[0][i][k] x_i + H[1][i][k] y_i) for k = 0, 1, 2 (a 3-list): the contraction of
+    the planar kinematic Hessian with a pair of joint vectors, written out (the one
+    primitive of every closed form below)."""
+    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = H[0]
+    (d0, d1, d2), (e0, e1, e2), (f0, f1, f2) = H[1]
+    x0, x1, x2 = x
+    y0, y1, y2 = y
+    return [a0 * x0 + b0 * x1 + c0 * x2 + d0 * y0 + e0 * y1 + f0 * y2,
+            a1 * x0 + b1 * x1 + c1 * x2 + d1 * y0 + e1 * y1 + f1 * y2,
+            a2 * x0 + b2 * x1 + c2 * x2 + d2 * y0 + e2 * y1 + f2 * y2]
+
+
+def _contract2(H, x, y, D, p, r):
+    """_contract(H, x, y) + _contract(D, p, r) in one pass (the rates' two terms)."""
+    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = H[0]
+    (d0, d1, d2), (e0, e1, e2), (f0, f1, f2) = H[1]
+    (g0, g1, g2), (h0, h1, h2), (i0, i1, i2) = D[0]
+    (j0, j1, j2), (k0, k1, k2), (l0, l1, l2) = D[1]
+    x0, x1, x2 = x
+    y0, y1, y2 = y
+    p0, p1, p2 = p
+    r0, r1, r2 = r
+    return [a0 * x0 + b0 * x1 + c0 * x2 + d0 * y0 + e0 * y1 + f0 * y2
+            + g0 * p0 + h0 * p1 + i0 * p2 + j0 * r0 + k0 * r1 + l0 * r2,
+            a1 * x0 + b1 * x1 + c1 * x2 + d1 * y0 + e1 * y1 + f1 * y2
+            + g1 * p0 + h1 * p1 + i1 * p2 + j1 * r0 + k1 * r1 + l1 * r2,
+            a2 * x0 + b2 * x1 + c2 * x2 + d2 * y0 + e2 * y1 + f2 * y2
+            + g2 * p0 + h2 * p1 + i2 * p2 + j2 * r0 + k2 * r1 + l2 * r2]
+
+
+def _split_parts(J, v):
+    """det J_a, the split's N = [n0, n1, 1] and λ = −J_a⁻ᵀ v_top (Cramer's rule); raises
+    LinAlgError where J_a is exactly singular, as the general path."""
     (a, b, c), (d, e, f) = J
     det = a * e - b * d
     if det == 0.0:
         raise np.linalg.LinAlgError("Singular matrix")
-    n0, n1 = (b * f - c * e) / det, (c * d - a * f) / det  # −J_a⁻¹ J_b by Cramer's rule
-    l0, l1 = (d * v[1] - e * v[0]) / det, (b * v[0] - a * v[1]) / det
-    H0, H1 = H
-    return [n0, n1, 1.0], [l0 * (H0[0][k] * n0 + H0[1][k] * n1 + H0[2][k])
-                           + l1 * (H1[0][k] * n0 + H1[1][k] * n1 + H1[2][k]) for k in range(3)]
+    n0, n1 = (b * f - c * e) / det, (c * d - a * f) / det  # −J_a⁻¹ J_b
+    return det, (n0, n1, 1.0), ((d * v[1] - e * v[0]) / det, (b * v[0] - a * v[1]) / det)
+
+
+def split_planar(J, H, v):
+    """Column-split N = [−J_a⁻¹ J_b ; 1] and vᵀ∂N/∂q_k = λᵀ(∂J/∂q_k N), λ = −J_a⁻ᵀ v_top
+    (from ∂N_top/∂q_k = −J_a⁻¹ ∂J/∂q_k N, ∂N₂ = 0), for a 2×3 J."""
+    _, N, (l0, l1) = _split_parts(J, v)
+    n0, n1, _ = N
+    return [n0, n1, 1.0], _contract(H, (l0 * n0, l0 * n1, l0), (l1 * n0, l1 * n1, l1))
+
+
+def split_planar_rate(J, H, dJ, dH, v, dv):
+    """:func:`split_planar`'s outputs and their rates along a joint direction u, given
+    dJ = ∂J u, dH = ∂H u (nested like J, H) and dv = ∂v u: (N, vᵀ∂N, dN, d(vᵀ∂N)) as
+    3-lists, exact. With M_k = ∂J/∂q_k N: dN_top = −J_a⁻¹ (dJ N), dλ = −J_a⁻ᵀ (dv_top +
+    dJ_aᵀ λ) (from J_aᵀλ = −v_top), d(λᵀM_k) = dλᵀM_k + λᵀ(dH_k N + ∂J/∂q_k dN)."""
+    (a, b, c), (d, e, f) = J
+    det, (n0, n1, _), (l0, l1) = _split_parts(J, v)
+    (da, db, dc), (dd, de, df) = dJ
+    r0, r1 = da * n0 + db * n1 + dc, dd * n0 + de * n1 + df  # dJ N
+    m0, m1 = (b * r1 - e * r0) / det, (d * r0 - a * r1) / det  # dN_top = −J_a⁻¹ dJ N
+    y0, y1 = dv[0] + da * l0 + dd * l1, dv[1] + db * l0 + de * l1
+    k0, k1 = (d * y1 - e * y0) / det, (b * y0 - a * y1) / det  # dλ = −J_a⁻ᵀ y
+    x = (l0 * n0, l0 * n1, l0)  # λ_a N for a = 0, 1
+    z = (l1 * n0, l1 * n1, l1)
+    return [n0, n1, 1.0], _contract(H, x, z), [m0, m1, 0.0], _contract2(
+        H, (k0 * n0 + l0 * m0, k0 * n1 + l0 * m1, k0), (k1 * n0 + l1 * m0, k1 * n1 + l1 * m1, k1), dH, x, z)
+
+
+def _minors_pair(J, v):
+    """(r₁ × v, v × r₀) for the rows r₀, r₁ of a 2×3 J: vᵀ∂N/∂q_k = _contract(H, ·, ·)."""
+    (a, b, c), (d, e, f) = J
+    v0, v1, v2 = v
+    return (e * v2 - f * v1, f * v0 - d * v2, d * v1 - e * v0), (v1 * c - v2 * b, v2 * a - v0 * c, v0 * b - v1 * a)
 
 
 def minors_planar(J, H, v):
     """Signed minors N = r₀ × r₁ (the rows of a 2×3 J) and vᵀ∂N/∂q_k =
     v·(∂r₀/∂q_k × r₁ + r₀ × ∂r₁/∂q_k) = ∂r₀/∂q_k·(r₁ × v) + ∂r₁/∂q_k·(v × r₀)."""
     (a, b, c), (d, e, f) = J
-    v0, v1, v2 = v
-    x0, x1, x2 = e * v2 - f * v1, f * v0 - d * v2, d * v1 - e * v0  # r₁ × v
-    y0, y1, y2 = v1 * c - v2 * b, v2 * a - v0 * c, v0 * b - v1 * a  # v × r₀
-    H0, H1 = H
-    return [b * f - c * e, c * d - a * f, a * e - b * d], [
-        H0[0][k] * x0 + H0[1][k] * x1 + H0[2][k] * x2 + H1[0][k] * y0 + H1[1][k] * y1 + H1[2][k] * y2
-        for k in range(3)]
+    return [b * f - c * e, c * d - a * f, a * e - b * d], _contract(H, *_minors_pair(J, v))
+
+
+def minors_planar_rate(J, H, dJ, dH, v, dv):
+    """:func:`minors_planar`'s outputs and their rates along a joint direction u, given
+    dJ = ∂J u, dH = ∂H u and dv = ∂v u: (N, vᵀ∂N, dN, d(vᵀ∂N)) as 3-lists, exact. N = r₀ × r₁
+    is bilinear in J and vᵀ∂N = _contract(H, r₁ × v, v × r₀) trilinear in (J, H, v), so each
+    rate is one term per factor."""
+    (a, b, c), (d, e, f) = J
+    (da, db, dc), (dd, de, df) = dJ
+    x, y = _minors_pair(J, v)
+    (x0, x1, x2), (y0, y1, y2) = _minors_pair(dJ, v)  # the rows' rates with v
+    (p0, p1, p2), (w0, w1, w2) = _minors_pair(J, dv)  # v's rate with the rows
+    return ([b * f - c * e, c * d - a * f, a * e - b * d], _contract(H, x, y),
+            [db * f - dc * e + b * df - c * de, dc * d - da * f + c * dd - a * df, da * e - db * d + a * de - b * dd],
+            _contract2(H, (x0 + p0, x1 + p1, x2 + p2), (y0 + w0, y1 + w1, y2 + w2), dH, x, y))
 
 
 #: name → planar (N, vᵀ∂N/∂q) in floats, the fast path of :data:`NULL_SPACE_METHODS`.
 PLANAR_NULL_SPACE_METHODS = {"split": split_planar, "minors": minors_planar}
+#: name → planar (N, vᵀ∂N/∂q, their rates along a joint direction), exact, in floats.
+PLANAR_NULL_SPACE_RATES = {"split": split_planar_rate, "minors": minors_planar_rate}

@@ -170,8 +170,8 @@ class ProxsuiteBackend(QPBackend):
 
         self._proxqp = proxqp
         self._solved = proxqp.QPSolverOutput.PROXQP_SOLVED  # looked up once, not per step
-        self._solvers: dict = {}
-        self._hessians: dict = {}  # per key: the P of the solver's last update
+        self._solvers: dict = {}  # per key: (warm ProxQP solver, view of its x, its info)
+        self._hessians: dict = {}  # per key: the read-only P of the solver's last update, or None
 
     def _new(self, n, n_eq, n_in):
         px = self._proxqp
@@ -182,6 +182,11 @@ class ProxsuiteBackend(QPBackend):
         qp.settings.initial_guess = px.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         return qp
 
+    def _hold(self, k, P):
+        """Remember the P just sent to the solver of ``k`` if it is a read-only array (the
+        only kind taken as unchanged when passed again), else forget the last one."""
+        self._hessians[k] = P if isinstance(P, np.ndarray) and not P.flags.writeable else None
+
     def solve(self, key, P, q, A, b, lb, ub, C, l, u):
         n_eq, n_in = len(b), len(l)
         k = (key, len(q), n_eq, n_in)
@@ -189,34 +194,41 @@ class ProxsuiteBackend(QPBackend):
             A = b = None
         if not n_in:
             C = l = u = None
-        iters = 0
-        qp = self._solvers.get(k)
-        if qp is not None:  # warm: the previous step's solution and preconditioner
+        warm = self._solvers.get(k)
+        if warm is not None:  # warm: the previous step's solution and preconditioner
+            qp, x_view, info = warm
             # the same read-only P as last time (the resolvers' constant I) is not sent again
-            # (≈ 0.3 µs per step; ProxQP keeps its H)
-            same_P = P is self._hessians.get(k) and isinstance(P, np.ndarray) and not P.flags.writeable
+            # (≈ 0.3 µs per step; ProxQP keeps its H); only read-only P are held (_hold)
+            same_P = P is self._hessians.get(k)
             qp.update(None if same_P else P, q, A, b, C, l, u, l_box=lb, u_box=ub)
-            self._hessians[k] = P
+            if not same_P:
+                self._hold(k, P)
             qp.solve()
-            res = qp.results
-            info = res.info
-            iters += int(info.iter)
+            iters = info.iter
             if info.status == self._solved:
-                return res.x.copy(), iters
+                return x_view.copy(), iters
             del self._solvers[k]  # a failed solver never seeds the next step
+        else:
+            iters = 0
         # cold: a fresh solver (first call, or the warm start failed: a warm start from a
         # far-away iterate can stall where a cold start converges, measured on the
         # relaxed problems of qp_acceleration_infeasible)
         qp = self._new(len(q), n_eq, n_in)
         qp.init(P, q, A, b, C, l, u, l_box=lb, u_box=ub)  # ProxQP's default proximal parameters
-        self._hessians[k] = P
+        self._hold(k, P)
         qp.solve()
-        iters += int(qp.results.info.iter)
+        iters += qp.results.info.iter
         if qp.results.info.status != self._solved:
             return None, iters
         x = qp.results.x.copy()
         qp.update(rho=PROX_RHO, mu_eq=PROX_MU_EQ, mu_in=PROX_MU_IN)  # for its warm steps
-        self._solvers[k] = qp
+        # with views of its results.x and results.info, fetched once: each fetch through the
+        # binding costs ≈ 0.2–0.5 µs per step in the loop. Both stay valid while the solver
+        # lives: info is a plain member, and results.x is sized once, when the solver is
+        # built, and then only written in place (proxsuite's Results never resizes it);
+        # the view is copied before it is returned, so a later solve never changes a
+        # returned x (tests/test_qp.py checks both).
+        self._solvers[k] = (qp, qp.results.x, qp.results.info)
         return x, iters
 
 
@@ -293,7 +305,7 @@ class TaskRelaxingQP:
             p.check()
         elif not planar and _crossed(p):
             p.check()  # raises, naming the crossed bound
-        x, it1 = self.backend.solve(key + ":hard", p.P, p.q, p.A, p.b, p.lb, p.ub, p.C, p.l, p.u)
+        x, it1 = self.backend.solve(key + ":hard", *p)  # P, q, A, b, lb, ub, C, l, u: the fields' order
         if x is not None:
             accepted = _accept_on_task_3x2(p, x) if planar else _accept_on_task(p, x)
             if accepted is not None:
@@ -339,18 +351,20 @@ def _accept_on_task_3x2(p: QPProblem, x) -> tuple[np.ndarray, float] | None:
     shared machine (violation ≈ 4, projection ≈ 5, slack ≈ 1.5: ≈ 1 µs per numpy call on
     3-vectors), this one ≈ 2.5 µs. Raises LinAlgError where AAᵀ is singular, as
     :func:`~.linalg.pinv_full_row_rank` does."""
+    _, _, A, b, lb, ub, C, lo_rows, hi_rows = p
     x0, x1, x2 = x.tolist()
     tol = FEAS_TOL
-    (l0, l1, l2), (u0, u1, u2) = p.lb.tolist(), p.ub.tolist()
+    (l0, l1, l2), (u0, u1, u2) = lb.tolist(), ub.tolist()
     if not (l0 - x0 <= tol and l1 - x1 <= tol and l2 - x2 <= tol and x0 - u0 <= tol and x1 - u1 <= tol
             and x2 - u2 <= tol and l0 <= u0 and l1 <= u1 and l2 <= u2):
         return None
-    for (c0, c1, c2), lo, hi in zip(p.C.tolist(), p.l.tolist(), p.u.tolist()):
-        cx = c0 * x0 + c1 * x1 + c2 * x2
-        if not (lo - cx <= tol and cx - hi <= tol and lo <= hi):
-            return None
-    (a0, a1, a2), (c0, c1, c2) = p.A.tolist()
-    b0, b1 = p.b.tolist()
+    if len(lo_rows):  # (no row lists to build for a problem without rows)
+        for (c0, c1, c2), lo, hi in zip(C.tolist(), lo_rows.tolist(), hi_rows.tolist()):
+            cx = c0 * x0 + c1 * x1 + c2 * x2
+            if not (lo - cx <= tol and cx - hi <= tol and lo <= hi):
+                return None
+    (a0, a1, a2), (c0, c1, c2) = A.tolist()
+    b0, b1 = b.tolist()
     r0 = b0 - (a0 * x0 + a1 * x1 + a2 * x2)
     r1 = b1 - (c0 * x0 + c1 * x1 + c2 * x2)
     if not (abs(r0) <= tol and abs(r1) <= tol):

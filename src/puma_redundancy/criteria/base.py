@@ -2,8 +2,9 @@ r"""Criteria: scalar functions h of the state with their gradient and Hessian.
 
 A criterion depends on one variable, q [rad] or q̇ [rad/s] (``variable``); its gradient
 and Hessian are taken with respect to that variable. Gradient-projection resolvers use
-∇h, the extended Jacobian also needs Hess h. Every registered criterion is checked
-against finite differences in ``tests/test_criteria.py``.
+∇h, the extended Jacobian also needs Hess h and its rate along the motion
+(:meth:`Criterion.hessian_rate`). Every registered criterion is checked against finite
+differences in ``tests/test_criteria.py``.
 """
 
 from __future__ import annotations
@@ -13,6 +14,12 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from ..registry import Registry
+
+#: Step [units of the variable] of the default :meth:`Criterion.hessian_rate`, a central
+#: difference of the Hessian along the unit direction: truncation ~ s², round-off ~ ε/s,
+#: balanced near ε^(1/3) ≈ 6e-6; 1e-5 is the extended Jacobian's own step (its
+#: ``FD_STEP``, ≤ 5e-9 relative error measured on the PUMA), which this default replaces.
+HESSIAN_RATE_STEP = 1e-5
 
 CRITERIA: Registry = Registry("criterion")
 register_criterion = CRITERIA.register
@@ -36,6 +43,39 @@ class Criterion(ABC):
         """(h, ∇h) at one state; criteria that share work between the two override it
         (a gradient-projection resolver asks for both every control step)."""
         return self.value(q, dq), self.gradient(q, dq)
+
+    def hessian_rate(self, q: np.ndarray, dq: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """d/ds Hess h at s = 0 with the variable moved by s v (q + s v for a criterion of q,
+        q̇ + s v for one of q̇), (n, n) [Hessian units per unit of v]: the extended
+        Jacobian's (d/dt ∂g/∂q) q̇ with v = q̇. This default is a central difference of
+        :meth:`hessian` along v/|v| (:data:`HESSIAN_RATE_STEP`), scaled by |v|; criteria
+        with a closed form override it."""
+        v = np.asarray(v, dtype=float)
+        speed = float(np.linalg.norm(v))
+        if speed == 0.0:
+            return np.zeros((len(v), len(v)))
+        step = (HESSIAN_RATE_STEP / speed) * v
+        if self.variable == "q":
+            plus, minus = self.hessian(q + step, dq), self.hessian(q - step, dq)
+        else:
+            plus, minus = self.hessian(q, dq + step), self.hessian(q, dq - step)
+        return (np.asarray(plus, dtype=float) - np.asarray(minus, dtype=float)) * (speed / (2 * HESSIAN_RATE_STEP))
+
+    def float_derivatives(self, q: np.ndarray, dq: np.ndarray, v: np.ndarray):
+        """(h, ∇h, Hess h, :meth:`hessian_rate` along v) at one state as a float and nested
+        Python lists (n, n × n rows): what the planar extended Jacobian needs per control
+        step, in one call. This default converts the array methods; criteria with cheap
+        per-joint terms override it in floats (≈ 1 µs against ≈ 5 µs for the four array
+        calls and conversions)."""
+        h, grad = self.value_and_gradient(q, dq)
+        return (h, grad.tolist(), np.asarray(self.hessian(q, dq), dtype=float).tolist(),
+                np.asarray(self.hessian_rate(q, dq, v), dtype=float).tolist())
+
+
+def diagonal_rows(d) -> list[list[float]]:
+    """The rows of diag(d) as nested float lists (for :meth:`Criterion.float_derivatives`)."""
+    n = len(d)
+    return [[d[i] if j == i else 0.0 for j in range(n)] for i in range(n)]
 
 
 def make_criterion(name: str, model=None, **params) -> Criterion:

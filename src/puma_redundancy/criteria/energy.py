@@ -2,9 +2,11 @@ r"""Quadratic criteria of chapter II: joint-velocity and joint-position norms.""
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
-from .base import Criterion, register_criterion
+from .base import Criterion, diagonal_rows, register_criterion
 
 
 @register_criterion("joint_velocity_norm")
@@ -26,6 +28,9 @@ class JointVelocityNorm(Criterion):
     def hessian(self, q, dq):
         return 2.0 * np.eye(len(dq))
 
+    def hessian_rate(self, q, dq, v):
+        return np.zeros((len(dq), len(dq)))  # constant Hessian
+
 
 @register_criterion("joint_position_norm")
 class JointPositionNorm(Criterion):
@@ -44,3 +49,16 @@ class JointPositionNorm(Criterion):
 
     def hessian(self, q, dq):
         return 2.0 * np.eye(len(q))
+
+    def hessian_rate(self, q, dq, v):
+        return np.zeros((len(q), len(q)))  # constant Hessian
+
+    def float_derivatives(self, q, dq, v):
+        x = q.tolist()
+        return sum(a * a for a in x), [2.0 * a for a in x], *_constant_rows(len(x))
+
+
+@functools.lru_cache(maxsize=None)
+def _constant_rows(n: int):
+    """(rows of 2 I, rows of 0) for n joints, built once (shared: read-only)."""
+    return (tuple(map(tuple, diagonal_rows([2.0] * n))), tuple(map(tuple, diagonal_rows([0.0] * n))))

@@ -38,7 +38,7 @@ import numpy as np
 
 from .. import puma560_params as P
 from ..errors import InvalidParameter
-from .base import Criterion, register_criterion
+from .base import Criterion, diagonal_rows, register_criterion
 
 #: Deceleration coefficients β [1/s] and scale χ of the thesis's h3 run (digest §4; β at
 #: the middle of its interval, χ = 0.5), for the planar PUMA's three joints.
@@ -70,6 +70,10 @@ class MidRange(Criterion):
         lo, hi, _ = _limits(model)
         self.mid, self.width = (lo + hi) / 2, hi - lo
         self._slope = 2.0 / self.width  # ∇h1 = (2/Δq) ⊙ u with u = (q − q̄)/Δq
+        self._mid, self._width, self._slopes = self.mid.tolist(), self.width.tolist(), self._slope.tolist()
+        # the constant Hessian and its zero rate as rows, built once (shared: read-only)
+        self._hessian_rows = tuple(map(tuple, diagonal_rows((2.0 / self.width**2).tolist())))
+        self._zero_rows = tuple(map(tuple, diagonal_rows([0.0] * len(self._mid))))
 
     def value(self, q, dq):
         u = (np.asarray(q, dtype=float) - self.mid) / self.width
@@ -84,6 +88,14 @@ class MidRange(Criterion):
 
     def hessian(self, q, dq):
         return np.diag(2.0 / self.width**2)
+
+    def hessian_rate(self, q, dq, v):
+        return np.zeros((len(self.width), len(self.width)))  # constant Hessian
+
+    def float_derivatives(self, q, dq, v):
+        u = [(x - m) / w for x, m, w in zip(q.tolist(), self._mid, self._width)]
+        return (sum(a * a for a in u), [s * a for s, a in zip(self._slopes, u)], self._hessian_rows,
+                self._zero_rows)
 
 
 @register_criterion("joint_limits_h2")
@@ -119,13 +131,29 @@ class RangeBarrier(Criterion):
         return np.diag([c * (2 * dD**2 + 2 * D) / D**3 if D > 0 else np.nan
                         for c, (D, dD) in zip(self._c, self._terms(q))])
 
+    def hessian_rate(self, q, dq, v):
+        # d³/dq³ (c/D) = −6 c D' (2D + D'²)/D⁴, times v_i (the Hessian is diagonal)
+        return np.diag([-6 * c * dD * (2 * D + dD * dD) / D**4 * vi if D > 0 else np.nan
+                        for c, (D, dD), vi in zip(self._c, self._terms(q), np.asarray(v, dtype=float).tolist())])
 
-def _smin(a: float, b: float, eps2: float) -> tuple[float, float, float]:
-    """Smooth minimum (a + b − √((a − b)² + ε²))/2 of two floats and its first two
+    def float_derivatives(self, q, dq, v):
+        terms = self._terms(q)
+        inside = all(D > 0 for D, _ in terms)
+        h = sum(c / D for c, (D, _) in zip(self._c, terms)) if inside else math.inf
+        grad = [-c * dD / D**2 if D > 0 else math.nan for c, (D, dD) in zip(self._c, terms)]
+        hess = [c * (2 * dD**2 + 2 * D) / D**3 if D > 0 else math.nan for c, (D, dD) in zip(self._c, terms)]
+        rate = [-6 * c * dD * (2 * D + dD * dD) / D**4 * vi if D > 0 else math.nan
+                for c, (D, dD), vi in zip(self._c, terms, v.tolist())]
+        return h, grad, diagonal_rows(hess), diagonal_rows(rate)
+
+
+def _smin(a: float, b: float, eps2: float) -> tuple[float, float, float, float]:
+    """Smooth minimum (a + b − √((a − b)² + ε²))/2 of two floats and its first three
     derivatives with respect to b (eps2 = ε²)."""
     d = a - b
     s = math.sqrt(d * d + eps2)
-    return (a + b - s) / 2, (1 + d / s) / 2, -eps2 / (2 * s**3)
+    s3 = s**3
+    return (a + b - s) / 2, (1 + d / s) / 2, -eps2 / (2 * s3), -3 * eps2 * d / (2 * s3 * s * s)
 
 
 @register_criterion("joint_limits_h3")
@@ -164,8 +192,8 @@ class VelocityRoom(Criterion):
         self.c, self.eps = c, float(smoothing)
         self._c, self._vmax, self._hi, self._lo = c.tolist(), self.vmax.tolist(), self.hi.tolist(), self.lo.tolist()
 
-    def _ratio(self, q) -> list[tuple[float, float, float]]:
-        """(r, r', r'') per joint: r = η̄/Δη and its first two derivatives in q_i.
+    def _ratio(self, q) -> list[tuple[float, float, float, float]]:
+        """(r, r′, r″, r‴) per joint: r = η̄/Δη and its first three derivatives in q_i.
 
         Per joint with Python floats: the same formulas on numpy arrays cost 37–62 µs per
         call on 3 joints (≈ 30 small array operations), these ≈ 6 µs."""
@@ -173,27 +201,39 @@ class VelocityRoom(Criterion):
         out = []
         for qi, c, V, hi, lo in zip(np.asarray(q, dtype=float).tolist(), self._c, self._vmax, self._hi,
                                     self._lo):
-            A, dA, ddA = _smin(V, c * (hi - qi), eps2)  # η_max; d/dq of the argument is −c
-            B, dB, ddB = _smin(V, c * (qi - lo), eps2)  # −η_min; argument derivative +c
-            A1, A2 = -c * dA, c * c * ddA
-            B1, B2 = c * dB, c * c * ddB
-            N, N1, N2 = A - B, A1 - B1, A2 - B2
-            D, D1, D2 = A + B, A1 + B1, A2 + B2
+            A, dA, ddA, dddA = _smin(V, c * (hi - qi), eps2)  # η_max; d/dq of the argument is −c
+            B, dB, ddB, dddB = _smin(V, c * (qi - lo), eps2)  # −η_min; argument derivative +c
+            A1, A2, A3 = -c * dA, c * c * ddA, -c * c * c * dddA
+            B1, B2, B3 = c * dB, c * c * ddB, c * c * c * dddB
+            N, N1, N2, N3 = A - B, A1 - B1, A2 - B2, A3 - B3
+            D, D1, D2, D3 = A + B, A1 + B1, A2 + B2, A3 + B3
             f = N / D
             f1 = (N1 * D - N * D1) / D**2
             f2 = (N2 * D - N * D2) / D**2 - 2 * D1 * f1 / D
-            out.append((f / 2, f1 / 2, f2 / 2))
+            f3 = (N3 - 3 * f2 * D1 - 3 * f1 * D2 - f * D3) / D  # third derivative of f D = N
+            out.append((f / 2, f1 / 2, f2 / 2, f3 / 2))
         return out
 
     def value(self, q, dq):
-        return float(sum(r * r for r, _, _ in self._ratio(q)))
+        return float(sum(r * r for r, _, _, _ in self._ratio(q)))
 
     def gradient(self, q, dq):
-        return np.array([2 * r * r1 for r, r1, _ in self._ratio(q)])
+        return np.array([2 * r * r1 for r, r1, _, _ in self._ratio(q)])
 
     def value_and_gradient(self, q, dq):
         terms = self._ratio(q)
-        return float(sum(r * r for r, _, _ in terms)), np.array([2 * r * r1 for r, r1, _ in terms])
+        return float(sum(r * r for r, _, _, _ in terms)), np.array([2 * r * r1 for r, r1, _, _ in terms])
 
     def hessian(self, q, dq):
-        return np.diag([2 * (r1 * r1 + r * r2) for r, r1, r2 in self._ratio(q)])
+        return np.diag([2 * (r1 * r1 + r * r2) for r, r1, r2, _ in self._ratio(q)])
+
+    def hessian_rate(self, q, dq, v):
+        # d/dq_i of 2 (r′² + r r″) = 2 (3 r′ r″ + r r‴), times v_i (the Hessian is diagonal)
+        return np.diag([2 * (3 * r1 * r2 + r * r3) * vi
+                        for (r, r1, r2, r3), vi in zip(self._ratio(q), np.asarray(v, dtype=float).tolist())])
+
+    def float_derivatives(self, q, dq, v):
+        terms = self._ratio(q)
+        return (sum(r * r for r, _, _, _ in terms), [2 * r * r1 for r, r1, _, _ in terms],
+                diagonal_rows([2 * (r1 * r1 + r * r2) for r, r1, r2, _ in terms]),
+                diagonal_rows([2 * (3 * r1 * r2 + r * r3) * vi for (r, r1, r2, r3), vi in zip(terms, v.tolist())]))

@@ -39,10 +39,12 @@ C¹). Registered as ``obstacle_external``, ``obstacle_internal`` and
 the ``obstacle_pinv`` scenario's cylinder, so that the generic finite-difference test
 of ``tests/test_criteria.py`` checks them where links really cross it.
 
-The criterion is evaluated one link at a time in Python floats
-(:class:`..distance.PlanarQuadratic`; ≈ 10 µs against ≈ 60 µs for the array functions
-of :mod:`..distance`, which stay the reference: :meth:`ObstacleAvoidance._evaluate_arrays`,
-``arrays=True``, tested equal to round-off).
+The criterion is evaluated in Python floats (:meth:`ObstacleAvoidance._evaluate`: value,
+gradient and Hessian in one pass over the links, shared by all three through a memo on q;
+≈ 4–8 µs against ≈ 60–120 µs for the array functions of :mod:`..distance`, which stay the
+reference: :meth:`ObstacleAvoidance._evaluate_arrays`, tested equal to round-off), and the
+Hessian's rate along the motion, which the extended Jacobian needs, in closed form
+(:meth:`ObstacleAvoidance.hessian_rate_of`, tested against finite differences).
 """
 
 from __future__ import annotations
@@ -53,7 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import puma560_params as P
-from ..distance import PlanarLinks, PlanarQuadratic, Quadric, pseudo, squared_distance
+from ..distance import PlanarLinks, Quadric, pseudo, squared_distance
 from ..checks import number
 from ..errors import InvalidParameter
 from .base import Criterion, register_criterion
@@ -80,7 +82,8 @@ INTERNAL_SWITCH = -0.1
 
 DISTANCES = ("euclidean", "pseudo")
 
-#: Evaluations kept by :meth:`ObstacleAvoidance.evaluate` (q and q ± δ of one step).
+#: Evaluations kept by :meth:`ObstacleAvoidance.evaluate` (q, and q ± δ for a caller that
+#: differentiates numerically).
 MEMO_SIZE = 3
 
 
@@ -92,6 +95,9 @@ class Evaluation:
     gradient: np.ndarray
     hessian: np.ndarray | None
     clearance: np.ndarray
+    #: with the Hessian, of the float path: (link points, the active links' terms), what
+    #: :meth:`ObstacleAvoidance.hessian_rate` needs besides q̇ (None otherwise)
+    terms: tuple | None = None
 
 
 class Penalty:
@@ -103,6 +109,11 @@ class Penalty:
     def one(self, D: float, link: int) -> tuple[float, float, float]:  # pragma: no cover
         """P, P′, P″ of one link's constraint value D (a float; np.where costs ≈ 1 µs a call)."""
         raise NotImplementedError
+
+    def third(self, D: float, link: int) -> float:
+        """P‴ of one link's constraint value D (the Hessian's rate along the motion): zero for
+        the quadratic pieces of every penalty here."""
+        return 0.0
 
     def zero_below(self, link: int) -> float:
         """A D at or below which P = P′ = P″ = 0 for this link (−inf: none)."""
@@ -147,6 +158,9 @@ class InternalPenalty(Penalty):
             return -1.0 / D, 1.0 / D**2, -2.0 / D**3
         u = D / a
         return -(u * u - 3.0 * u + 3.0) / a, -(2.0 * u - 3.0) / a**2, -2.0 / a**3
+
+    def third(self, D, link):
+        return 6.0 / D**4 if D <= self.D0 else 0.0
 
 
 class BoundedExternalPenalty(Penalty):
@@ -214,17 +228,12 @@ class ObstacleAvoidance(Criterion):
         weight: ρ, one number or one per link.
         band: [m] width of the bounded external penalty's band beyond the safety circle.
         link_radius: capsule radius per link [m].
-        arrays: evaluate with the array functions of :mod:`..distance`
-            (:meth:`_evaluate_arrays`) instead of the float path: the same values to
-            round-off, and bit for bit those the committed baselines' start configurations
-            were computed with (see ``ObstacleExtendedJacobian.start_configuration``).
     """
 
     variable = "q"
 
     def __init__(self, model, obstacle=None, penalty="bounded_external", distance="pseudo",
-                 safety_distance=SAFETY_DISTANCE, weight=1.0, band=BAND, link_radius=P.LINK_RADIUS,
-                 arrays: bool = False):
+                 safety_distance=SAFETY_DISTANCE, weight=1.0, band=BAND, link_radius=P.LINK_RADIUS):
         if model is None:
             from ..model import RobotModel
 
@@ -249,22 +258,20 @@ class ObstacleAvoidance(Criterion):
         #: S* of the disc grown by rᵢ is S* of the obstacle's disc less 2 r rᵢ + rᵢ²
         self.grow = 2.0 * r * ri + ri**2
         self.penalty = penalty
-        self.arrays = bool(arrays)
         self.penalty_function = self._penalty(penalty, Ds, band)
         self._memo: list = []  # (q.tobytes(), Evaluation), newest first
-        # the float path's per-link constants and f: d² (Euclidean) or S* (pseudo) of link i's axis
-        self._form = (PlanarQuadratic.squared_distance(self.center) if distance == "euclidean"
-                      else PlanarQuadratic.from_quadric(self.quadric))
-        # D_i = D0_i − f_i / D_s,i² and d_i² = f_i + d2_i, f = d² (Euclidean) or S* (pseudo)
+        # the float path (:meth:`_evaluate`): D_i = D0_i − (d_i² + k)/D_s,i², with k = 0 and D0 = 1
+        # (Euclidean) or k = S* − d² = −r² (the disc's offset) and D0 = (d_m² + grow)/D_s² (pseudo)
         scale = 1.0 / Ds**2
-        euclid = distance == "euclidean"
-        D0 = np.ones_like(scale) if euclid else scale * (self.margin_sq + self.grow)
-        d2 = np.zeros_like(scale) if euclid else np.full_like(scale, r * r)
-        # per link: D0_i, 1/D_s,i², ρ_i, d2_i, r_i + r (clearance = d − r_i − r), and the D at or
+        if distance == "euclidean":
+            self._offset, D0 = 0.0, np.ones_like(scale)
+        else:
+            self._offset, D0 = -r * r, scale * (self.margin_sq + self.grow)
+        self._center = tuple(self.center.tolist())
+        # per link: D0_i, 1/D_s,i², ρ_i, r_i + r (clearance = d − r_i − r), and the D at or
         # below which the penalty is flat (zero)
         flat = [self.penalty_function.zero_below(i) for i in range(n)]
-        self._per_link = list(zip(D0.tolist(), scale.tolist(), self.weight.tolist(), d2.tolist(),
-                                  (ri + r).tolist(), flat))
+        self._per_link = list(zip(D0.tolist(), scale.tolist(), self.weight.tolist(), (ri + r).tolist(), flat))
 
     @staticmethod
     def _penalty(name, Ds, band):
@@ -292,10 +299,7 @@ class ObstacleAvoidance(Criterion):
         """h, ∇h and the clearances at the state of ``kin`` (a Kinematics), not memoised: what
         a gradient projection asks once per control step (the memo of :meth:`evaluate` would
         cost ≈ 1 µs and never hit there)."""
-        links = self.links
-        if self.arrays or not links.task_is_xz:
-            return self.evaluate(kin.q, kin=kin)
-        return self._evaluate(links.points_from(kin.x, kin.J), False)
+        return self._evaluate(self._points(kin.q, kin), False)
 
     def evaluate(self, q, hessian: bool = False, kin=None) -> Evaluation:
         """h, ∇h (and Hess h) and each link's clearance, from one pass over the links;
@@ -303,47 +307,167 @@ class ObstacleAvoidance(Criterion):
         without a Pinocchio call (:meth:`PlanarLinks.points_from`).
 
         The last :data:`MEMO_SIZE` evaluations are memoised on the exact q (a pure function
-        of q: the extended Jacobian asks for ∇h and Hess h at q and q ± δ in each step)."""
+        of q: value, gradient, Hessian and its rate at one q share one evaluation, and a
+        caller that differentiates numerically asks at q ± δ too)."""
         key = np.asarray(q, dtype=float).tobytes()
         for k, hit in self._memo:  # newest first
             if k == key and (hit.hessian is not None or not hessian):
                 return hit
-        links = self.links
-        if self.arrays:
-            ev = self._evaluate_arrays(q, hessian)
-        else:
-            ev = self._evaluate(links.points_from(kin.x, kin.J) if kin is not None and links.task_is_xz
-                                else links.point_list(q), hessian)
+        ev = self._evaluate(self._points(q, kin), hessian)
         self._memo.insert(0, (key, ev))
         del self._memo[MEMO_SIZE:]
         return ev
 
+    def _points(self, q, kin=None):
+        """The joint origins and the tool point (x, z) [m]: from kin.x and kin.J when given
+        (task axes x, z), else from one frame Jacobian at q."""
+        links = self.links
+        if kin is not None and links.task_is_xz:
+            return links.points_from(kin.x, kin.J)
+        return links.point_list(q)
+
     def _evaluate(self, points, hessian):
-        """:meth:`_evaluate_arrays` one link at a time in Python floats, from the link points
-        (:meth:`PlanarLinks.point_list`): the array form cost ≈ 60 µs per evaluation (≈ 120 µs
-        with the Hessian), nearly all numpy call overhead on (3, 2, 3) arrays; this one
-        ≈ 8–12 µs (≈ 11–18 µs with the Hessian), link points included. A link whose penalty
-        is flat there (P′ = P″ = 0) adds nothing to ∇h or Hess h: its derivatives are skipped."""
-        form, signs, penalty = self._form, self.links.sign_list, self.penalty_function
+        r""":meth:`_evaluate_arrays` in Python floats from the link points
+        (:meth:`PlanarLinks.point_list`), for the disc: both distances minimise d² = |X − c|²
+        along each link (:mod:`..distance`). With u_i = X_i(λ*) − c on link i, e_i its vector,
+        v_k = c − o_k (o_k joint k's origin), a × b = a_x b_z − a_z b_x and b⊥ = (b_z, −b_x),
+        for joints k ≤ l ≤ i (zero for a joint after the link):
+
+            ½ ∂_k d_i² = s_k u_i × v_k,
+            ½ ∂_k∂_l d_i² = s_k s_l (v_k·u_i + v_k·v_l − [λ* interior] (e_i × v_k)(e_i × v_l)/e_i·e_i)
+
+        (the module doc of :mod:`..distance` with A = I: g·∂²X/∂q_k∂q_l + 2 ∂X_kᵀ∂X_l =
+        2 s_k s_l v_k·(X − o_l), f_λq_k = 2 s_k e × v_k). The chain rule of h = Σ ρᵢ P(Dᵢ),
+        Dᵢ = D0ᵢ − (dᵢ² + k)/D_s,ᵢ², with c1ᵢ = −2ρᵢP′ᵢ/D_s,ᵢ² and c2ᵢ = 4ρᵢP″ᵢ/D_s,ᵢ⁴, then
+        sums over the links i ≥ l only three suffix sums, U_l = Σ c1ᵢ uᵢ, C_l = Σ c1ᵢ and
+        M_l = Σ c2ᵢ uᵢuᵢᵀ − [interior] (c1ᵢ/eᵢ·eᵢ) eᵢeᵢᵀ:
+
+            ∂_l h = s_l U_l × v_l,   ∂_k∂_l h = s_k s_l v_k·(U_l + C_l v_l + R M_l v_l⊥),  R (a, b) = (−b, a),
+
+        so no per-link Jacobian or Hessian is formed. Measured with the internal penalty at
+        the scenarios' start (link points apart, ≈ 3 µs from a frame Jacobian): the array form
+        ≈ 60 µs per evaluation (≈ 120 µs with the Hessian), the per-link float form before
+        this one ≈ 7 µs (≈ 14 µs), this one ≈ 4 µs (≈ 8 µs). A link whose penalty is flat
+        (P′ = P″ = 0) adds nothing."""
+        signs, penalty, k_off = self.links.sign_list, self.penalty_function, self._offset
+        cx, cz = self._center
         n = len(signs)
-        value, grad, clearance = 0.0, [0.0] * n, []
-        hess = [[0.0] * n for _ in range(n)] if hessian else None
-        per_link = zip(form.link_minima(points), self._per_link)
-        for i, ((f, x, z, interior), (D0, scale, w, d2, surface, flat)) in enumerate(per_link):
-            d2 += f
-            clearance.append((math.sqrt(d2) if d2 > 0.0 else 0.0) - surface)
-            D = D0 - scale * f
-            if D <= flat:  # P = P′ = P″ = 0: nothing to add
-                continue
-            p, dp, ddp = penalty.one(D, i)
-            value += w * p
-            if dp == 0.0 and not (hessian and ddp != 0.0):
-                continue
-            # ∇D = −∇f/D_s², so ∇h += w P′ ∇D and Hess h += w P″ ∇D∇Dᵀ + w P′ Hess D
-            c = -w * dp * scale
-            form.add_at(points, signs, i, x, z, interior, grad, hess, c, w * ddp * scale * scale, c)
+        per_link = self._per_link
+        value, grad, clearance = 0.0, [0.0] * n, [0.0] * n
+        hess = terms = None
+        if hessian:
+            hess = [[0.0] * n for _ in range(n)]
+            terms = []  # per active link, for hessian_rate
+            sv = [(s * (cx - ox), s * (cz - oz)) for s, (ox, oz) in zip(signs, points)]  # s_k v_k
+        Ux = Uz = C = m00 = m01 = m11 = 0.0  # suffix sums over the links i ≥ l
+        bx, bz = points[n]
+        for i in range(n - 1, -1, -1):  # from the last link: the suffix sums grow with i ↓
+            ax, az = points[i]
+            D0, scale, w, surface, flat = per_link[i]
+            ex, ez = bx - ax, bz - az
+            ee = ex * ex + ez * ez
+            raw = (ex * (cx - ax) + ez * (cz - az)) / ee
+            lam = 0.0 if raw < 0.0 else 1.0 if raw > 1.0 else raw
+            ux, uz = ax + lam * ex - cx, az + lam * ez - cz
+            sq = ux * ux + uz * uz  # d² [m²]
+            clearance[i] = math.sqrt(sq) - surface
+            D = D0 - scale * (sq + k_off)
+            if D > flat:  # else P = P′ = P″ = 0: nothing to add
+                p, dp, ddp = penalty.one(D, i)
+                value += w * p
+                c1 = -2.0 * w * dp * scale
+                Ux, Uz, C = Ux + c1 * ux, Uz + c1 * uz, C + c1
+                if hessian:
+                    c2 = 4.0 * w * ddp * scale * scale
+                    m00, m01, m11 = m00 + c2 * ux * ux, m01 + c2 * ux * uz, m11 + c2 * uz * uz
+                    interior = 0.0 < raw < 1.0
+                    if interior:
+                        ce = c1 / ee
+                        m00, m01, m11 = m00 - ce * ex * ex, m01 - ce * ex * ez, m11 - ce * ez * ez
+                    terms.append((i, ux, uz, ex, ez, ee, interior, c1, c2, D, w, scale, ddp))
+            # joint i: ∇h_i and the column i of Hess h (rows k ≤ i) from the sums over links ≥ i
+            vx, vz = cx - ax, cz - az  # v_i: points[i] is joint i's origin
+            si = signs[i]
+            grad[i] = si * (Ux * vz - Uz * vx)
+            if hessian:
+                Ax = si * (Ux + C * vx - (m01 * vz - m11 * vx))  # s_i (U + C v + R M v⊥)
+                Az = si * (Uz + C * vz + (m00 * vz - m01 * vx))
+                row = hess[i]
+                for k, (svx, svz) in enumerate(sv[:i + 1]):
+                    row[k] = hess[k][i] = svx * Ax + svz * Az
+            bx, bz = ax, az
         return Evaluation(value, np.array(grad), None if hess is None else np.array(hess),
-                          np.array(clearance))
+                          np.array(clearance), None if terms is None else (points, terms))
+
+    def hessian_rate(self, q, dq, v):
+        """d/ds Hess h(q + s v) at s = 0 (n, n), in closed form (:meth:`hessian_rate_of`)."""
+        return np.array(self.hessian_rate_of(self.evaluate(q, True), v))
+
+    def hessian_rate_of(self, ev: Evaluation, v) -> list:
+        r"""The rate of Hess h along joint rates v (list or array) [Hess h per rad], from an
+        evaluation with the Hessian (its ``terms``; nested lists). :meth:`_evaluate`'s
+        Hess h_kl = s_k s_l v_k·A_l, A_l = U_l + C_l v_l + R M_l v_l⊥, differentiated with the
+        joint origins' velocities ȯ_{k+1} = ȯ_k + W_k K(o_{k+1} − o_k) (W_k = Σ_{j≤k} s_j v_j,
+        K(x, z) = (z, −x)), the nearest point's u̇ = ȯ_i + W_i K(X − o_i) + λ̇ e (λ̇ = (ė·(c − o_i)
+        − e·ȯ_i)/e·e where λ* is interior, ė = W_i K e), Ḋ = −2 u·u̇/D_s² and the penalty's
+        P‴ (:meth:`Penalty.third`); no central difference of the Hessian (which cost two
+        more evaluations and link-point computations per control step, ≈ 15 µs)."""
+        points, terms = ev.terms
+        signs, penalty = self.links.sign_list, self.penalty_function
+        cx, cz = self._center
+        n = len(signs)
+        v = v.tolist() if isinstance(v, np.ndarray) else v
+        W, Wsum, odot = [], 0.0, [(0.0, 0.0)]
+        for k in range(n):  # W_k and the origins' (and the tool point's) velocities
+            Wsum += signs[k] * v[k]
+            W.append(Wsum)
+            (ox, oz), (px, pz) = points[k], points[k + 1]
+            dx, dz = odot[k]
+            odot.append((dx + Wsum * (pz - oz), dz - Wsum * (px - ox)))
+        rate = [[0.0] * n for _ in range(n)]
+        Ux = Uz = C = m00 = m01 = m11 = 0.0  # the suffix sums of _evaluate
+        dUx = dUz = dC = d00 = d01 = d11 = 0.0  # and their rates
+        j = 0  # the terms run from the last link down, as this loop
+        for l in range(n - 1, -1, -1):
+            if j < len(terms) and terms[j][0] == l:  # link l is active: add its terms
+                i, ux, uz, ex, ez, ee, interior, c1, c2, D, w, scale, ddp = terms[j]
+                j += 1
+                (ax, az), (ox, oz), Wi = points[i], odot[i], W[i]
+                xx, xz = ux + cx - ax, uz + cz - az  # X − o_i
+                fx, fz = ox + Wi * xz, oz - Wi * xx  # Ẋ at fixed λ
+                Dr = -2.0 * scale * (ux * fx + uz * fz)
+                c1r = -2.0 * w * ddp * scale * Dr
+                c2r = 4.0 * w * penalty.third(D, i) * scale * scale * Dr
+                if interior:
+                    erx, erz = Wi * ez, -Wi * ex  # ė = W_i K e
+                    lr = (erx * (cx - ax) + erz * (cz - az) - ex * ox - ez * oz) / ee
+                    fx, fz = fx + lr * ex, fz + lr * ez
+                Ux, Uz, C = Ux + c1 * ux, Uz + c1 * uz, C + c1
+                dUx, dUz, dC = dUx + c1r * ux + c1 * fx, dUz + c1r * uz + c1 * fz, dC + c1r
+                m00, m01, m11 = m00 + c2 * ux * ux, m01 + c2 * ux * uz, m11 + c2 * uz * uz
+                d00 += c2r * ux * ux + 2.0 * c2 * fx * ux
+                d01 += c2r * ux * uz + c2 * (fx * uz + ux * fz)
+                d11 += c2r * uz * uz + 2.0 * c2 * fz * uz
+                if interior:
+                    ce, cer = c1 / ee, c1r / ee
+                    m00, m01, m11 = m00 - ce * ex * ex, m01 - ce * ex * ez, m11 - ce * ez * ez
+                    d00 -= cer * ex * ex + 2.0 * ce * erx * ex
+                    d01 -= cer * ex * ez + ce * (erx * ez + ex * erz)
+                    d11 -= cer * ez * ez + 2.0 * ce * erz * ez
+            ox, oz = points[l]
+            vx, vz = cx - ox, cz - oz  # v_l and its rate −ȯ_l
+            wx, wz = -odot[l][0], -odot[l][1]
+            Ax = Ux + C * vx - (m01 * vz - m11 * vx)  # A_l = U + C v + R M v⊥ (as _evaluate)
+            Az = Uz + C * vz + (m00 * vz - m01 * vx)
+            Brx = dUx + dC * vx + C * wx - (d01 * vz - d11 * vx) - (m01 * wz - m11 * wx)  # Ȧ_l
+            Brz = dUz + dC * vz + C * wz + (d00 * vz - d01 * vx) + (m00 * wz - m01 * wx)
+            sl = signs[l]
+            for k in range(l + 1):
+                (px, pz), (qx, qz) = points[k], odot[k]
+                r = signs[k] * sl * (-qx * Ax - qz * Az + (cx - px) * Brx + (cz - pz) * Brz)
+                rate[k][l] = r
+                rate[l][k] = r
+        return rate
 
     def _evaluate_arrays(self, q, hessian):
         """:meth:`evaluate` with the array functions of :mod:`..distance` (the reference

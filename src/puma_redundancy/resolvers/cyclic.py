@@ -52,7 +52,8 @@ let q̇ leave the manifold's tangent space. So the law is
 
     q̈ = G(w − J̇q̇) + P[ Ġ J q̇ − kv P q̇ − kp e ],   P = I − GJ,
 
-with Ġ the derivative of G along q̇ (central difference), P the projector onto the null
+with Ġ the derivative of G along q̇ (exact for the planar arm,
+:func:`_integrable_velocity_rate`; a central difference on the general path), P the projector onto the null
 space of J along the range of G (JP = 0: the task rows are untouched, J q̈ = w − J̇q̇), and
 e the Newton step to the equilibrium at fixed tool position, e = −δ with
 [[A, Jᵀ], [J, 0]] [δ ; μ] = [−K(q − q_r) + Jᵀf ; 0] (e ≈ q − q*(x(q)), q* the
@@ -76,8 +77,8 @@ from ..errors import InvalidParameter
 from ..linalg import project_null
 from .damped_gradient_projection import damped_projection
 from .base import Resolver, ResolverOutput, register_resolver
-from .extended_jacobian import (FD_STEP, _is_planar, _task_hessian_planar, fd_points, optimality,
-                                project_onto_optimality)
+from ..kinematic_derivatives import planar_task_hessian, planar_task_rates
+from .extended_jacobian import FD_STEP, _planar_signs, _task_hessian_planar, optimality, project_onto_optimality
 
 #: The thesis's joint compliance [rad/(N m)] (digest §7): 1e-3 diag(0.5, 0.5, 5), the
 #: wrist ten times softer than the shoulder and the elbow, so it takes most of the
@@ -114,6 +115,9 @@ class ComplianceEnergy(Criterion):
 
     def hessian(self, q, dq):
         return self.K.copy()
+
+    def hessian_rate(self, q, dq, v):
+        return np.zeros_like(self.K)  # constant Hessian
 
 
 # -- z level ----------------------------------------------------------------------------
@@ -201,23 +205,24 @@ def _equilibrium_planar(k, rest, q, J, H):
     f = (JJᵀ)⁻¹Jτ, JJᵀ as (p00, p01, p11, det)); AN = K N − Σ_a f_a ∇²x_a N without A.
     J, H nested lists (H[a][i][k] as :func:`..extended_jacobian._task_hessian_planar`).
     Raises LinAlgError where JJᵀ or NᵀAN is exactly singular, as the KKT solve would."""
-    torque = [ki * (x - r) for ki, x, r in zip(k, q.tolist(), rest)]
+    (k0, k1, k2), (x0, x1, x2), (r0, r1, r2) = k, q.tolist(), rest
+    t0, t1, t2 = k0 * (x0 - r0), k1 * (x1 - r1), k2 * (x2 - r2)
     (a, b, c), (d, e, f) = J
     p00, p01, p11 = a * a + b * b + c * c, a * d + b * e + c * f, d * d + e * e + f * f
     det = p00 * p11 - p01 * p01
     if det == 0.0:
         raise np.linalg.LinAlgError("Singular matrix")
-    y0 = a * torque[0] + b * torque[1] + c * torque[2]
-    y1 = d * torque[0] + e * torque[1] + f * torque[2]
+    y0 = a * t0 + b * t1 + c * t2
+    y1 = d * t0 + e * t1 + f * t2
     f0, f1 = (p11 * y0 - p01 * y1) / det, (p00 * y1 - p01 * y0) / det
-    n0, n1, n2 = b * f - c * e, c * d - a * f, a * e - b * d
-    H0, H1 = H
-    AN = [k[i] * Ni - f0 * (H0[i][0] * n0 + H0[i][1] * n1 + H0[i][2] * n2)
-          - f1 * (H1[i][0] * n0 + H1[i][1] * n1 + H1[i][2] * n2) for i, Ni in enumerate((n0, n1, n2))]
+    N = n0, n1, n2 = b * f - c * e, c * d - a * f, a * e - b * d
+    u0, u1, u2 = _mat_vec(H[0], N)
+    v0, v1, v2 = _mat_vec(H[1], N)
+    AN = [k0 * n0 - f0 * u0 - f1 * v0, k1 * n1 - f0 * u1 - f1 * v1, k2 * n2 - f0 * u2 - f1 * v2]
     s = n0 * AN[0] + n1 * AN[1] + n2 * AN[2]
     if s == 0.0:
         raise np.linalg.LinAlgError("Singular matrix")
-    return [n0, n1, n2], AN, s, torque, (f0, f1), (p00, p01, p11, det)
+    return [n0, n1, n2], AN, s, [t0, t1, t2], (f0, f1), (p00, p01, p11, det)
 
 
 def _apply_integrable_map(J, N, AN, s, gram, v):
@@ -239,6 +244,72 @@ def _integrable_velocity_planar(model, k, rest, q, v):
     J, H = _task_hessian_planar(model, q)
     N, AN, s, _, _, gram = _equilibrium_planar(k, rest, q, J, H)
     return _apply_integrable_map(J, N, AN, s, gram, v)
+
+
+def _mat_vec(M, x):
+    """M x for a 3×3 nested list M and 3 floats x (a 3-tuple)."""
+    (a, b, c), (d, e, f), (g, h, i) = M
+    x0, x1, x2 = x
+    return a * x0 + b * x1 + c * x2, d * x0 + e * x1 + f * x2, g * x0 + h * x1 + i * x2
+
+
+def _mat_vec2(M, x, P, y):
+    """M x + P y for 3×3 nested lists M, P and 3 floats x, y (a 3-tuple)."""
+    (a, b, c), (d, e, f), (g, h, i) = M
+    (p, r, s), (t, u, v), (w, o, z) = P
+    x0, x1, x2 = x
+    y0, y1, y2 = y
+    return (a * x0 + b * x1 + c * x2 + p * y0 + r * y1 + s * y2, d * x0 + e * x1 + f * x2 + t * y0 + u * y1 + v * y2,
+            g * x0 + h * x1 + i * x2 + w * y0 + o * y1 + z * y2)
+
+
+def _integrable_velocity_rate(k, J, H, dJ, dH, u, equilibrium, v):
+    r"""d/ds [G(q + s u) v] at s = 0 (3-list) for a fixed task vector v (2 floats), exact:
+    the product rule through :func:`_apply_integrable_map` and :func:`_equilibrium_planar`,
+    with dJ = ∂J u, dH = ∂H u (:func:`..kinematic_derivatives.planar_task_rates`) and
+    ``equilibrium`` that function's outputs at q. With P = JJᵀ, w = P⁻¹v, y = Jᵀw = J⁺v,
+    f = P⁻¹Jτ, t = AN·y/s:
+
+        dw = −P⁻¹ dP w,  dy = dJᵀw + Jᵀdw,  df = P⁻¹(dJ τ + J K u − dP f),  dN = dr₀ × r₁ + r₀ × dr₁,
+        d(AN) = K dN − Σ_a (df_a H_a N + f_a (dH_a N + H_a dN)),  ds = dN·AN + N·d(AN),
+        d(Gv) = dy − dN t − N (d(AN)·y + AN·dy − t ds)/s.
+
+    Replaces the central difference of G(q ± FD_STEP u) v (two Pinocchio Jacobians and
+    two equilibria, ≈ 14 µs per control step) by ≈ 5 µs of floats."""
+    N, AN, s, torque, (f0, f1), (p00, p01, p11, det) = equilibrium
+    (a, b, c), (d, e, f) = J
+    (da, db, dc), (dd, de, df) = dJ
+    v0, v1 = v
+    w0, w1 = (p11 * v0 - p01 * v1) / det, (p00 * v1 - p01 * v0) / det
+    dp00, dp11 = 2 * (a * da + b * db + c * dc), 2 * (d * dd + e * de + f * df)
+    dp01 = da * d + db * e + dc * f + a * dd + b * de + c * df
+    z0, z1 = dp00 * w0 + dp01 * w1, dp01 * w0 + dp11 * w1
+    dw0, dw1 = (p01 * z1 - p11 * z0) / det, (p01 * z0 - p00 * z1) / det
+    y = (a * w0 + d * w1, b * w0 + e * w1, c * w0 + f * w1)
+    dy = (da * w0 + dd * w1 + a * dw0 + d * dw1, db * w0 + de * w1 + b * dw0 + e * dw1,
+          dc * w0 + df * w1 + c * dw0 + f * dw1)
+    t0, t1, t2 = torque
+    u0, u1, u2 = u
+    k0, k1, k2 = k
+    x0 = da * t0 + db * t1 + dc * t2 + a * k0 * u0 + b * k1 * u1 + c * k2 * u2 - dp00 * f0 - dp01 * f1
+    x1 = dd * t0 + de * t1 + df * t2 + d * k0 * u0 + e * k1 * u1 + f * k2 * u2 - dp01 * f0 - dp11 * f1
+    df0, df1 = (p11 * x0 - p01 * x1) / det, (p00 * x1 - p01 * x0) / det
+    n0, n1, n2 = N
+    dN = (db * f - dc * e + b * df - c * de, dc * d - da * f + c * dd - a * df, da * e - db * d + a * de - b * dd)
+    m0, m1, m2 = dN
+    H0, H1 = H
+    a0, a1, a2 = _mat_vec(H0, N)  # H_a N
+    b0, b1, b2 = _mat_vec(H1, N)
+    c0, c1, c2 = _mat_vec2(dH[0], N, H0, dN)  # dH_a N + H_a dN
+    e0, e1, e2 = _mat_vec2(dH[1], N, H1, dN)
+    dA0 = k0 * m0 - df0 * a0 - f0 * c0 - df1 * b0 - f1 * e0
+    dA1 = k1 * m1 - df0 * a1 - f0 * c1 - df1 * b1 - f1 * e1
+    dA2 = k2 * m2 - df0 * a2 - f0 * c2 - df1 * b2 - f1 * e2
+    A0, A1, A2 = AN
+    ds = m0 * A0 + m1 * A1 + m2 * A2 + n0 * dA0 + n1 * dA1 + n2 * dA2
+    t = (A0 * y[0] + A1 * y[1] + A2 * y[2]) / s
+    dt = (dA0 * y[0] + dA1 * y[1] + dA2 * y[2] + A0 * dy[0] + A1 * dy[1] + A2 * dy[2] - t * ds) / s
+    return [dy[0] - m0 * t - n0 * dt, dy[1] - m1 * t - n1 * dt, dy[2] - m2 * t - n2 * dt]
 
 
 class IntegrableInverse(Resolver):
@@ -286,7 +357,8 @@ class IntegrableInverse(Resolver):
         super().reset(model, q0)
         self.rest = self._rest(q0)
         self.criterion = ComplianceEnergy(self.compliance, self.rest)
-        self._planar = _is_planar(model)
+        self._signs = _planar_signs(model)
+        self._planar = self._signs is not None
         # the planar path's K = diag(1/C) and q_r as floats
         self._stiffness, self._rest_list = np.diag(self.K).tolist(), self.rest.tolist()
 
@@ -320,35 +392,38 @@ class IntegrableInverse(Resolver):
                                     "tool_force": float(np.linalg.norm(f))})
 
     def _solve_planar(self, kin, task):
-        """:meth:`solve` for n = 3, m = 2 in Python floats (:func:`_equilibrium_planar`):
-        the same law, with P z = N (AN·z)/s (P = I − GJ, the projector onto N along the
-        range of G) and Ġ J q̇ the same central difference, of G(q ± FD_STEP u) J q̇.
-        Measured: ≈ 40 µs per control step against ≈ 300 µs for the numpy path."""
-        model, k, rest, q, dq = self.model, self._stiffness, self._rest_list, kin.q, kin.dq
+        """:meth:`solve` for the planar arm (n = 3, m = 2) in Python floats
+        (:func:`_equilibrium_planar`): the same law, with P z = N (AN·z)/s (P = I − GJ, the
+        projector onto N along the range of G) and Ġ J q̇ exact
+        (:func:`_integrable_velocity_rate`), everything from kin.J. Measured per control step
+        (tight loop): ≈ 300 µs for the numpy path, ≈ 25 µs with the central difference of Ġ
+        in floats (two more Pinocchio Jacobians and equilibria), ≈ 11 µs now."""
+        k, rest, q, dq, signs = self._stiffness, self._rest_list, kin.q, kin.dq, self._signs
         J = kin.J.tolist()
-        N, AN, s, torque, f, gram = _equilibrium_planar(k, rest, q, J, _task_hessian_planar(model, q)[1])
+        H = planar_task_hessian(J, signs)
+        equilibrium = N, AN, s, torque, f, gram = _equilibrium_planar(k, rest, q, J, H)
         d = dq.tolist()
         dx = [r[0] * d[0] + r[1] * d[1] + r[2] * d[2] for r in J]
-        speed = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-        if speed > 0:
-            qp, qm = fd_points(q, d, speed)
-            Gp = _integrable_velocity_planar(model, k, rest, qp, dx)
-            Gm = _integrable_velocity_planar(model, k, rest, qm, dx)
-            scale = speed / (2 * FD_STEP)
-            dGdx = [(p - m) * scale for p, m in zip(Gp, Gm)]
-        else:
-            dGdx = [0.0, 0.0, 0.0]
+        dJ, dH = planar_task_rates(J, signs, d)
+        dGdx = _integrable_velocity_rate(k, J, H, dJ, dH, d, equilibrium, dx)
         kp = task.kp if self.kp is None else self.kp
         kv = task.kv if self.kv is None else self.kv
-        g = N[0] * torque[0] + N[1] * torque[1] + N[2] * torque[2]  # Nᵀ∇E, ∇E = K(q − q_r)
-        tP = kv * (AN[0] * d[0] + AN[1] * d[1] + AN[2] * d[2]) / s  # P q̇ = N tP / kv
-        z = [dGdx[i] - tP * N[i] - kp * (N[i] * g / s) for i in range(3)]  # e = N g/s
-        tz = (AN[0] * z[0] + AN[1] * z[1] + AN[2] * z[2]) / s  # P z = N tz
+        n0, n1, n2 = N
+        A0, A1, A2 = AN
+        t0, t1, t2 = torque
+        g = n0 * t0 + n1 * t1 + n2 * t2  # Nᵀ∇E, ∇E = K(q − q_r)
+        tP = kv * (A0 * d[0] + A1 * d[1] + A2 * d[2]) / s  # P q̇ = N tP / kv
+        z0 = dGdx[0] - tP * n0 - kp * (n0 * g / s)  # z = Ġ J q̇ − kv P q̇ − kp e, e = N g/s
+        z1 = dGdx[1] - tP * n1 - kp * (n1 * g / s)
+        z2 = dGdx[2] - tP * n2 - kp * (n2 * g / s)
+        tz = (A0 * z0 + A1 * z1 + A2 * z2) / s  # P z = N tz
         (w0, w1), (a0, a1) = task.w.tolist(), kin.dJdq.tolist()
-        Gv = _apply_integrable_map(J, N, AN, s, gram, (w0 - a0, w1 - a1))
-        ddq = np.array([Gv[i] + N[i] * tz for i in range(3)])
-        energy = 0.5 * sum(t * (x - r) for t, x, r in zip(torque, q.tolist(), rest))  # ½ (q − q_r)ᵀK(q − q_r)
-        return ResolverOutput(ddq, {"energy": energy, "g": abs(g), "tool_force": math.hypot(*f)})
+        Gv0, Gv1, Gv2 = _apply_integrable_map(J, N, AN, s, gram, (w0 - a0, w1 - a1))
+        x0, x1, x2 = q.tolist()
+        r0, r1, r2 = rest
+        energy = 0.5 * (t0 * (x0 - r0) + t1 * (x1 - r1) + t2 * (x2 - r2))  # ½ (q − q_r)ᵀK(q − q_r)
+        return ResolverOutput(np.array([Gv0 + n0 * tz, Gv1 + n1 * tz, Gv2 + n2 * tz]),
+                              {"energy": energy, "g": abs(g), "tool_force": math.hypot(*f)})
 
 
 def _is_number(v) -> bool:

@@ -97,12 +97,12 @@ class DampedGradientProjection(Resolver):
 
 
 def value_and_gradient(criterion, kin) -> tuple[float, np.ndarray]:
-    """h and ∇h at the measured state: the criterion's own ``value_and_gradient(kin)`` where it
-    has one (the singularity criteria take them from kin.J), else value and gradient at kin.q."""
-    fast = getattr(criterion, "value_and_gradient", None)
-    if fast is not None:
-        return fast(kin)
-    return criterion.value(kin.q, kin.dq), criterion.gradient(kin.q, kin.dq)
+    """h and ∇h at the measured state: the criterion's ``value_and_gradient_at(kin)`` where it
+    has one (the singularity criteria take them from kin.J), else its value_and_gradient at kin.q."""
+    at = getattr(criterion, "value_and_gradient_at", None)
+    if at is not None:
+        return at(kin)
+    return criterion.value_and_gradient(kin.q, kin.dq)
 
 
 #: Self-motion damping k_d [1/s] of the registered variants: 16 1/s (time constant

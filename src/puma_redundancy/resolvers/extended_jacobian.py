@@ -17,15 +17,19 @@ so the task rows give J q̈ = w − J̇q̇ (the computed-torque task law) and th
 g obey g̈ + kv_g ġ + kp_g g = 0: a start off the manifold g = 0 converges to it, and on
 it the arm behaves like a non-redundant one, q a function of x (hence repeatable).
 
-(d/dt ∂g/∂q) q̇ is the directional derivative of the analytic ∂g/∂q along q̇, taken by a
-central difference (see :data:`FD_STEP`): an exact form would need third derivatives of
-the kinematics and of h, which neither the model nor the criteria provide.
+(d/dt ∂g/∂q) q̇ is the directional derivative of the analytic ∂g/∂q along q̇. For a planar
+arm (n = 3, m = 2, joint axes parallel, task in their plane) it is exact
+(:func:`_planar_terms`): the kinematics' derivatives of every order are closed forms of J
+(:func:`..kinematic_derivatives.planar_task_rates`), the null-space bases' rates are
+:data:`..nullspace.PLANAR_NULL_SPACE_RATES`, and the criterion's is
+:meth:`Criterion.hessian_rate`. Elsewhere (the general numpy path, any arm) it is a central
+difference (see :data:`FD_STEP`), the reference the exact form is tested against.
 
-For the planar sizes (n = 3, m = 2, one degree of redundancy) the control step runs in
-Python floats (:func:`_extended_terms_planar`, :func:`_solve_planar`: the same formulas,
-equal to round-off, tested against the numpy path): numpy's per-call overheads on 2×3
-and 3×3 arrays made the step ≈ 220 µs (split) / ≈ 420 µs (minors), it is now ≈ 40 µs, most
-of it the three evaluations of the criterion and of Pinocchio's frame Jacobian.
+The planar step runs in Python floats (:func:`_planar_terms`, :func:`_solve_planar`):
+numpy's per-call overheads on 2×3 and 3×3 arrays made the step ≈ 220 µs (split) / ≈ 420 µs
+(minors); the float form of the central difference (three evaluations of the criterion
+and of Pinocchio's frame Jacobian) ≈ 40 µs; the exact rate needs one evaluation, from
+kin.J alone.
 
 Near a singular J_e (J singular, or the g rows in the row space of J, i.e. h degenerate
 along the self-motion) the method breaks down, as the thesis finds (digest §5). Here it
@@ -47,13 +51,16 @@ import numpy as np
 from ..criteria import CRITERIA, make_criterion
 from ..checks import number
 from ..errors import InvalidParameter
-from ..nullspace import NULL_SPACE_METHODS, PLANAR_NULL_SPACE_METHODS, null_space_minors
+from ..kinematic_derivatives import planar_axis_signs, planar_task_hessian, planar_task_rates
+from ..nullspace import NULL_SPACE_METHODS, PLANAR_NULL_SPACE_METHODS, PLANAR_NULL_SPACE_RATES, null_space_minors
 from .base import Resolver, ResolverOutput, register_resolver
 
-#: Joint-space step [rad] of the central difference along q̇ for (d/dt ∂g/∂q) q̇: the
+#: Joint-space step [rad] of the general path's central difference along q̇ for
+#: (d/dt ∂g/∂q) q̇ (the planar path's is exact): the
 #: truncation error grows as s² and the round-off as ε_mach/s, balanced near
 #: s ≈ ε_mach^(1/3) ≈ 6e-6. Measured on the PUMA (10 random states, against a
-#: Richardson-extrapolated reference): ≤ 5e-9 relative error for both bases at 1e-5 rad.
+#: Richardson-extrapolated reference): ≤ 5e-9 relative error for both bases at 1e-5 rad
+#: (up to 9e-9 near a pole of the split's N, tests/test_extended_jacobian.py).
 FD_STEP = 1e-5
 
 #: Condition number of J_e above which the solve falls back to least squares: beyond it
@@ -79,12 +86,18 @@ class ExtendedTerms:
 
 
 def optimality(model, criterion, method: str, q: np.ndarray, J: np.ndarray | None = None):
-    """g(q) = Nᵀ∇h (r,) and ∂g/∂q (r, n) for a criterion of variable "q".
+    """g(q) = Nᵀ∇h (r,) and ∂g/∂q (r, n) for a criterion of variable "q" (arrays); the
+    planar float path (:func:`_planar_terms`) where it applies, else numpy."""
+    signs = _planar_signs(model)
+    if signs is None:
+        return _optimality_general(model, criterion, method, q, J)
+    J = model.jacobian(q) if J is None else J
+    g, G = _planar_terms(criterion, method, signs, q, J.tolist())[1:3]
+    return np.array([g]), np.array([G])
 
-    Any m, n, with numpy. The start configuration (:func:`project_onto_optimality`) is
-    computed with it and is stored to the last bit in the scenario baselines, so its
-    arithmetic stays as it is; the control step takes the planar fast path
-    (:func:`_optimality_planar`, equal to round-off, tested)."""
+
+def _optimality_general(model, criterion, method, q, J=None):
+    """:func:`optimality` for any m, n, with numpy."""
     basis, dbasis = NULL_SPACE_METHODS[method]
     J = model.jacobian(q) if J is None else J
     zero = np.zeros_like(q)
@@ -94,106 +107,94 @@ def optimality(model, criterion, method: str, q: np.ndarray, J: np.ndarray | Non
     return N.T @ grad, N.T @ hess + np.einsum("i,irk->rk", grad, dN)
 
 
+@functools.lru_cache(maxsize=None)
+def _planar_signs(model):
+    """The joint-axis signs of a planar arm with the sizes of the fast paths (3 joints whose
+    axes are ±ŷ, task (x, z): :func:`..kinematic_derivatives.planar_axis_signs`), else None.
+    Cached per model (the check builds a Pinocchio Data; the cache keeps the model alive)."""
+    if not (model.m == 2 and model.nq == 3):
+        return None
+    return planar_axis_signs(model)
+
+
 def _is_planar(model) -> bool:
-    """The sizes of the planar fast paths: a 2-row task on 3 joints (r = 1)."""
-    return model.m == 2 and model.nq == 3
+    """The planar fast paths apply (:func:`_planar_signs`)."""
+    return _planar_signs(model) is not None
 
 
 def _task_hessian_planar(model, q):
-    r"""(J rows, H) as nested float lists at q from one frame Jacobian: J[a][i] (2, 3) and
-    H[a][i][k] = ∂J_ai/∂q_k (2, 3, 3), the values of :meth:`RobotModel.jacobian` and
-    :meth:`RobotModel.jacobian_hessian` (the same revolute-joint formula, ω_min(i,k) ×
-    v_max(i,k), written out: ≈ 2.8 µs with the Pinocchio call against ≈ 12 µs for
-    :meth:`RobotModel.jacobian_hessian` on these sizes)."""
-    v0, v1, v2, w0, w1, w2 = model._frame_jacobian(q)[0].tolist()
-    v, w = (v0, v1, v2), (w0, w1, w2)
-    J, H = [], []
-    for c, c1, c2 in _cross_rows(model.task_axes):  # (ω × v)_c = ω_c1 v_c2 − ω_c2 v_c1
-        wa, wb, va, vb = w[c1], w[c2], v[c1], v[c2]
-        d00, d01 = wa[0] * vb[0] - wb[0] * va[0], wa[0] * vb[1] - wb[0] * va[1]
-        d02 = wa[0] * vb[2] - wb[0] * va[2]
-        d11, d12 = wa[1] * vb[1] - wb[1] * va[1], wa[1] * vb[2] - wb[1] * va[2]
-        d22 = wa[2] * vb[2] - wb[2] * va[2]
-        J.append(v[c])
-        H.append([[d00, d01, d02], [d01, d11, d12], [d02, d12, d22]])
-    return J, H
-
-
-@functools.lru_cache(maxsize=None)
-def _cross_rows(task_axes: tuple) -> tuple:
-    """(c, c + 1, c + 2) mod 3 per task axis c: the rows of ω × v that make its component."""
-    return tuple((c, (c + 1) % 3, (c + 2) % 3) for c in task_axes)
+    r"""(J, H) at q as nested float lists, J[a][i] (2, 3) and H[a][i][k] = ∂J_ai/∂q_k
+    (2, 3, 3), for a planar model (:func:`_is_planar`): the values of
+    :meth:`RobotModel.jacobian` and, to round-off, :meth:`RobotModel.jacobian_hessian`."""
+    J = model.jacobian(q).tolist()
+    return J, planar_task_hessian(J, _planar_signs(model))
 
 
 _ZERO3 = np.zeros(3)
 _ZERO3.flags.writeable = False
 
 
-def _optimality_planar(model, criterion, method, q, J=None):
-    """:func:`optimality` for n = 3, m = 2 in Python floats: g (float) and ∂g/∂q (3-list).
-    J (if given) supplies the task rows, the frame Jacobian at q the Hessian. It runs three
-    times per control step; measured with h = Σqᵢ²: ≈ 8.5 µs per call against ≈ 50 µs
-    (split) / ≈ 100 µs (minors) for :func:`optimality`."""
-    Jq, H = _task_hessian_planar(model, q)
-    if J is not None:
-        Jq = J.tolist()
-    grad = criterion.gradient(q, _ZERO3).tolist()
-    hess = criterion.hessian(q, _ZERO3).tolist()
-    (n0, n1, n2), gdN = PLANAR_NULL_SPACE_METHODS[method](Jq, H, grad)
-    g0, g1, g2 = grad
+def _planar_terms(criterion, method, signs, q, J, dq=None):
+    """h, g (float), ∂g/∂q (3-list) and, with dq (a 3-array [rad/s]), the exact
+    (d/dt ∂g/∂q) q̇ (float; else None) for the planar arm of axis signs ``signs``, with
+    J = J(q) a nested 2×3 list. ∂g/∂q_k = Σ_i N_i Hess h_ik + ∇hᵀ∂N/∂q_k; its rate along q̇
+    differentiates every factor: ∂N q̇ and ∂(∇hᵀ∂N) q̇ (:data:`PLANAR_NULL_SPACE_RATES`, from
+    ∂J q̇ and ∂H q̇: :func:`planar_task_rates`), Hess h q̇ and :meth:`Criterion.hessian_rate`.
+    Measured with h1: ≈ 7 µs per control step against ≈ 26 µs for the three evaluations of
+    the central difference it replaces (≈ 8.5 µs each)."""
+    u = _ZERO3 if dq is None else dq
+    h, grad, hess, (e0, e1, e2) = criterion.float_derivatives(q, _ZERO3, u)
+    H = planar_task_hessian(J, signs)
     h0, h1, h2 = hess
-    G = [n0 * h0[k] + n1 * h1[k] + n2 * h2[k] + gdN[k] for k in range(3)]
-    return n0 * g0 + n1 * g1 + n2 * g2, G
+    if dq is None:
+        (n0, n1, n2), gdN = PLANAR_NULL_SPACE_METHODS[method](J, H, grad)
+    else:
+        u0, u1, u2 = u = dq.tolist()
+        (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = hess
+        dgrad = (a0 * u0 + a1 * u1 + a2 * u2, b0 * u0 + b1 * u1 + b2 * u2, c0 * u0 + c1 * u1 + c2 * u2)  # Hess h q̇
+        dJ, dH = planar_task_rates(J, signs, u)
+        (n0, n1, n2), gdN, (m0, m1, m2), dgdN = PLANAR_NULL_SPACE_RATES[method](J, H, dJ, dH, grad, dgrad)
+    g0, g1, g2 = grad
+    G = [n0 * h0[0] + n1 * h1[0] + n2 * h2[0] + gdN[0], n0 * h0[1] + n1 * h1[1] + n2 * h2[1] + gdN[1],
+         n0 * h0[2] + n1 * h1[2] + n2 * h2[2] + gdN[2]]
+    g = n0 * g0 + n1 * g1 + n2 * g2
+    if dq is None:
+        return h, g, G, None
+    # (d/dt ∂g/∂q) q̇ = Σ_k (∂N q̇ · Hess_k + N · (Hess rate)_k + ∂(∇hᵀ∂N_k) q̇) q̇_k, where
+    # Σ_ik (∂N q̇)_i Hess_ik q̇_k = (∂N q̇)·dgrad and Σ_ik N_i rate_ik q̇_k = N·(rate q̇)
+    r0 = e0[0] * u0 + e0[1] * u1 + e0[2] * u2
+    r1 = e1[0] * u0 + e1[1] * u1 + e1[2] * u2
+    r2 = e2[0] * u0 + e2[1] * u1 + e2[2] * u2
+    d0, d1, d2 = dgrad
+    return h, g, G, (m0 * d0 + m1 * d1 + m2 * d2 + n0 * r0 + n1 * r1 + n2 * r2
+                     + dgdN[0] * u0 + dgdN[1] * u1 + dgdN[2] * u2)
 
 
 def extended_terms(model, criterion, method: str, kin) -> ExtendedTerms:
     """g, ∂g/∂q, J_e and J̇_e q̇ at the state of ``kin`` (a :class:`Kinematics`)."""
-    if _is_planar(model):
-        h, g, G, dGdq = _extended_terms_planar(model, criterion, method, kin)
+    signs = _planar_signs(model)
+    if signs is not None:
+        h, g, G, dGdq = _planar_terms(criterion, method, signs, kin.q, kin.J.tolist(), kin.dq)
         return ExtendedTerms(h, np.array([g]), np.array([G]), np.vstack([kin.J, [G]]),
                              np.concatenate([kin.dJdq, [dGdq]]))
     return _extended_terms_general(model, criterion, method, kin)
 
 
 def _extended_terms_general(model, criterion, method, kin) -> ExtendedTerms:
-    """:func:`extended_terms` for any m, n with numpy."""
+    """:func:`extended_terms` for any m, n with numpy, (d/dt ∂g/∂q) q̇ by the central
+    difference of :data:`FD_STEP`."""
     q, dq = kin.q, kin.dq
-    g, G = optimality(model, criterion, method, q, kin.J)
+    g, G = _optimality_general(model, criterion, method, q, kin.J)
     speed = np.linalg.norm(dq)
     if speed > 0:
         u = dq / speed
-        Gp = optimality(model, criterion, method, q + FD_STEP * u)[1]
-        Gm = optimality(model, criterion, method, q - FD_STEP * u)[1]
+        Gp = _optimality_general(model, criterion, method, q + FD_STEP * u)[1]
+        Gm = _optimality_general(model, criterion, method, q - FD_STEP * u)[1]
         dGdq = (Gp - Gm) @ dq * (speed / (2 * FD_STEP))
     else:
         dGdq = np.zeros(len(g))
     h = criterion.value(q, np.zeros_like(q))
     return ExtendedTerms(h, g, G, np.vstack([kin.J, G]), np.concatenate([kin.dJdq, dGdq]))
-
-
-def _extended_terms_planar(model, criterion, method, kin):
-    """h, g, ∂g/∂q (3-list) and (d/dt ∂g/∂q) q̇ (float) for n = 3, m = 2, in floats: the
-    same central difference as the general path (:data:`FD_STEP`)."""
-    q, dq = kin.q, kin.dq
-    g, G = _optimality_planar(model, criterion, method, q, kin.J)
-    d0, d1, d2 = dq.tolist()
-    speed = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-    if speed > 0:
-        qp, qm = fd_points(q, (d0, d1, d2), speed)
-        Gp = _optimality_planar(model, criterion, method, qp)[1]
-        Gm = _optimality_planar(model, criterion, method, qm)[1]
-        dGdq = ((Gp[0] - Gm[0]) * d0 + (Gp[1] - Gm[1]) * d1 + (Gp[2] - Gm[2]) * d2) * (speed / (2 * FD_STEP))
-    else:
-        dGdq = 0.0
-    return criterion.value(q, _ZERO3), g, G, dGdq
-
-
-def fd_points(q: np.ndarray, dq, speed: float):
-    """q ± FD_STEP q̇/|q̇| [rad] (two arrays) for a 3-joint q, dq as 3 floats: the same
-    IEEE operations as numpy's q ± FD_STEP * (dq / speed), in floats (≈ 1 µs cheaper)."""
-    q0, q1, q2 = q.tolist()
-    s0, s1, s2 = (FD_STEP * (x / speed) for x in dq)
-    return np.array([q0 + s0, q1 + s1, q2 + s2]), np.array([q0 - s0, q1 - s1, q2 - s2])
 
 
 def _newton(model, criterion, method, q, x_target, tol, max_iter):
@@ -317,10 +318,11 @@ class ExtendedJacobian(Resolver):
     def solve(self, kin, task):
         kp = task.kp if self.kp_g is None else self.kp_g
         kv = task.kv if self.kv_g is None else self.kv_g
-        planar = _is_planar(self.model)  # per call: subclasses may set self.model themselves
+        signs = _planar_signs(self.model)  # per call: subclasses may set self.model themselves
+        planar = signs is not None
         try:
             if planar:
-                terms = _extended_terms_planar(self.model, self.criterion, self.method, kin)
+                terms = _planar_terms(self.criterion, self.method, signs, kin.q, kin.J.tolist(), kin.dq)
             else:
                 t = _extended_terms_general(self.model, self.criterion, self.method, kin)
         except np.linalg.LinAlgError:  # no basis: the split's J_a exactly singular
@@ -355,27 +357,30 @@ def _solve_or_lstsq(Je, rhs, cond, finite):
 def _solve_planar(kin, task, kp, kv, h, g, G, dGdq):
     """:meth:`ExtendedJacobian.solve` for n = 3, m = 2: the 3×3 J_e solved by its adjugate,
     cond(J_e) in closed form (:func:`_cond_3x3`); the least-squares fallback and the NaN
-    case as the general path. Measured: the general tail (np.linalg.cond, solve,
-    concatenations) costs ≈ 24 µs per control step, this one ≈ 6 µs."""
+    case as the general path (non-finite entries are caught through their sum, which is
+    NaN or ±inf when any is). Measured: the general tail (np.linalg.cond, solve,
+    concatenations) costs ≈ 24 µs per control step, this one ≈ 5 µs."""
     d0, d1, d2 = kin.dq.tolist()
     (w0, w1), (a0, a1) = task.w.tolist(), kin.dJdq.tolist()
-    ddg = -kv * (G[0] * d0 + G[1] * d1 + G[2] * d2) - kp * g
-    rhs = [w0 - a0, w1 - a1, ddg - dGdq]
-    Je = kin.J.tolist() + [G]
-    finite = all(map(math.isfinite, Je[0] + Je[1] + G + rhs))
-    diag = {"h": h, "g": abs(g), "cond_Je": np.inf, "lstsq": 0.0}
-    if not finite:  # NaN q̈: the loop stops with a "non-finite torque command" status
-        return ResolverOutput(np.full(3, np.nan), diag)
+    G0, G1, G2 = G
+    r0, r1, r2 = w0 - a0, w1 - a1, -kv * (G0 * d0 + G1 * d1 + G2 * d2) - kp * g - dGdq
+    Je = kin.J.tolist()
+    Je.append(G)
+    (a, b, c), (d, e, f) = Je[0], Je[1]
+    if not math.isfinite(a + b + c + d + e + f + G0 + G1 + G2 + r0 + r1 + r2):
+        # NaN q̈: the loop stops with a "non-finite torque command" status
+        return ResolverOutput(np.full(3, np.nan), {"h": h, "g": abs(g), "cond_Je": np.inf, "lstsq": 0.0})
     adj, det = _adjugate_3x3(Je)
     cond = _cond_3x3(Je, adj, det)
     if not cond < COND_MAX * COND_CHECK_BAND:  # near or past the threshold: LAPACK's SVD decides
         cond = float(np.linalg.cond(np.array(Je)))
-    diag["cond_Je"] = cond
     if not cond < COND_MAX:
-        diag["lstsq"] = 1.0
-        return ResolverOutput(np.linalg.lstsq(np.array(Je), np.array(rhs), rcond=1.0 / COND_MAX)[0], diag)
-    r0, r1, r2 = rhs
-    return ResolverOutput(np.array([(a[0] * r0 + a[1] * r1 + a[2] * r2) / det for a in adj]), diag)
+        return ResolverOutput(np.linalg.lstsq(np.array(Je), np.array([r0, r1, r2]), rcond=1.0 / COND_MAX)[0],
+                              {"h": h, "g": abs(g), "cond_Je": cond, "lstsq": 1.0})
+    (c00, c01, c02), (c10, c11, c12), (c20, c21, c22) = adj
+    return ResolverOutput(np.array([(c00 * r0 + c01 * r1 + c02 * r2) / det, (c10 * r0 + c11 * r1 + c12 * r2) / det,
+                                    (c20 * r0 + c21 * r1 + c22 * r2) / det]),
+                          {"h": h, "g": abs(g), "cond_Je": cond, "lstsq": 0.0})
 
 
 #: Below COND_MAX × this band (1e7) the closed-form cond(J_e) is used as it is; above it
@@ -403,21 +408,21 @@ def _cond_3x3(A, adj, det):
     below COND_MAX·COND_CHECK_BAND."""
     if not det != 0.0:
         return math.inf
-    return math.sqrt(_largest_eig_sym3(_gram_3x3(A)) * _largest_eig_sym3(_gram_3x3(adj))) / abs(det)
+    return math.sqrt(_gram_largest_eig(A) * _gram_largest_eig(adj)) / abs(det)
 
 
-def _gram_3x3(A):
-    """The upper triangle (b00, b01, b02, b11, b12, b22) of A Aᵀ for a 3×3 nested list."""
+def _gram_largest_eig(A):
+    """λ_max(A Aᵀ) = σ_max(A)² of a 3×3 nested list (:func:`_largest_eig_sym3` of the Gram
+    matrix's upper triangle)."""
     (a, b, c), (d, e, f), (g, h, i) = A
-    return (a * a + b * b + c * c, a * d + b * e + c * f, a * g + b * h + c * i,
-            d * d + e * e + f * f, d * g + e * h + f * i, g * g + h * h + i * i)
+    return _largest_eig_sym3(a * a + b * b + c * c, a * d + b * e + c * f, a * g + b * h + c * i,
+                             d * d + e * e + f * f, d * g + e * h + f * i, g * g + h * h + i * i)
 
 
-def _largest_eig_sym3(B):
+def _largest_eig_sym3(b00, b01, b02, b11, b12, b22):
     """Largest eigenvalue of a symmetric positive semi-definite 3×3 matrix given by its upper
     triangle (b00, b01, b02, b11, b12, b22): the trigonometric solution of the characteristic
     cubic, λ_max = m + 2p cos(acos(r)/3) (Smith 1961), a sum of non-negative terms."""
-    b00, b01, b02, b11, b12, b22 = B
     off = b01 * b01 + b02 * b02 + b12 * b12
     if off == 0.0:
         return max(b00, b11, b22)

@@ -107,7 +107,10 @@ def _gain(name, v, positive=False):
 
 class _Sum(Criterion):
     """h = posture + penalty (both of q). The extended Jacobian always needs ∇h and Hess h
-    together, so the penalty is evaluated once per q with its Hessian."""
+    together, so the penalty is evaluated once per q with its Hessian (its memo shares it),
+    and the Hessian's rate is the penalty's closed form (the posture's Hessian is constant).
+    Measured on obstacle_pseudo_ej: ≈ 126 µs per control step with the per-link penalty
+    and a central difference of the Hessian (three evaluations), ≈ 55 µs now."""
 
     variable = "q"
 
@@ -123,6 +126,22 @@ class _Sum(Criterion):
     def hessian(self, q, dq=None):
         return self.posture.hessian(q) + self.penalty.evaluate(q, True).hessian
 
+    def hessian_rate(self, q, dq, v):
+        """The penalty's (closed form); the posture's Hessian is constant."""
+        return self.penalty.hessian_rate(q, dq, v)
+
+    def float_derivatives(self, q, dq, v):
+        """(h, ∇h, Hess h, Hess h's rate along v) as a float and lists, what the planar
+        extended Jacobian asks once per control step: one penalty evaluation (memoised, with
+        its closed-form rate) and the posture term in floats."""
+        ev = self.penalty.evaluate(q, True)
+        k, e = self.posture.weight, [a - b for a, b in zip(q.tolist(), self.posture.posture_list)]
+        hess = ev.hessian.tolist()
+        for i, row in enumerate(hess):
+            row[i] += k
+        grad = [k * x + g for x, g in zip(e, ev.gradient.tolist())]
+        return 0.5 * k * sum(x * x for x in e) + ev.value, grad, hess, self.penalty.hessian_rate_of(ev, v)
+
 
 class Posture(Criterion):
     """h0 = ½ k_0 |q − q_p|² (q_p [rad], k_0 ≥ 0)."""
@@ -131,6 +150,7 @@ class Posture(Criterion):
 
     def __init__(self, posture, weight: float):
         self.posture = np.asarray(posture, dtype=float)
+        self.posture_list = self.posture.tolist()
         self.weight = float(weight)
         self._hessian = self.weight * np.eye(len(self.posture))  # constant: built once (np.eye ≈ 1 µs)
         self._hessian.flags.writeable = False
@@ -167,9 +187,15 @@ class _NoObstacle(Criterion):
         n = len(q)
         return Evaluation(0.0, np.zeros(n), np.zeros((n, n)) if hessian else None, np.full(3, np.inf))
 
+    def hessian_rate(self, q, dq, v):
+        return np.zeros((len(q), len(q)))
 
-def _penalty(model, obstacle, params, arrays=False):
-    return _NoObstacle() if obstacle is None else ObstacleAvoidance(model, obstacle, **params, arrays=arrays)
+    def hessian_rate_of(self, ev, v):
+        return [[0.0] * len(v) for _ in range(len(v))]
+
+
+def _penalty(model, obstacle, params):
+    return _NoObstacle() if obstacle is None else ObstacleAvoidance(model, obstacle, **params)
 
 
 def _as_obstacle(obstacle) -> dict:
@@ -228,17 +254,14 @@ class ObstacleExtendedJacobian(ExtendedJacobian):
         self.posture = posture
         self.posture_weight = _gain("posture_weight", posture_weight, positive=True)
 
-    def _criterion(self, model, q, arrays=False):
+    def _criterion(self, model, q):
         posture = q if self.posture is None else self.posture
-        penalty = _penalty(model, self.obstacle, self.criterion_params, arrays)
+        penalty = _penalty(model, self.obstacle, self.criterion_params)
         return _Sum(Posture(posture, self.posture_weight), penalty)
 
     def start_configuration(self, model, q):
-        """The point of g = 0 nearest q (:func:`.extended_jacobian.project_onto_optimality`).
-        The penalty is evaluated with the array functions here: the start configuration is
-        stored to the last bit in the scenario baselines, and the float path (the control
-        step's) differs from them by round-off."""
-        return project_onto_optimality(model, self._criterion(model, q, arrays=True), self.method, q)
+        """The point of g = 0 nearest q (:func:`.extended_jacobian.project_onto_optimality`)."""
+        return project_onto_optimality(model, self._criterion(model, q), self.method, q)
 
     def reset(self, model, q0):
         super().reset(model, q0)  # the extended Jacobian's own set-up; its criterion is replaced

@@ -42,7 +42,7 @@ from ..criteria.obstacle import BAND, DEFAULT_OBSTACLE, SAFETY_DISTANCE
 from ..distance import PlanarLinks, PlanarQuadratic, distance_from_squared_along, euclidean
 from ..errors import InvalidParameter
 from ..qp_solver import SLACK_WEIGHT
-from .base import ResolverOutput, register_resolver
+from .base import register_resolver
 from .obstacle import _as_obstacle, _gain
 from .qp import POSTURE_DAMPING, POSTURE_STIFFNESS, AccelerationQP
 
@@ -153,8 +153,11 @@ class ObstacleDamperQP(AccelerationQP):
 
     def solve(self, kin, task):
         out = super().solve(kin, task)
-        clear = np.inf if self.damper.obstacle is None else min(self.damper.clearances(kin))
-        return ResolverOutput(out.ddq, {**out.diagnostics, "clearance": clear})
+        # the QP's diagnostics are a fresh dict of this call (AccelerationQP._diag): completed
+        # in place, not copied into a second output (≈ 0.6 µs per step)
+        damper = self.damper
+        out.diagnostics["clearance"] = np.inf if damper.obstacle is None else min(damper.clearances(kin))
+        return out
 
 
 @register_resolver("obstacle_damper_qp")
