@@ -112,6 +112,11 @@ def ik_solver_us(which: str, steps: int = 2000) -> float | None:
     return float(np.median(times) * 1e6)
 
 
+#: Floor runs made and discarded before any figure is taken: on this machine the first two
+#: runs of a process measured ≈ 58 µs per step against ≈ 39 µs from the third on (caches,
+#: allocator and CPU clock warming up), which made the floor the slowest row.
+WARM_UP_RUNS = 3
+
 #: Issue 7's targets for the resolver's solve alone [µs per control step].
 TARGET_CLOSED_FORM_US = 15.0
 TARGET_QP_US = 25.0
@@ -164,6 +169,8 @@ def main(argv=None) -> int:
         runs = [f() for _ in range(args.repeat)]
         return min(r[0] for r in runs), min(r[1] for r in runs)
 
+    for _ in range(WARM_UP_RUNS):  # discarded: the first runs of a process are slower
+        median_step_us(resolve_params("pinv"), ZeroAcceleration())
     floor, _ = best(lambda: median_step_us(resolve_params("pinv"), ZeroAcceleration()))
     print(f"{'resolver':<32} {'scenario':<30} {'µs/step':>8} {'- floor':>8} {'solve':>8} {'target':>7}")
     print(f"{'(floor: q̈ = 0)':<32} {'pinv (nominal circle)':<30} {floor:8.1f} {0.0:8.1f}")
