@@ -242,7 +242,7 @@ def in_range_states(puma, n_states=5, seed=11):
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("name", PLANAR_CRITERIA)
 def test_planar_terms_match_general_path(puma, method, name):
-    """The float fast path gives the numpy path's g and ∂g/∂q to round-off, and its exact
+    """The float fast path gives the numpy path's g, ∂g/∂q and ġ to round-off, and its exact
     (d/dt ∂g/∂q) q̇ equals the general path's central difference to the difference's
     accuracy (:data:`FD_STEP`: ≤ 5e-9 relative on random states, 8.8e-9 at the third state
     here, near a pole of the split's N where the term is ≈ −640; the exact value agrees with
@@ -252,9 +252,10 @@ def test_planar_terms_match_general_path(puma, method, name):
     for q, dq in zip(*in_range_states(puma)):
         kin = puma.compute(q, dq)
         g, G = EJ._optimality_general(puma, crit, method, q, kin.J)
-        h, gf, Gf, dGdq = EJ._planar_terms(crit, method, signs, q, kin.J.tolist(), dq)
+        h, gf, Gf, dGdq, dg = EJ._planar_terms(crit, method, signs, q, kin.J.tolist(), dq)
         assert gf == pytest.approx(g[0], rel=1e-12, abs=1e-12 * np.abs(G).max())
         np.testing.assert_allclose(Gf, G[0], rtol=0, atol=1e-12 * np.abs(G).max())
+        assert dg == pytest.approx(float(G[0] @ dq), rel=1e-12, abs=1e-12 * np.abs(G).max() * np.abs(dq).sum())
         gp, Gp = optimality(puma, crit, method, q, kin.J)  # the public function takes the fast path
         assert gp[0] == gf and Gp[0].tolist() == Gf
         t = EJ._extended_terms_general(puma, crit, method, kin)
@@ -300,7 +301,7 @@ def test_planar_solve_matches_lapack(puma, crit, method):
         ref = Reference(kin.x + rng.normal(scale=0.01, size=2), rng.normal(size=2), rng.normal(size=2))
         task = task_command(0.0, ref, ref, kin)
         terms = EJ._planar_terms(crit, method, EJ._planar_signs(puma), q, kin.J.tolist(), dq)
-        fast = EJ._solve_planar(kin, task, KP, KV, *terms)
+        fast = EJ._solve_planar(kin, task, KP, KV, kin.J.tolist(), *terms)
         slow = EJ._solve_general(kin, task, KP, KV, EJ.extended_terms(puma, crit, method, kin))
         np.testing.assert_allclose(fast.ddq, slow.ddq, rtol=0, atol=1e-12 * np.abs(slow.ddq).max())
         for key in ("h", "g", "cond_Je", "lstsq"):
@@ -337,7 +338,7 @@ def test_condition_threshold_is_decided_by_lapack_near_cond_max(puma):
         kin = puma.compute(Q0, np.zeros(3))
         kin = type(kin)(**{**kin.__dict__, "J": J})
         ref = Reference(kin.x, np.zeros(2), np.zeros(2))
-        out = EJ._solve_planar(kin, task_command(0.0, ref, ref, kin), KP, KV, 0.0, 0.0, G, 0.0)
+        out = EJ._solve_planar(kin, task_command(0.0, ref, ref, kin), KP, KV, J.tolist(), 0.0, 0.0, G, 0.0, 0.0)
         assert out.diagnostics["lstsq"] == lstsq
         assert out.diagnostics["cond_Je"] == pytest.approx(np.linalg.cond(np.vstack([J, G])), rel=1e-12)
 

@@ -330,23 +330,31 @@ def test_proxsuite_backend_reuses_its_warm_solver(rng):
     np.testing.assert_allclose(x2, _reference(p2, False, 0.0), atol=1e-6)  # the warm solve's own x
 
 
-def test_proxsuite_backend_sends_a_changed_hessian(rng):
-    """P is left out of the warm update only when it is the same read-only array: a
-    writable P changed in place, or another read-only P, reaches the solver."""
+@pytest.mark.parametrize("field", ["P", "q", "lb", "ub"])
+def test_proxsuite_backend_sends_a_changed_array(field, rng):
+    """P, q, lb and ub are left out of the warm update only when each is the same
+    read-only array as in the key's last call: a writable one changed in place, or another
+    read-only one, reaches the solver."""
     p = _random_problem(rng)
-    rest = (p.q, p.A, p.b, p.lb, p.ub, p.C, p.l, p.u)
+    scale = {"P": (4.0, 9.0), "q": (-2.0, 3.0), "lb": (1.5, 2.0), "ub": (1.5, 2.0)}[field]
     backend = ProxsuiteBackend()
-    P = p.P.copy()
-    backend.solve("k", P, *rest)
-    P[:] = 4 * p.P  # in place, same object
-    x, _ = backend.solve("k", P, *rest)
-    np.testing.assert_allclose(x, _reference(p._replace(P=4 * p.P), False, 0.0), atol=1e-6)
-    frozen = 9 * p.P
+
+    def solve_with(a):
+        x, _ = backend.solve("k", *p._replace(**{field: a}))
+        return x
+
+    a = getattr(p, field).copy()
+    solve_with(a)
+    a[:] = scale[0] * getattr(p, field)  # in place, same object
+    np.testing.assert_allclose(solve_with(a), _reference(p._replace(**{field: a.copy()}), False, 0.0), atol=1e-6)
+    frozen = scale[1] * getattr(p, field)
     frozen.flags.writeable = False
-    x, _ = backend.solve("k", frozen, *rest)
-    np.testing.assert_allclose(x, _reference(p._replace(P=9 * p.P), False, 0.0), atol=1e-6)
-    x, _ = backend.solve("k", frozen, *rest)  # unchanged: not sent again, same answer
-    np.testing.assert_allclose(x, _reference(p._replace(P=9 * p.P), False, 0.0), atol=1e-6)
+    want = _reference(p._replace(**{field: frozen.copy()}), False, 0.0)  # (the reference needs writable arrays)
+    np.testing.assert_allclose(solve_with(frozen), want, atol=1e-6)
+    np.testing.assert_allclose(solve_with(frozen), want, atol=1e-6)  # unchanged: not sent again, same answer
+    other = p._replace(q=-p.q)  # another q with the held arrays: still their problem
+    x, _ = backend.solve("k", *other._replace(**{field: frozen}))
+    np.testing.assert_allclose(x, _reference(other._replace(**{field: frozen.copy()}), False, 0.0), atol=1e-6)
 
 
 # -- the resolvers -------------------------------------------------------------------------
@@ -448,6 +456,41 @@ def test_providers_without_rows_leave_the_problem_as_it_is(model, rng, sample_st
         np.testing.assert_array_equal(p_cap.C, np.vstack([p.C, np.eye(3)[1:]]))
         np.testing.assert_array_equal(p_cap.l, np.concatenate([p.l, [-np.inf, -np.inf]]))
         np.testing.assert_array_equal(p_cap.u, np.concatenate([p.u, [0.5, 0.25]]))
+
+
+def test_acceleration_bounds_return_the_same_arrays_while_they_hold(limits, rng):
+    """Equal bounds come back as the very read-only arrays of the previous call (the QP
+    backend then does not send them again); other bounds as new arrays of their floats."""
+    lim = limits
+    q = (lim.q_min + lim.q_max) / 2
+    lb, ub = acceleration_bounds(lim, q, np.zeros(3), DT)
+    assert not lb.flags.writeable and not ub.flags.writeable
+    lb2, ub2 = acceleration_bounds(lim, q + 0.01, 0.1 * np.ones(3), DT)  # far: ±q̈_max again
+    assert lb2 is lb and ub2 is ub
+    np.testing.assert_array_equal(ub2, lim.ddq_max)
+    near = lim.q_max - 0.01  # near the upper limits: other bounds
+    lb3, ub3 = acceleration_bounds(lim, near, np.ones(3), DT)
+    assert ub3 is not ub
+    want = _full_acceleration_bounds(lim, near, np.ones(3), DT)
+    np.testing.assert_array_equal(lb3, want[0])
+    np.testing.assert_array_equal(ub3, want[1])
+
+
+@pytest.mark.parametrize("kind", ["qp_acceleration", "qp_velocity"])
+def test_qp_linear_term_without_posture_is_the_constant_zero(kind, model, rng, sample_state):
+    """With the posture gains 0 the cost's linear term is one read-only zero vector (not
+    sent to ProxQP again), the value of the formula."""
+    params = {"posture_stiffness": 0.0, "damping": 0.0} if kind == "qp_acceleration" else {"posture_rate": 0.0}
+    r = make_resolver(kind, **params)
+    r.reset(model, model.q_min / 2 + model.q_max / 2)
+    gs = []
+    for q, dq in _states(model, rng, sample_state, n=3):
+        kin, task = model.compute(q, dq), _task(rng, model.m)
+        g = r.problem(kin, task).q if kind == "qp_acceleration" else r.problem(kin, task, kin.dx).q
+        np.testing.assert_array_equal(g, 0.0 * dq + 0.0 * (q - r.q_mid))
+        assert not g.flags.writeable
+        gs.append(g)
+    assert gs[0] is gs[1] is gs[2]
 
 
 def test_acceleration_qp_linear_term_is_the_numpy_formula(model, rng, sample_state):

@@ -85,6 +85,7 @@ class JointLimits:
         object.__setattr__(self, "_floats", tuple(zip(self.ddq_max.tolist(), self.qdot_max.tolist(),
                                                       self.q_max.tolist(), self.q_min.tolist())))
         object.__setattr__(self, "_per_dt", {})  # (kind, dt) → per-joint constants (_constants)
+        object.__setattr__(self, "_last_bounds", ([], [], None, None))  # _same_arrays' last result
 
     @classmethod
     def of(cls, model, ddq_max) -> "JointLimits":
@@ -174,7 +175,8 @@ def acceleration_bounds(lim: JointLimits, q, dq, dt) -> tuple[np.ndarray, np.nda
 
     Where the state is no longer viable (past a limit, or too fast to stop before it,
     e.g. a start outside the limits) the bounds would cross; they are then set to full
-    braking away from the violated limit (see :func:`_uncross`).
+    braking away from the violated limit (see :func:`_uncross`). Uncrossed bounds come as
+    read-only arrays, the previous call's while the floats repeat (:func:`_same_arrays`).
 
     Written per joint with floats: for 3 joints this is ≈ 5× faster than the same
     formulas on numpy arrays (it runs at every control step). A joint farther than
@@ -201,8 +203,23 @@ def acceleration_bounds(lim: JointLimits, q, dq, dt) -> tuple[np.ndarray, np.nda
         lb.append(lo)
         ub.append(hi)
     if not crossed:  # the common case: no array work for the braking bounds
-        return np.array(lb), np.array(ub)
+        return _same_arrays(lim, lb, ub)
     return _uncross(np.array(lb), np.array(ub), -lim.ddq_max, lim.ddq_max)
+
+
+def _same_arrays(lim: JointLimits, lb: list, ub: list) -> tuple[np.ndarray, np.ndarray]:
+    """(lb, ub) as read-only arrays: the very arrays of the previous call on ``lim`` when
+    the floats are the same (away from the limits the bounds are ±q̈_max step after step),
+    else new ones. The QP backend then need not send the box again (it sends an array only
+    when it is not the one it sent last: :class:`~.qp_solver.ProxsuiteBackend`); the list
+    comparison costs ≈ 0.05 µs, the two arrays it saves ≈ 0.4 µs."""
+    last_lb, last_ub, lb_arr, ub_arr = lim._last_bounds
+    if lb == last_lb and ub == last_ub:
+        return lb_arr, ub_arr
+    lb_arr, ub_arr = np.array(lb), np.array(ub)
+    lb_arr.flags.writeable = ub_arr.flags.writeable = False
+    object.__setattr__(lim, "_last_bounds", (lb, ub, lb_arr, ub_arr))
+    return lb_arr, ub_arr
 
 
 def _near_limit_bounds(a, v, room_hi, room_lo, dqi, dt) -> tuple[float, float]:

@@ -113,11 +113,14 @@ def planar_task_hessian(J, signs):
     r"""H[a][i][k] = ∂J_ai/∂q_k [m/rad²] (nested lists, 2×3×3) of a planar arm (axes s_k ŷ,
     task (x, z); :func:`planar_axis_signs`) from its task Jacobian J (nested 2×3 list) alone:
     ∂J_i/∂q_k = s_a R J_b, a = min(i, k), b = max(i, k), R (x, z) = (z, −x) the quarter
-    turn ŷ × (·). Equal to :meth:`RobotModel.jacobian_hessian` to round-off (tested)."""
+    turn ŷ × (·). Equal to :meth:`RobotModel.jacobian_hessian` to round-off (tested).
+    Symmetric in (i, k): each off-diagonal product is formed once."""
     (x0, x1, x2), (z0, z1, z2) = J
     s0, s1, s2 = signs
-    return ([[s0 * z0, s0 * z1, s0 * z2], [s0 * z1, s1 * z1, s1 * z2], [s0 * z2, s1 * z2, s2 * z2]],
-            [[-s0 * x0, -s0 * x1, -s0 * x2], [-s0 * x1, -s1 * x1, -s1 * x2], [-s0 * x2, -s1 * x2, -s2 * x2]])
+    z01, z02, z12 = s0 * z1, s0 * z2, s1 * z2
+    x01, x02, x12 = -s0 * x1, -s0 * x2, -s1 * x2
+    return ([[s0 * z0, z01, z02], [z01, s1 * z1, z12], [z02, z12, s2 * z2]],
+            [[-s0 * x0, x01, x02], [x01, -s1 * x1, x12], [x02, x12, -s2 * x2]])
 
 
 def planar_task_rates(J, signs, u):
@@ -138,7 +141,7 @@ def planar_task_rates(J, signs, u):
     p1x, p1z = c1 * x1 + e1 * x2, c1 * z1 + e1 * z2
     p2x, p2z = c2 * x2, c2 * z2
     dJ = [[p0z, p1z, p2z], [-p0x, -p1x, -p2x]]
-    return dJ, ([[-s0 * p0x, -s0 * p1x, -s0 * p2x], [-s0 * p1x, -s1 * p1x, -s1 * p2x],
-                 [-s0 * p2x, -s1 * p2x, -s2 * p2x]],
-                [[-s0 * p0z, -s0 * p1z, -s0 * p2z], [-s0 * p1z, -s1 * p1z, -s1 * p2z],
-                 [-s0 * p2z, -s1 * p2z, -s2 * p2z]])
+    x01, x02, x12 = -s0 * p1x, -s0 * p2x, -s1 * p2x  # symmetric in (i, k): formed once
+    z01, z02, z12 = -s0 * p1z, -s0 * p2z, -s1 * p2z
+    return dJ, ([[-s0 * p0x, x01, x02], [x01, -s1 * p1x, x12], [x02, x12, -s2 * p2x]],
+                [[-s0 * p0z, z01, z02], [z01, -s1 * p1z, z12], [z02, z12, -s2 * p2z]])

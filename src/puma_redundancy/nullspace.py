@@ -115,8 +115,10 @@ def _contract(H, x, y):
             a2 * x0 + b2 * x1 + c2 * x2 + d2 * y0 + e2 * y1 + f2 * y2]
 
 
-def _contract2(H, x, y, D, p, r):
-    """_contract(H, x, y) + _contract(D, p, r) in one pass (the rates' two terms)."""
+def _contract_rate(H, x, y, D, p, r):
+    """(_contract(H, p, r), _contract(H, x, y) + _contract(D, p, r)) in one pass: the
+    contraction and its rate by the product rule, with D the rate of H and (x, y) that of
+    (p, r) (one unpacking of H; the two calls it replaces cost ≈ 0.3 µs more)."""
     (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = H[0]
     (d0, d1, d2), (e0, e1, e2), (f0, f1, f2) = H[1]
     (g0, g1, g2), (h0, h1, h2), (i0, i1, i2) = D[0]
@@ -125,30 +127,32 @@ def _contract2(H, x, y, D, p, r):
     y0, y1, y2 = y
     p0, p1, p2 = p
     r0, r1, r2 = r
-    return [a0 * x0 + b0 * x1 + c0 * x2 + d0 * y0 + e0 * y1 + f0 * y2
-            + g0 * p0 + h0 * p1 + i0 * p2 + j0 * r0 + k0 * r1 + l0 * r2,
-            a1 * x0 + b1 * x1 + c1 * x2 + d1 * y0 + e1 * y1 + f1 * y2
-            + g1 * p0 + h1 * p1 + i1 * p2 + j1 * r0 + k1 * r1 + l1 * r2,
-            a2 * x0 + b2 * x1 + c2 * x2 + d2 * y0 + e2 * y1 + f2 * y2
-            + g2 * p0 + h2 * p1 + i2 * p2 + j2 * r0 + k2 * r1 + l2 * r2]
+    return ([a0 * p0 + b0 * p1 + c0 * p2 + d0 * r0 + e0 * r1 + f0 * r2,
+             a1 * p0 + b1 * p1 + c1 * p2 + d1 * r0 + e1 * r1 + f1 * r2,
+             a2 * p0 + b2 * p1 + c2 * p2 + d2 * r0 + e2 * r1 + f2 * r2],
+            [a0 * x0 + b0 * x1 + c0 * x2 + d0 * y0 + e0 * y1 + f0 * y2
+             + g0 * p0 + h0 * p1 + i0 * p2 + j0 * r0 + k0 * r1 + l0 * r2,
+             a1 * x0 + b1 * x1 + c1 * x2 + d1 * y0 + e1 * y1 + f1 * y2
+             + g1 * p0 + h1 * p1 + i1 * p2 + j1 * r0 + k1 * r1 + l1 * r2,
+             a2 * x0 + b2 * x1 + c2 * x2 + d2 * y0 + e2 * y1 + f2 * y2
+             + g2 * p0 + h2 * p1 + i2 * p2 + j2 * r0 + k2 * r1 + l2 * r2])
 
 
 def _split_parts(J, v):
-    """det J_a, the split's N = [n0, n1, 1] and λ = −J_a⁻ᵀ v_top (Cramer's rule); raises
-    LinAlgError where J_a is exactly singular, as the general path."""
+    """(det J_a, n0, n1, λ0, λ1): the split's N = [n0, n1, 1] and λ = −J_a⁻ᵀ v_top (Cramer's
+    rule), flat; raises LinAlgError where J_a is exactly singular, as the general path."""
     (a, b, c), (d, e, f) = J
     det = a * e - b * d
     if det == 0.0:
         raise np.linalg.LinAlgError("Singular matrix")
-    n0, n1 = (b * f - c * e) / det, (c * d - a * f) / det  # −J_a⁻¹ J_b
-    return det, (n0, n1, 1.0), ((d * v[1] - e * v[0]) / det, (b * v[0] - a * v[1]) / det)
+    v0, v1 = v[0], v[1]
+    return det, (b * f - c * e) / det, (c * d - a * f) / det, (d * v1 - e * v0) / det, (b * v0 - a * v1) / det
 
 
 def split_planar(J, H, v):
     """Column-split N = [−J_a⁻¹ J_b ; 1] and vᵀ∂N/∂q_k = λᵀ(∂J/∂q_k N), λ = −J_a⁻ᵀ v_top
     (from ∂N_top/∂q_k = −J_a⁻¹ ∂J/∂q_k N, ∂N₂ = 0), for a 2×3 J."""
-    _, N, (l0, l1) = _split_parts(J, v)
-    n0, n1, _ = N
+    _, n0, n1, l0, l1 = _split_parts(J, v)
     return [n0, n1, 1.0], _contract(H, (l0 * n0, l0 * n1, l0), (l1 * n0, l1 * n1, l1))
 
 
@@ -158,7 +162,7 @@ def split_planar_rate(J, H, dJ, dH, v, dv):
     3-lists, exact. With M_k = ∂J/∂q_k N: dN_top = −J_a⁻¹ (dJ N), dλ = −J_a⁻ᵀ (dv_top +
     dJ_aᵀ λ) (from J_aᵀλ = −v_top), d(λᵀM_k) = dλᵀM_k + λᵀ(dH_k N + ∂J/∂q_k dN)."""
     (a, b, c), (d, e, f) = J
-    det, (n0, n1, _), (l0, l1) = _split_parts(J, v)
+    det, n0, n1, l0, l1 = _split_parts(J, v)
     (da, db, dc), (dd, de, df) = dJ
     r0, r1 = da * n0 + db * n1 + dc, dd * n0 + de * n1 + df  # dJ N
     m0, m1 = (b * r1 - e * r0) / det, (d * r0 - a * r1) / det  # dN_top = −J_a⁻¹ dJ N
@@ -166,8 +170,9 @@ def split_planar_rate(J, H, dJ, dH, v, dv):
     k0, k1 = (d * y1 - e * y0) / det, (b * y0 - a * y1) / det  # dλ = −J_a⁻ᵀ y
     x = (l0 * n0, l0 * n1, l0)  # λ_a N for a = 0, 1
     z = (l1 * n0, l1 * n1, l1)
-    return [n0, n1, 1.0], _contract(H, x, z), [m0, m1, 0.0], _contract2(
-        H, (k0 * n0 + l0 * m0, k0 * n1 + l0 * m1, k0), (k1 * n0 + l1 * m0, k1 * n1 + l1 * m1, k1), dH, x, z)
+    vdN, dvdN = _contract_rate(H, (k0 * n0 + l0 * m0, k0 * n1 + l0 * m1, k0), (k1 * n0 + l1 * m0, k1 * n1 + l1 * m1, k1),
+                               dH, x, z)
+    return [n0, n1, 1.0], vdN, [m0, m1, 0.0], dvdN
 
 
 def _minors_pair(J, v):
@@ -188,15 +193,23 @@ def minors_planar_rate(J, H, dJ, dH, v, dv):
     """:func:`minors_planar`'s outputs and their rates along a joint direction u, given
     dJ = ∂J u, dH = ∂H u and dv = ∂v u: (N, vᵀ∂N, dN, d(vᵀ∂N)) as 3-lists, exact. N = r₀ × r₁
     is bilinear in J and vᵀ∂N = _contract(H, r₁ × v, v × r₀) trilinear in (J, H, v), so each
-    rate is one term per factor."""
+    rate is one term per factor. The pairs (:func:`_minors_pair`) and their rates are written
+    out here: with the three calls the function took ≈ 2.8 µs, now ≈ 2.1 (with
+    :func:`_contract_rate`)."""
     (a, b, c), (d, e, f) = J
     (da, db, dc), (dd, de, df) = dJ
-    x, y = _minors_pair(J, v)
-    (x0, x1, x2), (y0, y1, y2) = _minors_pair(dJ, v)  # the rows' rates with v
-    (p0, p1, p2), (w0, w1, w2) = _minors_pair(J, dv)  # v's rate with the rows
-    return ([b * f - c * e, c * d - a * f, a * e - b * d], _contract(H, x, y),
+    v0, v1, v2 = v
+    t0, t1, t2 = dv
+    x = (e * v2 - f * v1, f * v0 - d * v2, d * v1 - e * v0)  # r₁ × v
+    y = (v1 * c - v2 * b, v2 * a - v0 * c, v0 * b - v1 * a)  # v × r₀
+    dx = ((de * v2 - df * v1) + (e * t2 - f * t1), (df * v0 - dd * v2) + (f * t0 - d * t2),
+          (dd * v1 - de * v0) + (d * t1 - e * t0))  # ∂r₁ u × v + r₁ × dv
+    dy = ((v1 * dc - v2 * db) + (t1 * c - t2 * b), (v2 * da - v0 * dc) + (t2 * a - t0 * c),
+          (v0 * db - v1 * da) + (t0 * b - t1 * a))  # v × ∂r₀ u + dv × r₀
+    vdN, dvdN = _contract_rate(H, dx, dy, dH, x, y)
+    return ([b * f - c * e, c * d - a * f, a * e - b * d], vdN,
             [db * f - dc * e + b * df - c * de, dc * d - da * f + c * dd - a * df, da * e - db * d + a * de - b * dd],
-            _contract2(H, (x0 + p0, x1 + p1, x2 + p2), (y0 + w0, y1 + w1, y2 + w2), dH, x, y))
+            dvdN)
 
 
 #: name → planar (N, vᵀ∂N/∂q) in floats, the fast path of :data:`NULL_SPACE_METHODS`.

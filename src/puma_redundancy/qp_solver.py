@@ -160,10 +160,13 @@ class ProxsuiteBackend(QPBackend):
     the previous solution. When a warm solve fails it is retried once from a cold start,
     and a solver that failed is dropped, so a bad iterate never seeds the next step
     (ProxQP then reports a spurious infeasibility). Warm steps use the small proximal
-    parameters of :data:`PROX_RHO`, cold solves ProxQP's defaults. A P that is the very
-    read-only array of the key's previous call is taken as unchanged and not sent again
-    (the resolvers' constant I; whoever passes a read-only P must not change it through
-    another view)."""
+    parameters of :data:`PROX_RHO`, cold solves ProxQP's defaults. A P, q, lb or ub that
+    is the very read-only array of the key's previous call is taken as unchanged and not
+    sent again (ProxQP keeps the one it has): the resolvers' constant I, their constant
+    linear term 0 when the posture gains are 0, and the joint bounds
+    :func:`~.joint_bounds.acceleration_bounds` returns again while they do not change
+    (≈ 0.3 µs per array per step). Whoever passes a read-only array must not change it
+    through another view."""
 
     def __init__(self):
         from proxsuite import proxqp
@@ -171,7 +174,7 @@ class ProxsuiteBackend(QPBackend):
         self._proxqp = proxqp
         self._solved = proxqp.QPSolverOutput.PROXQP_SOLVED  # looked up once, not per step
         self._solvers: dict = {}  # per key: (warm ProxQP solver, view of its x, its info)
-        self._hessians: dict = {}  # per key: the read-only P of the solver's last update, or None
+        self._held: dict = {}  # per key: the (P, q, lb, ub) of the solver's last init or update
 
     def _new(self, n, n_eq, n_in):
         px = self._proxqp
@@ -181,11 +184,6 @@ class ProxsuiteBackend(QPBackend):
         qp.settings.max_iter = MAX_ITER
         qp.settings.initial_guess = px.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         return qp
-
-    def _hold(self, k, P):
-        """Remember the P just sent to the solver of ``k`` if it is a read-only array (the
-        only kind taken as unchanged when passed again), else forget the last one."""
-        self._hessians[k] = P if isinstance(P, np.ndarray) and not P.flags.writeable else None
 
     def solve(self, key, P, q, A, b, lb, ub, C, l, u):
         n_eq, n_in = len(b), len(l)
@@ -197,12 +195,13 @@ class ProxsuiteBackend(QPBackend):
         warm = self._solvers.get(k)
         if warm is not None:  # warm: the previous step's solution and preconditioner
             qp, x_view, info = warm
-            # the same read-only P as last time (the resolvers' constant I) is not sent again
-            # (≈ 0.3 µs per step; ProxQP keeps its H); only read-only P are held (_hold)
-            same_P = P is self._hessians.get(k)
-            qp.update(None if same_P else P, q, A, b, C, l, u, l_box=lb, u_box=ub)
-            if not same_P:
-                self._hold(k, P)
+            # the very P, q, lb, ub of the last update, if read-only (so not changed in place
+            # since), are not sent again (class doc); the flags are read only on identity
+            held_P, held_q, held_lb, held_ub = self._held[k]
+            qp.update(None if P is held_P and _frozen(P) else P, None if q is held_q and _frozen(q) else q,
+                      A, b, C, l, u, l_box=None if lb is held_lb and _frozen(lb) else lb,
+                      u_box=None if ub is held_ub and _frozen(ub) else ub)
+            self._held[k] = (P, q, lb, ub)
             qp.solve()
             iters = info.iter
             if info.status == self._solved:
@@ -215,7 +214,7 @@ class ProxsuiteBackend(QPBackend):
         # relaxed problems of qp_acceleration_infeasible)
         qp = self._new(len(q), n_eq, n_in)
         qp.init(P, q, A, b, C, l, u, l_box=lb, u_box=ub)  # ProxQP's default proximal parameters
-        self._hold(k, P)
+        self._held[k] = (P, q, lb, ub)
         qp.solve()
         iters += qp.results.info.iter
         if qp.results.info.status != self._solved:
@@ -230,6 +229,11 @@ class ProxsuiteBackend(QPBackend):
         # returned x (tests/test_qp.py checks both).
         self._solvers[k] = (qp, qp.results.x, qp.results.info)
         return x, iters
+
+
+def _frozen(a) -> bool:
+    """``a`` is a read-only array (one that cannot have changed in place since it was held)."""
+    return type(a) is np.ndarray and not a.flags.writeable
 
 
 class QpsolversBackend(QPBackend):

@@ -136,45 +136,49 @@ _ZERO3.flags.writeable = False
 
 def _planar_terms(criterion, method, signs, q, J, dq=None):
     """h, g (float), ∂g/∂q (3-list) and, with dq (a 3-array [rad/s]), the exact
-    (d/dt ∂g/∂q) q̇ (float; else None) for the planar arm of axis signs ``signs``, with
+    (d/dt ∂g/∂q) q̇ and ġ = ∂g/∂q q̇ (floats; else None, None) for the planar arm of axis
+    signs ``signs``, with
     J = J(q) a nested 2×3 list. ∂g/∂q_k = Σ_i N_i Hess h_ik + ∇hᵀ∂N/∂q_k; its rate along q̇
     differentiates every factor: ∂N q̇ and ∂(∇hᵀ∂N) q̇ (:data:`PLANAR_NULL_SPACE_RATES`, from
     ∂J q̇ and ∂H q̇: :func:`planar_task_rates`), Hess h q̇ and :meth:`Criterion.hessian_rate`.
-    Measured with h1: ≈ 7 µs per control step against ≈ 26 µs for the three evaluations of
-    the central difference it replaces (≈ 8.5 µs each)."""
+    Measured with h1: ≈ 6.5 µs per control step against ≈ 26 µs for the three evaluations of
+    the central difference it replaces (≈ 8.5 µs each); ġ is formed here because q̇ is
+    already at hand as floats (one tolist fewer in :func:`_solve_planar`)."""
     u = _ZERO3 if dq is None else dq
     h, grad, hess, (e0, e1, e2) = criterion.float_derivatives(q, _ZERO3, u)
     H = planar_task_hessian(J, signs)
-    h0, h1, h2 = hess
+    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = hess
     if dq is None:
         (n0, n1, n2), gdN = PLANAR_NULL_SPACE_METHODS[method](J, H, grad)
     else:
         u0, u1, u2 = u = dq.tolist()
-        (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = hess
-        dgrad = (a0 * u0 + a1 * u1 + a2 * u2, b0 * u0 + b1 * u1 + b2 * u2, c0 * u0 + c1 * u1 + c2 * u2)  # Hess h q̇
+        d0, d1, d2 = dgrad = (a0 * u0 + a1 * u1 + a2 * u2, b0 * u0 + b1 * u1 + b2 * u2,
+                              c0 * u0 + c1 * u1 + c2 * u2)  # Hess h q̇
         dJ, dH = planar_task_rates(J, signs, u)
         (n0, n1, n2), gdN, (m0, m1, m2), dgdN = PLANAR_NULL_SPACE_RATES[method](J, H, dJ, dH, grad, dgrad)
     g0, g1, g2 = grad
-    G = [n0 * h0[0] + n1 * h1[0] + n2 * h2[0] + gdN[0], n0 * h0[1] + n1 * h1[1] + n2 * h2[1] + gdN[1],
-         n0 * h0[2] + n1 * h1[2] + n2 * h2[2] + gdN[2]]
+    k0, k1, k2 = gdN
+    G0, G1, G2 = G = [n0 * a0 + n1 * b0 + n2 * c0 + k0, n0 * a1 + n1 * b1 + n2 * c1 + k1,
+                      n0 * a2 + n1 * b2 + n2 * c2 + k2]
     g = n0 * g0 + n1 * g1 + n2 * g2
     if dq is None:
-        return h, g, G, None
+        return h, g, G, None, None
     # (d/dt ∂g/∂q) q̇ = Σ_k (∂N q̇ · Hess_k + N · (Hess rate)_k + ∂(∇hᵀ∂N_k) q̇) q̇_k, where
     # Σ_ik (∂N q̇)_i Hess_ik q̇_k = (∂N q̇)·dgrad and Σ_ik N_i rate_ik q̇_k = N·(rate q̇)
-    r0 = e0[0] * u0 + e0[1] * u1 + e0[2] * u2
-    r1 = e1[0] * u0 + e1[1] * u1 + e1[2] * u2
-    r2 = e2[0] * u0 + e2[1] * u1 + e2[2] * u2
-    d0, d1, d2 = dgrad
+    (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = e0, e1, e2
+    r0 = p00 * u0 + p01 * u1 + p02 * u2
+    r1 = p10 * u0 + p11 * u1 + p12 * u2
+    r2 = p20 * u0 + p21 * u1 + p22 * u2
+    t0, t1, t2 = dgdN
     return h, g, G, (m0 * d0 + m1 * d1 + m2 * d2 + n0 * r0 + n1 * r1 + n2 * r2
-                     + dgdN[0] * u0 + dgdN[1] * u1 + dgdN[2] * u2)
+                     + t0 * u0 + t1 * u1 + t2 * u2), G0 * u0 + G1 * u1 + G2 * u2
 
 
 def extended_terms(model, criterion, method: str, kin) -> ExtendedTerms:
     """g, ∂g/∂q, J_e and J̇_e q̇ at the state of ``kin`` (a :class:`Kinematics`)."""
     signs = _planar_signs(model)
     if signs is not None:
-        h, g, G, dGdq = _planar_terms(criterion, method, signs, kin.q, kin.J.tolist(), kin.dq)
+        h, g, G, dGdq, _ = _planar_terms(criterion, method, signs, kin.q, kin.J.tolist(), kin.dq)
         return ExtendedTerms(h, np.array([g]), np.array([G]), np.vstack([kin.J, [G]]),
                              np.concatenate([kin.dJdq, [dGdq]]))
     return _extended_terms_general(model, criterion, method, kin)
@@ -322,14 +326,15 @@ class ExtendedJacobian(Resolver):
         planar = signs is not None
         try:
             if planar:
-                terms = _planar_terms(self.criterion, self.method, signs, kin.q, kin.J.tolist(), kin.dq)
+                J = kin.J.tolist()
+                terms = _planar_terms(self.criterion, self.method, signs, kin.q, J, kin.dq)
             else:
                 t = _extended_terms_general(self.model, self.criterion, self.method, kin)
         except np.linalg.LinAlgError:  # no basis: the split's J_a exactly singular
             nan = np.full(len(kin.q), np.nan)
             return ResolverOutput(nan, {"h": np.nan, "g": np.nan, "cond_Je": np.inf, "lstsq": 0.0})
         if planar:
-            return _solve_planar(kin, task, kp, kv, *terms)
+            return _solve_planar(kin, task, kp, kv, J, *terms)
         return _solve_general(kin, task, kp, kv, t)
 
 
@@ -354,19 +359,19 @@ def _solve_or_lstsq(Je, rhs, cond, finite):
     return np.linalg.solve(Je, rhs), fallback
 
 
-def _solve_planar(kin, task, kp, kv, h, g, G, dGdq):
-    """:meth:`ExtendedJacobian.solve` for n = 3, m = 2: the 3×3 J_e solved by its adjugate,
+def _solve_planar(kin, task, kp, kv, J, h, g, G, dGdq, dg):
+    """:meth:`ExtendedJacobian.solve` for n = 3, m = 2, J = kin.J as a nested list and the
+    terms of :func:`_planar_terms`: the 3×3 J_e solved by its adjugate,
     cond(J_e) in closed form (:func:`_cond_3x3`); the least-squares fallback and the NaN
     case as the general path (non-finite entries are caught through their sum, which is
     NaN or ±inf when any is). Measured: the general tail (np.linalg.cond, solve,
-    concatenations) costs ≈ 24 µs per control step, this one ≈ 5 µs."""
-    d0, d1, d2 = kin.dq.tolist()
+    concatenations) costs ≈ 24 µs per control step, this one ≈ 4.4 µs (cond ≈ 1.8 of it;
+    J is passed in rather than converted a second time)."""
     (w0, w1), (a0, a1) = task.w.tolist(), kin.dJdq.tolist()
     G0, G1, G2 = G
-    r0, r1, r2 = w0 - a0, w1 - a1, -kv * (G0 * d0 + G1 * d1 + G2 * d2) - kp * g - dGdq
-    Je = kin.J.tolist()
-    Je.append(G)
-    (a, b, c), (d, e, f) = Je[0], Je[1]
+    r0, r1, r2 = w0 - a0, w1 - a1, -kv * dg - kp * g - dGdq
+    Je = [J[0], J[1], G]
+    (a, b, c), (d, e, f) = J
     if not math.isfinite(a + b + c + d + e + f + G0 + G1 + G2 + r0 + r1 + r2):
         # NaN q̈: the loop stops with a "non-finite torque command" status
         return ResolverOutput(np.full(3, np.nan), {"h": h, "g": abs(g), "cond_Je": np.inf, "lstsq": 0.0})
@@ -422,19 +427,22 @@ def _gram_largest_eig(A):
 def _largest_eig_sym3(b00, b01, b02, b11, b12, b22):
     """Largest eigenvalue of a symmetric positive semi-definite 3×3 matrix given by its upper
     triangle (b00, b01, b02, b11, b12, b22): the trigonometric solution of the characteristic
-    cubic, λ_max = m + 2p cos(acos(r)/3) (Smith 1961), a sum of non-negative terms."""
+    cubic, λ_max = m + 2p cos(acos(r)/3) (Smith 1961), a sum of non-negative terms. The clamp
+    of r to [−1, 1] is written as comparisons: max/min calls cost ≈ 0.2 µs of its ≈ 0.8."""
     off = b01 * b01 + b02 * b02 + b12 * b12
     if off == 0.0:
         return max(b00, b11, b22)
     m = (b00 + b11 + b22) / 3
     c00, c11, c22 = b00 - m, b11 - m, b22 - m
-    p = math.sqrt((c00 * c00 + c11 * c11 + c22 * c22 + 2 * off) / 6)
+    p2 = (c00 * c00 + c11 * c11 + c22 * c22 + 2 * off) / 6
+    p = math.sqrt(p2)
     det = (c00 * (c11 * c22 - b12 * b12) - b01 * (b01 * c22 - b12 * b02)
            + b02 * (b01 * b12 - c11 * b02))
-    p3 = p * p * p
+    p3 = p2 * p
     if not p3 > 0.0:  # off-diagonal underflow: LAPACK
         return float(np.linalg.eigvalsh(np.array([[b00, b01, b02], [b01, b11, b12], [b02, b12, b22]]))[-1])
-    r = max(-1.0, min(1.0, det / (2 * p3)))
+    r = det / (2 * p3)
+    r = 1.0 if r > 1.0 else (-1.0 if r < -1.0 else r)  # round-off can put |r| past 1
     return m + 2 * p * math.cos(math.acos(r) / 3)
 
 
