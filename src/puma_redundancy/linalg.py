@@ -157,7 +157,7 @@ def closest_solution(J: np.ndarray, y: np.ndarray, v: np.ndarray | None = None) 
     The law of every gradient-projection resolver (J⁺ẋ + α(I − J⁺J)∇h with v = α∇h) in
     one pass: neither J⁺ nor the projector is formed. For m = 2 written out with Python
     floats (≈ 3 µs; J⁺ by :func:`pinv_full_row_rank` and :func:`project_null` cost
-    ≈ 8 µs per control step). Raises LinAlgError where J Jᵀ is singular."""
+    ≈ 6–8 µs per control step). Raises LinAlgError where J Jᵀ is singular."""
     if J.shape[0] != 2:
         JJt = J @ J.T
         x = J.T @ np.linalg.solve(JJt, y)
