@@ -42,8 +42,8 @@ NaN and the loop stops with a "non-finite torque command" status instead of an e
 
 from __future__ import annotations
 
-import functools
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -107,14 +107,20 @@ def _optimality_general(model, criterion, method, q, J=None):
     return N.T @ grad, N.T @ hess + np.einsum("i,irk->rk", grad, dN)
 
 
-@functools.lru_cache(maxsize=None)
+_SIGNS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
 def _planar_signs(model):
     """The joint-axis signs of a planar arm with the sizes of the fast paths (3 joints whose
     axes are ±ŷ, task (x, z): :func:`..kinematic_derivatives.planar_axis_signs`), else None.
-    Cached per model (the check builds a Pinocchio Data; the cache keeps the model alive)."""
-    if not (model.m == 2 and model.nq == 3):
-        return None
-    return planar_axis_signs(model)
+    Cached per model, weakly (the check builds a Pinocchio Data; a model that is no longer
+    used is not kept alive by the cache)."""
+    try:
+        return _SIGNS[model]
+    except KeyError:
+        signs = planar_axis_signs(model) if model.m == 2 and model.nq == 3 else None
+        _SIGNS[model] = signs
+        return signs
 
 
 def _is_planar(model) -> bool:
