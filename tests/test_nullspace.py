@@ -71,27 +71,20 @@ def test_puma_null_space_and_derivative(puma, method):
         np.testing.assert_allclose(dN, fd, atol=1e-7 * np.abs(fd).max())
 
 
-@pytest.mark.parametrize("shape", [(2, 3), (3, 5), (2, 6)])
-def test_split_on_random_matrices(shape):
+@pytest.mark.parametrize("method, shape, seed", [
+    ("split", (2, 3), 1), ("split", (3, 5), 1), ("split", (2, 6), 1),
+    ("minors", (2, 3), 2), ("minors", (3, 4), 2), ("minors", (5, 6), 2)])
+def test_null_spaces_on_random_matrices(method, shape, seed):
+    """Both bases and their derivatives on affine test arms of other sizes (the minors need
+    n = m + 1)."""
+    basis, dbasis = NULL_SPACE_METHODS[method]
     m, n = shape
     arm = AffineJacobian(m, n, seed=m * 10 + n)
-    q = np.random.default_rng(1).normal(size=n)
+    q = np.random.default_rng(seed).normal(size=n)
     J = arm.jacobian(q)
-    assert_null(J, null_space_split(J))
-    dN = NULL_SPACE_METHODS["split"][1](J, arm.jacobian_hessian(q))
-    fd = fd_derivative(null_space_split, arm, q)
-    np.testing.assert_allclose(dN, fd, atol=1e-7 * np.abs(fd).max())
-
-
-@pytest.mark.parametrize("shape", [(2, 3), (3, 4), (5, 6)])
-def test_minors_on_random_matrices(shape):
-    m, n = shape
-    arm = AffineJacobian(m, n, seed=m * 10 + n)
-    q = np.random.default_rng(2).normal(size=n)
-    J = arm.jacobian(q)
-    assert_null(J, null_space_minors(J))
-    dN = null_space_minors_derivative(J, arm.jacobian_hessian(q))
-    fd = fd_derivative(null_space_minors, arm, q)
+    assert_null(J, basis(J))
+    dN = dbasis(J, arm.jacobian_hessian(q))
+    fd = fd_derivative(basis, arm, q)
     np.testing.assert_allclose(dN, fd, atol=1e-7 * np.abs(fd).max())
 
 

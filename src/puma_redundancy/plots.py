@@ -37,6 +37,15 @@ def _pyplot():
     return plt
 
 
+def _finish(ax, xlabel: str, ylabel: str, title: str) -> None:
+    """Axis labels, grid, legend and title of a single-axes figure."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title(title)
+
+
 def _save(fig, path: Path, plt, dpi: int = 100) -> None:
     """Lay out, write the PNG and free the figure."""
     fig.tight_layout()
@@ -116,11 +125,7 @@ def plot_path(record, params, model, path: Path, plt) -> None:
                                     label=f"safety circle r + d_s (d_s = {ds * 1e3:g} mm)"))
     ax.plot(0, 0, "ks", ms=8, label="shoulder (base)")
     ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("z [m]")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    ax.set_title(f"{params['resolver']}: tool path in the x-z plane")
+    _finish(ax, "x [m]", "z [m]", f"{params['resolver']}: tool path in the x-z plane")
     _save(fig, path, plt, dpi=110)
 
 
@@ -245,11 +250,8 @@ def plot_clearance(record, params, path: Path, plt) -> None:
     finite = record.clearance[np.isfinite(record.clearance)] * 1e3
     if finite.size:  # keep the approach readable: the far links would flatten it
         ax.set_ylim(min(-5.0, finite.min() - 5.0), min(finite.max(), 4 * max(finite.min(), 50.0)) + 10.0)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("clearance [mm]")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    ax.set_title(f"{params['resolver']}: link–obstacle clearance (MuJoCo mj_geomDistance)")
+    _finish(ax, "t [s]", "clearance [mm]",
+            f"{params['resolver']}: link–obstacle clearance (MuJoCo mj_geomDistance)")
     _save(fig, path, plt, dpi=100)
 
 

@@ -44,6 +44,11 @@ class Criterion(ABC):
         (a gradient-projection resolver asks for both every control step)."""
         return self.value(q, dq), self.gradient(q, dq)
 
+    def value_and_gradient_at(self, kin) -> tuple[float, np.ndarray]:
+        """(h, ∇h) at the measured state of ``kin`` (a Kinematics), what the resolvers ask
+        every control step; criteria of J override it to use kin.J (no kinematics call)."""
+        return self.value_and_gradient(kin.q, kin.dq)
+
     def hessian_rate(self, q: np.ndarray, dq: np.ndarray, v: np.ndarray) -> np.ndarray:
         """d/ds Hess h at s = 0 with the variable moved by s v (q + s v for a criterion of q,
         q̇ + s v for one of q̇), (n, n) [Hessian units per unit of v]: the extended

@@ -92,17 +92,8 @@ class DampedGradientProjection(Resolver):
         return ("h",)
 
     def solve(self, kin, task):
-        h, grad = value_and_gradient(self.criterion, kin)
+        h, grad = self.criterion.value_and_gradient_at(kin)
         return ResolverOutput(damped_acceleration(kin, task, grad, self.alpha, self.damping), {"h": h})
-
-
-def value_and_gradient(criterion, kin) -> tuple[float, np.ndarray]:
-    """h and ∇h at the measured state: the criterion's ``value_and_gradient_at(kin)`` where it
-    has one (the singularity criteria take them from kin.J), else its value_and_gradient at kin.q."""
-    at = getattr(criterion, "value_and_gradient_at", None)
-    if at is not None:
-        return at(kin)
-    return criterion.value_and_gradient(kin.q, kin.dq)
 
 
 #: Self-motion damping k_d [1/s] of the registered variants: 16 1/s (time constant

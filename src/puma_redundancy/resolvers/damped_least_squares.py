@@ -87,21 +87,27 @@ class DampedLeastSquares(Resolver):
         """h_i = g_i/σ_i of the two singular values (:func:`~..linalg.gain_inverse_2row`)."""
         return [1.0 / s**2 if s >= self.epsilon else 1.0 / (s**2 + lam**2 + 1e-300) for s in sig]
 
-    def _inverse_2x3(self, J):
-        """:meth:`inverse` in closed form for the planar task (J 2×3), ≈ 15 µs per step
-        cheaper than ``np.linalg.svd``: σ and U from :func:`~..linalg.singular_2row`, J# with
-        the gains h_i = g_i/σ_i, and P = n nᵀ/‖n‖² with n = r₀ × r₁ (the rows' cross product
-        spans ker J). None where J has rank < 2 (n = 0): the SVD path then picks the basis."""
-        r0, r1 = J.tolist()
-        nv = (r0[1] * r1[2] - r0[2] * r1[1], r0[2] * r1[0] - r0[0] * r1[2], r0[0] * r1[1] - r0[1] * r1[0])
+    def _spectrum_2x3(self, J):
+        """(n = r₀ × r₁, ‖n‖², σ, U, λ, gains h) of a 2×3 J in closed form (σ and U from
+        :func:`~..linalg.singular_2row`; n spans ker J); None where J has rank < 2 (n = 0)."""
+        nv = null_vector_2x3(J)
         nn = nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2]
         if not nn > 0:
             return None
         sig, U = singular_2row(J)
-        lam = self.damping_factor(sig[-1])
-        h = self._gains(sig, lam)
+        lam = self.damping_factor(sig[1])
+        return nv, nn, sig, U, lam, self._gains(sig, lam)
+
+    def _inverse_2x3(self, J):
+        """:meth:`inverse` in closed form for the planar task (J 2×3), ≈ 15 µs per step
+        cheaper than ``np.linalg.svd``: J# with the gains h_i = g_i/σ_i, and P = n nᵀ/‖n‖².
+        None where J has rank < 2: the SVD path then picks the basis."""
+        spec = self._spectrum_2x3(J)
+        if spec is None:
+            return None
+        nv, nn, sig, U, lam, h = spec
         nvec = np.array(nv)
-        return gain_inverse_2row(J, U, h), np.outer(nvec, nvec / nn), sig[-1], lam
+        return gain_inverse_2row(J, U, h), np.outer(nvec, nvec / nn), sig[1], lam
 
     def solve(self, kin, task):
         b = task.w - kin.dJdq
@@ -120,13 +126,10 @@ class DampedLeastSquares(Resolver):
         P q̇ = n (n·q̇)/‖n‖², n = r₀ × r₁, with Python floats (≈ 6 µs;
         :meth:`inverse` and the two products ≈ 14 µs per control step). None where J has
         rank < 2, as :meth:`_inverse_2x3`."""
-        nx, ny, nz = null_vector_2x3(J)
-        nn = nx * nx + ny * ny + nz * nz
-        if not nn > 0:
+        spec = self._spectrum_2x3(J)
+        if spec is None:
             return None
-        sig, U = singular_2row(J)
-        lam = self.damping_factor(sig[1])
-        h = self._gains(sig, lam)
+        (nx, ny, nz), nn, sig, U, lam, h = spec
         d0, d1, d2 = dq.tolist()
         s = self.damping * (nx * d0 + ny * d1 + nz * d2) / nn
         ddq = gain_solve_2row(J, U, h, b) - np.array([s * nx, s * ny, s * nz])

@@ -114,7 +114,7 @@ class GeneralizedInverseResolver(Resolver):
         b = task.w - kin.dJdq
         if self.criterion is None:
             return ResolverOutput(self.inverse.apply(kin, b))
-        h, grad = self.criterion.value_and_gradient(kin.q, kin.dq)
+        h, grad = self.criterion.value_and_gradient_at(kin)
         v = self.alpha * grad
         if isinstance(self.inverse, PseudoInverse):  # J⁺b + (I − J⁺J)v in one pass
             ddq = closest_solution(kin.J, b, v)

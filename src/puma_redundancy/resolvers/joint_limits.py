@@ -113,7 +113,7 @@ class GradientProjection(VelocityResolver):
         return ("h",)
 
     def solve_velocity(self, kin, task, dx_cmd):
-        h, grad = self.criterion.value_and_gradient(kin.q, kin.dq)
+        h, grad = self.criterion.value_and_gradient_at(kin)
         alpha = self.alpha * start_ramp(task.t, self.ramp_time)
         return closest_solution(kin.J, dx_cmd, alpha * grad), {"h": h}
 
@@ -169,7 +169,7 @@ class DynamicAlpha(VelocityResolver):
         dq = list(p)
         diag = {}
         for j, (crit, a0, keys) in enumerate(zip(self.criteria, self._alpha0, self._keys)):
-            h, grad = crit.value_and_gradient(kin.q, kin.dq)
+            h, grad = crit.value_and_gradient_at(kin)
             z = null_component(kin.J, grad).tolist()  # (I − J⁺J)∇h_j
             a_bar = _admissible_gain(p, z, self._vmax)
             g_p = g_z = 0.0

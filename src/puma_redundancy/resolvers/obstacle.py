@@ -105,6 +105,16 @@ def _gain(name, v, positive=False):
     return number(name, v, minimum=0.0, strict=positive)
 
 
+def _distances(safety_distance, name, outer):
+    """(d_s, the outer distance ``name``) [m], both > 0: the outer one where a method
+    switches on (default d_s + :data:`BAND`) must be above d_s."""
+    ds = _gain("safety_distance", safety_distance, positive=True)
+    d = _gain(name, ds + BAND if outer is None else outer, positive=True)
+    if not d > ds:
+        raise InvalidParameter(f"{name} must be > safety_distance = {ds:g} m, got {d:g}")
+    return ds, d
+
+
 class _Sum(Criterion):
     """h = posture + penalty (both of q). The extended Jacobian always needs ∇h and Hess h
     together, so the penalty is evaluated once per q with its Hessian (its memo shares it),
@@ -307,12 +317,8 @@ class ObstacleTaskPriority(Resolver):
             raise InvalidParameter(f"unknown critical-point version {critical!r}; valid: joints, links")
         self.critical = critical
         self.obstacle = None if obstacle is None else _as_obstacle(obstacle)
-        self.safety_distance = _gain("safety_distance", safety_distance, positive=True)
-        da = self.safety_distance + BAND if activation_distance is None else activation_distance
-        self.activation_distance = _gain("activation_distance", da, positive=True)
-        if not self.activation_distance > self.safety_distance:
-            raise InvalidParameter(f"activation_distance must be > safety_distance = "
-                                   f"{self.safety_distance:g} m, got {self.activation_distance:g}")
+        self.safety_distance, self.activation_distance = _distances(safety_distance, "activation_distance",
+                                                                    activation_distance)
         self.escape_gain = None if escape_gain is None else _gain("escape_gain", escape_gain)
         self.escape_damping = None if escape_damping is None else _gain("escape_damping", escape_damping)
         self.damping, self.sr_damping = _gain("damping", damping), _gain("sr_damping", sr_damping)

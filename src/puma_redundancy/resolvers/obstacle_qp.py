@@ -38,12 +38,11 @@ import math
 
 import numpy as np
 
-from ..criteria.obstacle import BAND, DEFAULT_OBSTACLE, SAFETY_DISTANCE
+from ..criteria.obstacle import DEFAULT_OBSTACLE, SAFETY_DISTANCE
 from ..distance import PlanarLinks, PlanarQuadratic, distance_from_squared_along, euclidean
-from ..errors import InvalidParameter
 from ..qp_solver import SLACK_WEIGHT
 from .base import register_resolver
-from .obstacle import _as_obstacle, _gain
+from .obstacle import _as_obstacle, _distances, _gain
 from .qp import POSTURE_DAMPING, POSTURE_STIFFNESS, AccelerationQP
 
 
@@ -66,12 +65,8 @@ class ObstacleDamper:
     def __init__(self, obstacle=DEFAULT_OBSTACLE, safety_distance=SAFETY_DISTANCE, influence_distance=None,
                  rate=None, damping=None):
         self.obstacle = None if obstacle is None else _as_obstacle(obstacle)
-        self.safety_distance = _gain("safety_distance", safety_distance, positive=True)
-        di = self.safety_distance + BAND if influence_distance is None else influence_distance
-        self.influence_distance = _gain("influence_distance", di, positive=True)
-        if not self.influence_distance > self.safety_distance:
-            raise InvalidParameter(f"influence_distance must be > safety_distance = "
-                                   f"{self.safety_distance:g} m, got {self.influence_distance:g}")
+        self.safety_distance, self.influence_distance = _distances(safety_distance, "influence_distance",
+                                                                   influence_distance)
         self.rate = None if rate is None else _gain("rate", rate, positive=True)
         self.damping = None if damping is None else _gain("damping", damping, positive=True)
         self.links = None
