@@ -110,3 +110,16 @@ def test_float_derivatives_are_the_array_methods(name, model, rng, sample_state)
                          (rate, crit.hessian_rate(q, dq, v))):
             ref = np.asarray(ref, dtype=float)
             np.testing.assert_allclose(np.array(got), ref, rtol=0, atol=1e-13 * max(1.0, np.abs(ref).max()))
+
+
+@pytest.mark.parametrize("name", CRITERIA.names())
+def test_value_and_gradient_is_value_and_gradient(name, model, rng, sample_state):
+    """value_and_gradient (what the gradient-projection resolvers call every step, written
+    out per joint where that is cheaper) gives value and gradient, to round-off."""
+    crit = make_criterion(name, model)
+    for _ in range(N_STATES):
+        q, dq = sample_state(model, rng)
+        h, grad = crit.value_and_gradient(q, dq)
+        assert h == pytest.approx(crit.value(q, dq), rel=1e-14)
+        ref = np.asarray(crit.gradient(q, dq), dtype=float)
+        np.testing.assert_allclose(grad, ref, rtol=0, atol=1e-13 * max(1.0, np.abs(ref).max()))

@@ -179,6 +179,25 @@ def test_dynamic_alpha_keeps_velocities_inside_their_limits(model, rng, sample_s
         checked += 1
 
 
+@pytest.mark.parametrize("scale", [0.2, 3.0])  # inside the velocity limits, and beyond them
+def test_dynamic_alpha_one_dof_path_is_the_general_law(model, rng, sample_state, scale):
+    """The 2×3 fast path (gains from one interval along the null vector) gives the general
+    per-criterion law's q̇⁺ and diagnostics, step after step (the running maxima M_j)."""
+    for _ in range(20):
+        q, dq = sample_state(model, rng)
+        kin = model.compute(q, dq)
+        p = np.linalg.pinv(kin.J) @ (scale * rng.normal(size=2))
+        fast, general = make_resolver("dynamic_alpha"), make_resolver("dynamic_alpha")
+        fast.reset(model, q)
+        general.reset(model, q)
+        for ramp in (0.3, 1.0, 1.0):
+            a, diag_a = fast._solve_one_dof(kin, p.tolist(), ramp)
+            b, diag_b = general._solve_general(kin, p.tolist(), ramp)
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
+            assert diag_a.keys() == diag_b.keys()
+            np.testing.assert_allclose(list(diag_a.values()), list(diag_b.values()), rtol=1e-12, atol=1e-15)
+
+
 @pytest.mark.parametrize("params, message", [
     ({"alpha0": [-0.7, -0.5]}, "sum \\|alpha0\\| <= 1"),
     ({"alpha0": [0.1, -0.5]}, "must each be in \\[-1, 0\\)"),

@@ -83,8 +83,13 @@ class MidRange(Criterion):
         return 2.0 * (np.asarray(q, dtype=float) - self.mid) / self.width**2
 
     def value_and_gradient(self, q, dq):
-        u = (np.asarray(q, dtype=float) - self.mid) / self.width
-        return float(u @ u), self._slope * u
+        # per joint in floats: ≈ 0.8 µs against ≈ 1.5 µs for the three numpy operations
+        h, grad = 0.0, []
+        for x, m, w, s in zip(np.asarray(q, dtype=float).tolist(), self._mid, self._width, self._slopes):
+            u = (x - m) / w
+            h += u * u
+            grad.append(s * u)
+        return h, np.array(grad)
 
     def hessian(self, q, dq):
         return np.diag(2.0 / self.width**2)
@@ -191,6 +196,7 @@ class VelocityRoom(Criterion):
             raise InvalidParameter(f"h3 smoothing must be > 0 [rad/s], got {smoothing!r}")
         self.c, self.eps = c, float(smoothing)
         self._c, self._vmax, self._hi, self._lo = c.tolist(), self.vmax.tolist(), self.hi.tolist(), self.lo.tolist()
+        self._joints = tuple(zip(self._c, self._vmax, self._hi, self._lo))
 
     def _ratio(self, q) -> list[tuple[float, float, float, float]]:
         """(r, r′, r″, r‴) per joint: r = η̄/Δη and its first three derivatives in q_i.
@@ -221,8 +227,22 @@ class VelocityRoom(Criterion):
         return np.array([2 * r * r1 for r, r1, _, _ in self._ratio(q)])
 
     def value_and_gradient(self, q, dq):
-        terms = self._ratio(q)
-        return float(sum(r * r for r, _, _, _ in terms)), np.array([2 * r * r1 for r, r1, _, _ in terms])
+        # first order only (what the gradient-projection resolvers ask every control step):
+        # r = N/D with N = A − B, D = A + B (A = η_max, B = −η_min, smooth minima) and
+        # r′ = (N′D − ND′)/D² = 2 (A′B − AB′)/D², ≈ 2 µs against ≈ 6 µs for :meth:`_ratio`
+        eps2 = self.eps**2
+        h, grad = 0.0, []
+        for qi, (c, V, hi, lo) in zip(np.asarray(q, dtype=float).tolist(), self._joints):
+            a, b = c * (hi - qi), c * (qi - lo)  # the position-limited speeds
+            da, db = V - a, V - b
+            sa, sb = math.sqrt(da * da + eps2), math.sqrt(db * db + eps2)
+            A, B = V + a - sa, V + b - sb  # 2 η_max, −2 η_min
+            A1, B1 = -c * (1 + da / sa), c * (1 + db / sb)  # their q-derivatives
+            D = A + B
+            r = (A - B) / D / 2
+            h += r * r
+            grad.append(2 * r * (A1 * B - A * B1) / (D * D))
+        return h, np.array(grad)
 
     def hessian(self, q, dq):
         return np.diag([2 * (r1 * r1 + r * r2) for r, r1, r2, _ in self._ratio(q)])

@@ -44,7 +44,7 @@ from ..criteria import CRITERIA, make_criterion
 from ..checks import number
 from ..errors import InvalidParameter
 from ..joint_bounds import VELOCITY_MARGIN
-from ..linalg import closest_solution, null_component
+from ..linalg import closest_solution, null_component, null_vector_2x3
 from .base import VelocityResolver, register_resolver
 
 #: The thesis's gains (digest §4): h1 α = −0.5, h2 α = −0.1, h3 α = −0.05; dynamic α
@@ -166,23 +166,67 @@ class DynamicAlpha(VelocityResolver):
         # np.where included, cost ≈ 170 µs per control step with h1 + h3)
         p = closest_solution(kin.J, dx_cmd).tolist()  # q̇_p = J⁺ẋ⁺
         ramp = start_ramp(task.t, self.ramp_time)
-        dq = list(p)
-        diag = {}
-        for j, (crit, a0, keys) in enumerate(zip(self.criteria, self._alpha0, self._keys)):
+        solve = self._solve_one_dof if kin.J.shape == (2, 3) else self._solve_general
+        return solve(kin, p, ramp)
+
+    def _gain(self, j: int, g_p: float, g_z: float, a_bar: float, ramp: float) -> float:
+        """α_j from ∇h_j·q̇_p, ∇h_jᵀz_j and ᾱ_j (module doc); updates M_j."""
+        m = max(-(g_p - a_bar * g_z), 0.0)  # −γ_j
+        m_max = self.m_max[j] = max(self.m_max[j], m)
+        scale = 1.0 - math.exp(-RATE_FACTOR * m / m_max) if m_max > 0 else 0.0
+        return self._alpha0[j] * scale * a_bar * ramp
+
+    def _solve_general(self, kin, p: list, ramp: float):
+        """Any J: z_j = (I − J⁺J)∇h_j by :func:`null_component`, ᾱ_j per criterion."""
+        dq, diag = list(p), {}
+        for j, (crit, keys) in enumerate(zip(self.criteria, self._keys)):
             h, grad = crit.value_and_gradient_at(kin)
-            z = null_component(kin.J, grad).tolist()  # (I − J⁺J)∇h_j
-            a_bar = _admissible_gain(p, z, self._vmax)
+            z = null_component(kin.J, grad).tolist()
             g_p = g_z = 0.0
             for gi, pi, zi in zip(grad.tolist(), p, z):
                 g_p += gi * pi
                 g_z += gi * zi
-            m = max(-(g_p - a_bar * g_z), 0.0)  # −γ_j
-            m_max = self.m_max[j] = max(self.m_max[j], m)
-            scale = 1.0 - math.exp(-RATE_FACTOR * m / m_max) if m_max > 0 else 0.0
-            alpha = a0 * scale * a_bar * ramp
+            alpha = self._gain(j, g_p, g_z, _admissible_gain(p, z, self._vmax), ramp)
             dq = [d + alpha * zi for d, zi in zip(dq, z)]
             diag[keys[0]], diag[keys[1]] = alpha, h
         return np.array(dq), diag
+
+    def _solve_one_dof(self, kin, p: list, ramp: float):
+        """J 2×3, one degree of redundancy: every z_j = s_j n along the null vector
+        n = r₀ × r₁ (s_j = n·∇h_j/‖n‖²), so the admissible gains come from the interval
+        [t₋, t₊] of the t with |q̇_p + t n| ≤ q̇_max, found once: ᾱ_j = −t₋/s_j for s_j > 0,
+        t₊/|s_j| for s_j < 0. The same law as :meth:`_solve_general` (to round-off), ≈ 4 µs
+        less per control step."""
+        nx, ny, nz = n = null_vector_2x3(kin.J)
+        nn = nx * nx + ny * ny + nz * nz
+        if not nn > 0:
+            raise np.linalg.LinAlgError("Singular matrix")
+        t_lo, t_hi = _null_interval(p, n, self._vmax)
+        p0, p1, p2 = p
+        t, diag = 0.0, {}
+        for j, (crit, keys) in enumerate(zip(self.criteria, self._keys)):
+            h, grad = crit.value_and_gradient_at(kin)
+            g0, g1, g2 = grad.tolist()
+            gn = nx * g0 + ny * g1 + nz * g2
+            sj = gn / nn  # z_j = sj n
+            a_bar = -t_lo / sj if sj > 0 else (t_hi / -sj if sj < 0 else 0.0)
+            alpha = self._gain(j, g0 * p0 + g1 * p1 + g2 * p2, sj * gn, a_bar, ramp)
+            t += alpha * sj
+            diag[keys[0]], diag[keys[1]] = alpha, h
+        return np.array([p0 + t * nx, p1 + t * ny, p2 + t * nz]), diag
+
+
+def _null_interval(p: list, n, vmax: list) -> tuple[float, float]:
+    """[t₋, t₊] ∋ 0, the t with |p + t n| ≤ vmax component-wise ((0, 0) if p is outside)."""
+    lo, hi = -math.inf, math.inf
+    for pi, ni, v in zip(p, n, vmax):
+        if abs(pi) > v:
+            return 0.0, 0.0
+        if ni > 0:
+            lo, hi = max(lo, (-v - pi) / ni), min(hi, (v - pi) / ni)
+        elif ni < 0:
+            lo, hi = max(lo, (v - pi) / ni), min(hi, (-v - pi) / ni)
+    return lo, hi
 
 
 def _admissible_gain(p: list, z: list, vmax: list) -> float:
