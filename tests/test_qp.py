@@ -13,7 +13,7 @@ from puma_redundancy.joint_bounds import (POSITION_MARGIN, VELOCITY_MARGIN, Join
                                           _near_limit_bounds, _uncross, acceleration_bounds, velocity_step_bounds)
 from puma_redundancy.model import RobotModel
 from puma_redundancy.qp_solver import (FEAS_TOL, ProxsuiteBackend, QPProblem, TaskRelaxingQP, _accept_on_task,
-                                       _accept_on_task_3x2)
+                                       _accept_on_task_3x2, _equality_minimiser_3x2, _equality_minimiser_general)
 from puma_redundancy.resolvers import TaskCommand, make_resolver
 from puma_redundancy.resolvers.qp import TORQUE_MARGIN, AccelerationQP, ConstraintProvider
 from puma_redundancy.scenarios import run_scenario
@@ -548,3 +548,57 @@ def test_infeasible_circle_is_relaxed_and_the_limits_still_hold():
     assert m["max_err_mm"] > 0.1  # the relaxation costs tracking ...
     before = r.record.t < r.record.t[relaxed][0]
     assert err[before].max() <= 0.1  # ... not where the task is feasible
+
+
+# -- phase 0: the equality-constrained minimiser -----------------------------------------------
+
+
+def _identity_cost_problem(rng, n, m, k, spread):
+    """A feasible problem with P = I whose equality-constrained minimiser (the projection of
+    −q onto A x = b) lies near an interior point for a small ``spread``, often outside a
+    bound for a large one."""
+    p = _random_problem(rng, n, m, k)
+    x0 = (p.lb + p.ub) / 2
+    p = p._replace(b=p.A @ x0, l=np.minimum(p.l, p.C @ x0 - 0.1), u=np.maximum(p.u, p.C @ x0 + 0.1))
+    return p._replace(P=np.eye(n), q=-(x0 + rng.normal(scale=spread, size=n)))
+
+
+@pytest.mark.parametrize("n, m, k", [(3, 2, 3), (3, 2, 0), (7, 3, 7)])
+def test_phase_zero_is_the_qp_solution(rng, n, m, k):
+    """With P = I the solver is skipped exactly when the equality-constrained minimiser
+    x* = −q + A⁺(b + Aq) meets every inequality (0 iterations, x = x*), which is then the
+    QP's solution (DAQP); otherwise x* breaks an inequality and the solver decides."""
+    qp = TaskRelaxingQP("proxsuite")
+    used = skipped = 0
+    for spread in (0.01, 1.0):
+        for _ in range(N_CASES):
+            p = _identity_cost_problem(rng, n, m, k, spread)
+            x_star = -p.q + np.linalg.pinv(p.A) @ (p.b + p.A @ p.q)
+            sol = qp.solve(p)
+            np.testing.assert_allclose(sol.x, _reference(p, False, qp.slack_weight), atol=1e-6)
+            if sol.iterations == 0:
+                used += 1
+                np.testing.assert_allclose(sol.x, x_star, rtol=0, atol=1e-12)
+                assert p.violation(sol.x, with_task=True) <= 1e-12 and sol.slack <= 1e-12
+            else:
+                skipped += 1
+                assert p.violation(x_star, with_task=False) > 0.0
+    assert used and skipped  # both branches were exercised
+
+
+@pytest.mark.parametrize("k", [0, 3])
+def test_planar_phase_zero_matches_the_general_one(rng, k):
+    """_equality_minimiser_3x2 (floats) accepts and rejects where the numpy path does, with
+    the same x* and slack; another P, and a singular A, are left to the solver."""
+    for spread in (0.01, 0.3, 1.0):
+        for _ in range(100):
+            p = _identity_cost_problem(rng, 3, 2, k, spread)
+            fast, general = _equality_minimiser_3x2(p), _equality_minimiser_general(p)
+            assert (fast is None) == (general is None)
+            if fast is not None:  # (the two sum the terms in other orders: round-off of cond(A A ᵀ))
+                np.testing.assert_allclose(fast[0], general[0], rtol=0, atol=1e-12)
+                assert fast[1] == pytest.approx(general[1], abs=1e-12)
+    p = _identity_cost_problem(rng, 3, 2, k, 0.01)
+    assert _equality_minimiser_3x2(p) is not None
+    for other in (p._replace(P=2 * np.eye(3)), p._replace(A=np.vstack([p.A[0], 2 * p.A[0]]))):
+        assert _equality_minimiser_3x2(other) is None and _equality_minimiser_general(other) is None

@@ -5,8 +5,11 @@ A :class:`QPProblem` is
 
     min ½ xᵀPx + qᵀx   s.t.   A x = b  (the task),   lb ≤ x ≤ ub,   l ≤ C x ≤ u.
 
-:class:`TaskRelaxingQP` solves it in up to two phases:
+:class:`TaskRelaxingQP` solves it in up to three phases:
 
+0. for P = I (the resolvers' cost ½‖x − x_ref‖²), the minimiser on the task equality
+   alone, in closed form; when it meets every inequality it is the QP's solution and no
+   solver runs (most control steps: no bound is active; 0 iterations);
 1. the task as a hard equality (the normal case: the task is met to round-off);
 2. if phase 1 fails (infeasible, or the solver gives up), the equality becomes a slack
    of high weight, the penalty ½ ρ ‖A x − b‖² added to the cost (the slack
@@ -36,7 +39,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .errors import InvalidParameter
-from .linalg import pinv_full_row_rank
+from .linalg import closest_solution, pinv_full_row_rank
 
 #: ProxQP absolute tolerance (primal and dual residuals, ∞-norm), relative tolerance 0:
 #: far below the loop's 1e-5 m tracking error and the constraints' safety margins.
@@ -173,8 +176,9 @@ class ProxsuiteBackend(QPBackend):
 
         self._proxqp = proxqp
         self._solved = proxqp.QPSolverOutput.PROXQP_SOLVED  # looked up once, not per step
-        self._solvers: dict = {}  # per key: (warm ProxQP solver, view of its x, its info)
-        self._held: dict = {}  # per key: the (P, q, lb, ub) of the solver's last init or update
+        # per key: [warm ProxQP solver, view of its x, its info, the (P, q, lb, ub) of its
+        # last init or update]
+        self._solvers: dict = {}
 
     def _new(self, n, n_eq, n_in):
         px = self._proxqp
@@ -194,14 +198,17 @@ class ProxsuiteBackend(QPBackend):
             C = l = u = None
         warm = self._solvers.get(k)
         if warm is not None:  # warm: the previous step's solution and preconditioner
-            qp, x_view, info = warm
+            qp, x_view, info, held = warm
             # the very P, q, lb, ub of the last update, if read-only (so not changed in place
             # since), are not sent again (class doc); the flags are read only on identity
-            held_P, held_q, held_lb, held_ub = self._held[k]
-            qp.update(None if P is held_P and _frozen(P) else P, None if q is held_q and _frozen(q) else q,
-                      A, b, C, l, u, l_box=None if lb is held_lb and _frozen(lb) else lb,
-                      u_box=None if ub is held_ub and _frozen(ub) else ub)
-            self._held[k] = (P, q, lb, ub)
+            held_P, held_q, held_lb, held_ub = held
+            P_new = None if P is held_P and not P.flags.writeable else P
+            q_new = None if q is held_q and not q.flags.writeable else q
+            if lb is held_lb and ub is held_ub and not (lb.flags.writeable or ub.flags.writeable):
+                qp.update(P_new, q_new, A, b, C, l, u)  # the overload without the box: ≈ 0.2 µs less
+            else:  # (keywords: the positional box tries the other overload first, ≈ 0.6 µs more)
+                qp.update(P_new, q_new, A, b, C, l, u, l_box=lb, u_box=ub)
+            warm[3] = (P, q, lb, ub)
             qp.solve()
             iters = info.iter
             if info.status == self._solved:
@@ -214,7 +221,6 @@ class ProxsuiteBackend(QPBackend):
         # relaxed problems of qp_acceleration_infeasible)
         qp = self._new(len(q), n_eq, n_in)
         qp.init(P, q, A, b, C, l, u, l_box=lb, u_box=ub)  # ProxQP's default proximal parameters
-        self._held[k] = (P, q, lb, ub)
         qp.solve()
         iters += qp.results.info.iter
         if qp.results.info.status != self._solved:
@@ -227,13 +233,8 @@ class ProxsuiteBackend(QPBackend):
         # built, and then only written in place (proxsuite's Results never resizes it);
         # the view is copied before it is returned, so a later solve never changes a
         # returned x (tests/test_qp.py checks both).
-        self._solvers[k] = (qp, qp.results.x, qp.results.info)
+        self._solvers[k] = [qp, qp.results.x, qp.results.info, (P, q, lb, ub)]
         return x, iters
-
-
-def _frozen(a) -> bool:
-    """``a`` is a read-only array (one that cannot have changed in place since it was held)."""
-    return type(a) is np.ndarray and not a.flags.writeable
 
 
 class QpsolversBackend(QPBackend):
@@ -293,7 +294,8 @@ class TaskRelaxingQP:
         self.slack_weight = rho
 
     def solve(self, p: QPProblem, key: str = "qp", check: bool = True) -> QPSolution:
-        """Phase 1 (task hard), then phase 2 (task relaxed) if needed; x None if both fail.
+        """Phase 0 (:func:`_equality_minimiser`: P = I and no inequality active), else phase 1
+        (task hard), then phase 2 (task relaxed) if needed; x None if both fail.
         A phase-1 solution is projected exactly onto the task, x + A⁺(b − Ax) (a
         correction of the solver's tolerance, ≈ EPS_ABS). ``check``: validate the problem
         first (:meth:`QPProblem.check`); a crossed bound is refused in any case.
@@ -309,6 +311,9 @@ class TaskRelaxingQP:
             p.check()
         elif not planar and _crossed(p):
             p.check()  # raises, naming the crossed bound
+        shortcut = _equality_minimiser(p)  # phase 0: no inequality active, no solver needed
+        if shortcut is not None:
+            return QPSolution(shortcut[0], False, shortcut[1], 0)
         x, it1 = self.backend.solve(key + ":hard", *p)  # P, q, A, b, lb, ub, C, l, u: the fields' order
         if x is not None:
             accepted = _accept_on_task_3x2(p, x) if planar else _accept_on_task(p, x)
@@ -355,18 +360,11 @@ def _accept_on_task_3x2(p: QPProblem, x) -> tuple[np.ndarray, float] | None:
     shared machine (violation ≈ 4, projection ≈ 5, slack ≈ 1.5: ≈ 1 µs per numpy call on
     3-vectors), this one ≈ 2.5 µs. Raises LinAlgError where AAᵀ is singular, as
     :func:`~.linalg.pinv_full_row_rank` does."""
-    _, _, A, b, lb, ub, C, lo_rows, hi_rows = p
-    x0, x1, x2 = x.tolist()
+    _, _, A, b = p[:4]
+    x0, x1, x2 = xl = x.tolist()
     tol = FEAS_TOL
-    (l0, l1, l2), (u0, u1, u2) = lb.tolist(), ub.tolist()
-    if not (l0 - x0 <= tol and l1 - x1 <= tol and l2 - x2 <= tol and x0 - u0 <= tol and x1 - u1 <= tol
-            and x2 - u2 <= tol and l0 <= u0 and l1 <= u1 and l2 <= u2):
+    if not _meets_inequalities_3(p, xl, tol):
         return None
-    if len(lo_rows):  # (no row lists to build for a problem without rows)
-        for (c0, c1, c2), lo, hi in zip(C.tolist(), lo_rows.tolist(), hi_rows.tolist()):
-            cx = c0 * x0 + c1 * x1 + c2 * x2
-            if not (lo - cx <= tol and cx - hi <= tol and lo <= hi):
-                return None
     (a0, a1, a2), (c0, c1, c2) = A.tolist()
     b0, b1 = b.tolist()
     r0 = b0 - (a0 * x0 + a1 * x1 + a2 * x2)
@@ -382,6 +380,70 @@ def _accept_on_task_3x2(p: QPProblem, x) -> tuple[np.ndarray, float] | None:
     s0 = a0 * x0 + a1 * x1 + a2 * x2 - b0
     s1 = c0 * x0 + c1 * x1 + c2 * x2 - b1
     return np.array([x0, x1, x2]), math.sqrt(s0 * s0 + s1 * s1)
+
+
+def _meets_inequalities_3(p: QPProblem, x: list, tol: float) -> bool:
+    """Every box and row inequality of a 3-variable problem holds at x (3 floats) within
+    ``tol`` (NaN fails; False too where a lower bound is above its upper one)."""
+    x0, x1, x2 = x
+    (l0, l1, l2), (u0, u1, u2) = p.lb.tolist(), p.ub.tolist()
+    if not (l0 - x0 <= tol and l1 - x1 <= tol and l2 - x2 <= tol and x0 - u0 <= tol and x1 - u1 <= tol
+            and x2 - u2 <= tol and l0 <= u0 and l1 <= u1 and l2 <= u2):
+        return False
+    if len(p.l):  # (no row lists to build for a problem without rows)
+        for (c0, c1, c2), lo, hi in zip(p.C.tolist(), p.l.tolist(), p.u.tolist()):
+            cx = c0 * x0 + c1 * x1 + c2 * x2
+            if not (lo - cx <= tol and cx - hi <= tol and lo <= hi):
+                return False
+    return True
+
+
+_EYE3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+
+
+def _equality_minimiser(p: QPProblem) -> tuple[np.ndarray, float] | None:
+    r"""Phase 0 of :meth:`TaskRelaxingQP.solve`: for P = I, the minimiser of ½‖x‖² + qᵀx on
+    A x = b alone, x* = −q + A⁺(b + A q), when it meets every box and row inequality
+    exactly (tolerance 0). It is then the QP's solution: the KKT conditions hold with all
+    inequality multipliers 0, and the problem is strictly convex. Returns (x*, ‖A x* − b‖),
+    or None (another P, no task rows, an inequality x* breaks, a rank-deficient A), and
+    the solver takes over. 3 variables and 2 task rows (the planar arm) in floats,
+    :func:`_equality_minimiser_3x2`; other sizes with numpy."""
+    return _equality_minimiser_3x2(p) if p.A.shape == (2, 3) else _equality_minimiser_general(p)
+
+
+def _equality_minimiser_general(p: QPProblem) -> tuple[np.ndarray, float] | None:
+    """:func:`_equality_minimiser` for any size, with numpy."""
+    if not len(p.b) or not np.array_equal(p.P, np.eye(len(p.q))):
+        return None
+    try:
+        x = closest_solution(p.A, p.b, -p.q)
+    except np.linalg.LinAlgError:
+        return None
+    return (x, _slack(p, x)) if p.violation(x, with_task=False) <= 0.0 else None
+
+
+def _equality_minimiser_3x2(p: QPProblem) -> tuple[np.ndarray, float] | None:
+    """:func:`_equality_minimiser` for 3 variables and a 2-row task, with Python floats
+    (≈ 2.5 µs; through :func:`~.linalg.closest_solution` and numpy's slack ≈ 5 µs)."""
+    if p.P.tolist() != _EYE3:
+        return None
+    (a0, a1, a2), (c0, c1, c2) = p.A.tolist()
+    b0, b1 = p.b.tolist()
+    q0, q1, q2 = p.q.tolist()
+    g00, g01, g11 = a0 * a0 + a1 * a1 + a2 * a2, a0 * c0 + a1 * c1 + a2 * c2, c0 * c0 + c1 * c1 + c2 * c2
+    det = g00 * g11 - g01 * g01
+    if not det != 0.0:
+        return None
+    r0 = b0 + (a0 * q0 + a1 * q1 + a2 * q2)  # b − A(−q)
+    r1 = b1 + (c0 * q0 + c1 * q1 + c2 * q2)
+    y0, y1 = (g11 * r0 - g01 * r1) / det, (g00 * r1 - g01 * r0) / det  # (AAᵀ)⁻¹ r
+    x = [a0 * y0 + c0 * y1 - q0, a1 * y0 + c1 * y1 - q1, a2 * y0 + c2 * y1 - q2]
+    if not _meets_inequalities_3(p, x, 0.0):
+        return None
+    x0, x1, x2 = x
+    s0, s1 = a0 * x0 + a1 * x1 + a2 * x2 - b0, c0 * x0 + c1 * x1 + c2 * x2 - b1
+    return np.array(x), math.sqrt(s0 * s0 + s1 * s1)
 
 
 def _slack(p: QPProblem, x) -> float:
