@@ -3,6 +3,8 @@ differences and MuJoCo's mj_geomDistance (the plant's clearances)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -197,8 +199,12 @@ def test_planar_quadratic_equals_the_array_functions(kind, links, model, rng):
         else:
             quad = Quadric.disc(c, 0.08) if kind == "pseudo_disc" else ELLIPSE
             form, ref = PlanarQuadratic.from_quadric(quad), pseudo(at, quad, True)
-        np.testing.assert_allclose(form.link_values(pts), ref.value, rtol=1e-12, atol=1e-14)
-        assert form.link_values(pts) == [m[0] for m in form.link_minima(pts)]  # the same floats
+        if kind == "squared":  # clearances with radii sums s: √f* − s, f* the same floats as link_minima's
+            surface = rng.uniform(0, 0.1, 3).tolist()
+            np.testing.assert_allclose(form.link_clearances(pts, surface), np.sqrt(ref.value) - surface, rtol=1e-12,
+                                       atol=1e-14)
+            assert form.link_clearances(pts, surface) == [math.sqrt(m[0]) - s for m, s in
+                                                          zip(form.link_minima(pts), surface)]
         for (_, x, z, inside), X, lam_ref in zip(form.link_minima(pts), ref.point, ref.lam):
             np.testing.assert_allclose([x, z], X, rtol=0, atol=1e-15)
             assert inside == (0.0 < lam_ref < 1.0)

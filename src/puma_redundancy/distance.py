@@ -333,20 +333,21 @@ class PlanarQuadratic:
         lam = 0.0 if raw < 0.0 else 1.0 if raw > 1.0 else raw
         return lam, ax + lam * ex, az + lam * ez, 0.0 < raw < 1.0
 
-    def link_values(self, points) -> list[float]:
-        """f* = f(X(λ*)) of every link: :meth:`link_minima`'s values, the same floats, in a
-        loop of its own that builds no tuples (it runs at every control step of the damper:
-        ≈ 2.0 → 1.3 µs on the planar arm)."""
+    def link_clearances(self, points, surface) -> list[float]:
+        """√f* − sᵢ of every link, f* = f(X(λ*)) its minimum (:meth:`link_minima`'s values, the
+        same floats) and sᵢ = ``surface[i]`` [m]: the clearances for a squared distance
+        (f ≥ 0) and the radii sums sᵢ. A loop of its own that builds no tuples (it runs at
+        every control step of the obstacle resolvers)."""
         a00, a01, a11, cx, cz, k = self.a00, self.a01, self.a11, self.cx, self.cz, self.k
         out = []
         ax, az = points[0]
-        for bx, bz in points[1:]:
+        for (bx, bz), s in zip(points[1:], surface):
             ex, ez = bx - ax, bz - az
             Aex, Aez = a00 * ex + a01 * ez, a01 * ex + a11 * ez
             raw = (Aex * (cx - ax) + Aez * (cz - az)) / (Aex * ex + Aez * ez)
             lam = 0.0 if raw < 0.0 else 1.0 if raw > 1.0 else raw
             ux, uz = ax + lam * ex - cx, az + lam * ez - cz
-            out.append(ux * (a00 * ux + a01 * uz) + uz * (a01 * ux + a11 * uz) + k)
+            out.append(math.sqrt(ux * (a00 * ux + a01 * uz) + uz * (a01 * ux + a11 * uz) + k) - s)
             ax, az = bx, bz
         return out
 

@@ -374,7 +374,7 @@ class ObstacleTaskPriority(Resolver):
 
     def _critical_clearance(self, points):
         """(d [m], index, every link's clearance (list)) of the critical point (floats)."""
-        clear = [math.sqrt(f) - s for f, s in zip(self._sq.link_values(points), self._link_surface)]
+        clear = self._sq.link_clearances(points, self._link_surface)
         if self.critical == "links":
             i = clear.index(min(clear))
             return clear[i], i, clear

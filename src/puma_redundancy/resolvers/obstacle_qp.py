@@ -92,7 +92,7 @@ class ObstacleDamper:
             return self._last[1]
         links = self.links
         points = links.points_from(kin.x, kin.J) if links.task_is_xz else links.point_list(kin.q)
-        return [math.sqrt(f) - s for f, s in zip(self._sq.link_values(points), self._surface)]
+        return self._sq.link_clearances(points, self._surface)
 
     def rows(self, kin, task):
         n = len(kin.q)
@@ -117,7 +117,7 @@ class ObstacleDamper:
         form cost ≈ 110 µs per control step, this one ≈ 6 µs)."""
         links, sq = self.links, self._sq
         points = links.points_from(kin.x, kin.J) if links.task_is_xz else links.point_list(kin.q)
-        clear = [math.sqrt(f) - s for f, s in zip(sq.link_values(points), self._surface)]
+        clear = sq.link_clearances(points, self._surface)
         self._last = (kin, clear)
         if min(clear) >= self.influence_distance:  # the common case, no row (≈ 0.3 µs less)
             return _NO_ROWS
