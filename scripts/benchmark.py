@@ -15,7 +15,8 @@ the median; the column "solve" is the median of the resolver's ``solve`` call al
   skipped with a message if they are not installed).
 
 Figures are printed, never asserted: the machines are shared and noisy. Each figure is
-the median over the run's steps; with --repeat N the best of N runs' medians.
+the median over the run's steps; with --repeat N the best of N runs' medians, the runs
+made in N rounds over all rows (a burst of load spoils one round, not one row).
 """
 
 from __future__ import annotations
@@ -154,7 +155,8 @@ def markdown(rows, floor, iks, repeat) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("patterns", nargs="*", help="resolver name patterns (default: all)")
-    ap.add_argument("--repeat", type=int, default=1, help="runs per figure; the best median is kept")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="rounds over all rows; each figure keeps its best median")
     ap.add_argument("--markdown", type=Path, help="also write the table to this Markdown file")
     args = ap.parse_args(argv)
     if args.repeat < 1:
@@ -165,20 +167,28 @@ def main(argv=None) -> int:
     if args.markdown is not None and not args.markdown.parent.is_dir():
         ap.error(f"--markdown: folder {args.markdown.parent} does not exist")
 
-    def best(f):  # the best of --repeat runs, for the step and the solve separately
-        runs = [f() for _ in range(args.repeat)]
-        return min(r[0] for r in runs), min(r[1] for r in runs)
-
+    # --repeat rounds over every resolver (and the floor), each figure the best of its
+    # rounds: a burst of load on the shared machine then spoils one round of every row
+    # rather than every run of one row
     for _ in range(WARM_UP_RUNS):  # discarded: the first runs of a process are slower
         median_step_us(resolve_params("pinv"), ZeroAcceleration())
-    floor, _ = best(lambda: median_step_us(resolve_params("pinv"), ZeroAcceleration()))
+    runs = {name: scenario_for(name) for name in names}
+    best: dict = {}
+    for k in range(args.repeat):
+        if args.repeat > 1:
+            print(f"round {k + 1}/{args.repeat}", file=sys.stderr, flush=True)
+        figures = {None: median_step_us(resolve_params("pinv"), ZeroAcceleration())}
+        for name, (scen, over) in runs.items():
+            figures[name] = median_step_us(resolve_params(scen, over))
+        for key, (us, solve) in figures.items():
+            old = best.get(key, (np.inf, np.inf))
+            best[key] = (min(old[0], us), min(old[1], solve))
+    floor = best[None][0]
     print(f"{'resolver':<32} {'scenario':<30} {'µs/step':>8} {'- floor':>8} {'solve':>8} {'target':>7}")
     print(f"{'(floor: q̈ = 0)':<32} {'pinv (nominal circle)':<30} {floor:8.1f} {0.0:8.1f}")
     rows = []
-    for name in names:
-        scen, over = scenario_for(name)
-        us, solve = best(lambda: median_step_us(resolve_params(scen, over)))
-        target = target_us(name)
+    for name, (scen, _) in runs.items():
+        (us, solve), target = best[name], target_us(name)
         rows.append((name, scen, us, solve, target))
         mark = "ok" if solve <= target else "MISSED"
         print(f"{name:<32} {scen:<30} {us:8.1f} {us - floor:8.1f} {solve:8.1f} {target:5g} {mark}", flush=True)
