@@ -311,6 +311,7 @@ class ExtendedJacobian(Resolver):
 
     def reset(self, model, q0):
         super().reset(model, q0)
+        self._signs = _planar_signs(model)  # once per run: the cache's weak lookup ≈ 0.25 µs a step
         self.criterion = make_criterion(self.criterion_name, model)
         if self.criterion.variable != "q":
             raise InvalidParameter(
@@ -328,7 +329,7 @@ class ExtendedJacobian(Resolver):
     def solve(self, kin, task):
         kp = task.kp if self.kp_g is None else self.kp_g
         kv = task.kv if self.kv_g is None else self.kv_g
-        signs = _planar_signs(self.model)  # per call: subclasses may set self.model themselves
+        signs = self._signs
         planar = signs is not None
         try:
             if planar:
@@ -419,15 +420,13 @@ def _cond_3x3(A, adj, det):
     below COND_MAX·COND_CHECK_BAND."""
     if not det != 0.0:
         return math.inf
-    return math.sqrt(_gram_largest_eig(A) * _gram_largest_eig(adj)) / abs(det)
-
-
-def _gram_largest_eig(A):
-    """λ_max(A Aᵀ) = σ_max(A)² of a 3×3 nested list (:func:`_largest_eig_sym3` of the Gram
-    matrix's upper triangle)."""
-    (a, b, c), (d, e, f), (g, h, i) = A
-    return _largest_eig_sym3(a * a + b * b + c * c, a * d + b * e + c * f, a * g + b * h + c * i,
-                             d * d + e * e + f * f, d * g + e * h + f * i, g * g + h * h + i * i)
+    (a, b, c), (d, e, f), (g, h, i) = A  # the two Gram matrices' upper triangles
+    (j, k, l), (m, n, o), (p, r, s) = adj
+    return math.sqrt(_largest_eig_sym3(a * a + b * b + c * c, a * d + b * e + c * f, a * g + b * h + c * i,
+                                       d * d + e * e + f * f, d * g + e * h + f * i, g * g + h * h + i * i)
+                     * _largest_eig_sym3(j * j + k * k + l * l, j * m + k * n + l * o, j * p + k * r + l * s,
+                                         m * m + n * n + o * o, m * p + n * r + o * s, p * p + r * r + s * s)
+                     ) / abs(det)
 
 
 def _largest_eig_sym3(b00, b01, b02, b11, b12, b22):
