@@ -171,8 +171,13 @@ class DynamicAlpha(VelocityResolver):
 
     def _gain(self, j: int, g_p: float, g_z: float, a_bar: float, ramp: float) -> float:
         """α_j from ∇h_j·q̇_p, ∇h_jᵀz_j and ᾱ_j (module doc); updates M_j."""
-        m = max(-(g_p - a_bar * g_z), 0.0)  # −γ_j
-        m_max = self.m_max[j] = max(self.m_max[j], m)
+        # max() as comparisons (max()'s results; ≈ 0.1 µs each per step)
+        m = a_bar * g_z - g_p  # −γ_j, then max(−γ_j, 0)
+        if not m > 0.0:
+            m = 0.0 if m == m else m  # (a NaN stays NaN, as max() keeps it)
+        m_max = self.m_max[j]
+        if m > m_max:
+            m_max = self.m_max[j] = m
         scale = 1.0 - math.exp(-RATE_FACTOR * m / m_max) if m_max > 0 else 0.0
         return self._alpha0[j] * scale * a_bar * ramp
 
@@ -223,9 +228,15 @@ def _null_interval(p: list, n, vmax: list) -> tuple[float, float]:
         if abs(pi) > v:
             return 0.0, 0.0
         if ni > 0:
-            lo, hi = max(lo, (-v - pi) / ni), min(hi, (v - pi) / ni)
+            a, b = (-v - pi) / ni, (v - pi) / ni
         elif ni < 0:
-            lo, hi = max(lo, (v - pi) / ni), min(hi, (-v - pi) / ni)
+            a, b = (v - pi) / ni, (-v - pi) / ni
+        else:
+            continue
+        if a > lo:  # max() and min() as comparisons (≈ 0.1 µs each)
+            lo = a
+        if b < hi:
+            hi = b
     return lo, hi
 
 
