@@ -109,3 +109,15 @@ def test_general_path_on_the_panda_agrees_with_the_closed_form(panda, rng, sampl
         a, b = hs.solve(kin, task).ddq, closed.solve(kin, task).ddq
         np.testing.assert_allclose(kin.J @ a, task.w - kin.dJdq, atol=1e-9)
         np.testing.assert_allclose(a, b, rtol=1e-8, atol=1e-8)
+
+
+@pytest.mark.parametrize("name", ["torque_self_motion", "torque_self_motion_weighted", "torque_weighted_inverse"])
+def test_planar_float_path_is_the_numpy_law(name, model, rng, sample_state):
+    """The 2×3 float path (solve) gives the general numpy path's q̈ and torque cost, to
+    round-off (M with the 27 kg payload has cond ≈ 1e3: a few 1e-14 relative)."""
+    r = make_resolver(name)
+    r.reset(model, np.zeros(3))
+    for kin, task in _cases(model, rng, sample_state):
+        fast, general = r.solve(kin, task), r._solve_general(kin, task)
+        np.testing.assert_allclose(fast.ddq, general.ddq, rtol=1e-12, atol=1e-12)
+        assert fast.diagnostics["torque_cost"] == pytest.approx(general.diagnostics["torque_cost"], rel=1e-12)

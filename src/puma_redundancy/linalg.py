@@ -30,15 +30,21 @@ def small_inverse(A: np.ndarray) -> np.ndarray:
             raise np.linalg.LinAlgError("Singular matrix")
         return np.array([[d / det, -b / det], [-c / det, a / det]])
     if n == 3:
-        (a, b, c), (d, e, f), (g, h, i) = A.tolist()
-        c00, c01, c02 = e * i - f * h, f * g - d * i, d * h - e * g  # cofactors of row 0
-        det = a * c00 + b * c01 + c * c02
-        if not det != 0.0:
-            raise np.linalg.LinAlgError("Singular matrix")
-        return np.array([[c00, c * h - b * i, b * f - c * e],
-                         [c01, a * i - c * g, c * d - a * f],
-                         [c02, b * g - a * h, a * e - b * d]]) / det
+        return np.array(inverse_3x3(A.tolist()))
     return np.linalg.inv(A)
+
+
+def inverse_3x3(A: list) -> list:
+    """A⁻¹ of a 3×3 matrix given and returned as nested lists of floats (rows), by the
+    adjugate over the determinant; raises LinAlgError where A is singular (det = 0, or NaN)."""
+    (a, b, c), (d, e, f), (g, h, i) = A
+    c00, c01, c02 = e * i - f * h, f * g - d * i, d * h - e * g  # cofactors of row 0
+    det = a * c00 + b * c01 + c * c02
+    if not det != 0.0:
+        raise np.linalg.LinAlgError("Singular matrix")
+    return [[c00 / det, (c * h - b * i) / det, (b * f - c * e) / det],
+            [c01 / det, (a * i - c * g) / det, (c * d - a * f) / det],
+            [c02 / det, (b * g - a * h) / det, (a * e - b * d) / det]]
 
 
 def _gram2(r0: list, r1: list) -> tuple[float, float, float]:

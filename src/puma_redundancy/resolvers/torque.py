@@ -44,7 +44,7 @@ import math
 import numpy as np
 
 from ..errors import InvalidParameter
-from ..linalg import closest_solution, null_vector_2x3, small_inverse
+from ..linalg import closest_solution, inverse_3x3, null_vector_2x3, small_inverse
 from .base import Resolver, ResolverOutput, register_resolver
 
 
@@ -77,6 +77,7 @@ class _TorqueResolver(Resolver):
         self.W = torque_weights(model) if self.weighted else np.ones(model.nq)
         self.tau_max = np.asarray(model.tau_max, dtype=float)
         self._W_col = self.W[:, None]  # W as a column, indexed once per run
+        self._W, self._tau_mid, self._tau_max = self.W.tolist(), self.tau_mid.tolist(), self.tau_max.tolist()
 
     def diagnostic_names(self):
         return ("torque_cost",)
@@ -87,6 +88,13 @@ class _TorqueResolver(Resolver):
             e = kin.M @ ddq + kin.nle - self.tau_mid
         r = e / self.tau_max
         return ResolverOutput(ddq, {"torque_cost": float(r @ r)})
+
+    def _out_floats(self, ddq, e: list):
+        """:meth:`_out` with τ − τ_mid = ``e`` given as floats."""
+        cost = 0.0
+        for x, t in zip(e, self._tau_max):
+            cost += (x / t) ** 2
+        return ResolverOutput(ddq, {"torque_cost": cost})
 
 
 class TorqueSelfMotion(_TorqueResolver):
@@ -102,6 +110,30 @@ class TorqueSelfMotion(_TorqueResolver):
         self.weighted = weighted
 
     def solve(self, kin, task):
+        return self._solve_one_dof(kin, task) if kin.J.shape == (2, 3) else self._solve_general(kin, task)
+
+    def _solve_one_dof(self, kin, task):
+        """J 2×3 with Python floats: y along the null vector n = r₀ × r₁ (the law is the
+        same for any length of n, so it is not normalised), e = τ_p − τ_mid updated by
+        −s M n rather than recomputed. The same q̈ as :meth:`_solve_general` to round-off
+        (tested); ≈ 5 µs against ≈ 13 µs for its numpy products on 3-vectors."""
+        p0, p1, p2 = closest_solution(kin.J, task.w - kin.dJdq).tolist()  # J⁺b
+        n0, n1, n2 = null_vector_2x3(kin.J)
+        (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = kin.M.tolist()
+        h0, h1, h2 = kin.nle.tolist()
+        t0, t1, t2 = self._tau_mid
+        e0 = a0 * p0 + a1 * p1 + a2 * p2 + h0 - t0  # τ_p − τ_mid
+        e1 = b0 * p0 + b1 * p1 + b2 * p2 + h1 - t1
+        e2 = c0 * p0 + c1 * p1 + c2 * p2 + h2 - t2
+        u0, u1, u2 = a0 * n0 + a1 * n1 + a2 * n2, b0 * n0 + b1 * n1 + b2 * n2, c0 * n0 + c1 * n1 + c2 * n2  # M n
+        w0, w1, w2 = self._W
+        v0, v1, v2 = w0 * u0, w1 * u1, w2 * u2  # W M n
+        s = (v0 * e0 + v1 * e1 + v2 * e2) / (u0 * v0 + u1 * v1 + u2 * v2)
+        ddq = np.array([p0 - s * n0, p1 - s * n1, p2 - s * n2])
+        return self._out_floats(ddq, (e0 - s * u0, e1 - s * u1, e2 - s * u2))
+
+    def _solve_general(self, kin, task):
+        """Any size, with numpy (the reference of :meth:`_solve_one_dof`)."""
         b = task.w - kin.dJdq
         ddq_p = closest_solution(kin.J, b)  # J⁺b
         tau_p = kin.M @ ddq_p + kin.nle
@@ -124,6 +156,39 @@ class WeightedInverseTorque(_TorqueResolver):
     weighted = True
 
     def solve(self, kin, task):
+        return self._solve_planar(kin, task) if kin.J.shape == (2, 3) else self._solve_general(kin, task)
+
+    def _solve_planar(self, kin, task):
+        """J 2×3, M 3×3 with Python floats: :meth:`_solve_general`'s products written out,
+        the same q̈ to round-off (tested); ≈ 6 µs against ≈ 14 µs."""
+        (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = inverse_3x3(kin.M.tolist())
+        (x0, x1, x2), (z0, z1, z2) = kin.J.tolist()  # the task rows (x, z)
+        b0, b1 = (task.w - kin.dJdq).tolist()
+        t0, t1, t2 = self._tau_mid
+        h0, h1, h2 = kin.nle.tolist()
+        f0, f1, f2 = t0 - h0, t1 - h1, t2 - h2
+        d0, d1, d2 = (m00 * f0 + m01 * f1 + m02 * f2, m10 * f0 + m11 * f1 + m12 * f2,
+                      m20 * f0 + m21 * f1 + m22 * f2)  # q̈_f = M⁻¹ (τ_mid − nle)
+        w0, w1, w2 = self._W
+        # Z = W⁻¹ M⁻¹ Jᵀ (rows (Z_i,x, Z_i,z)), A⁻¹Jᵀ = M⁻¹ Z, K = J A⁻¹Jᵀ (2×2)
+        p0, q0 = (m00 * x0 + m01 * x1 + m02 * x2) / w0, (m00 * z0 + m01 * z1 + m02 * z2) / w0
+        p1, q1 = (m10 * x0 + m11 * x1 + m12 * x2) / w1, (m10 * z0 + m11 * z1 + m12 * z2) / w1
+        p2, q2 = (m20 * x0 + m21 * x1 + m22 * x2) / w2, (m20 * z0 + m21 * z1 + m22 * z2) / w2
+        a0, c0 = m00 * p0 + m01 * p1 + m02 * p2, m00 * q0 + m01 * q1 + m02 * q2
+        a1, c1 = m10 * p0 + m11 * p1 + m12 * p2, m10 * q0 + m11 * q1 + m12 * q2
+        a2, c2 = m20 * p0 + m21 * p1 + m22 * p2, m20 * q0 + m21 * q1 + m22 * q2
+        k00, k01 = x0 * a0 + x1 * a1 + x2 * a2, x0 * c0 + x1 * c1 + x2 * c2
+        k10, k11 = z0 * a0 + z1 * a1 + z2 * a2, z0 * c0 + z1 * c1 + z2 * c2
+        det = k00 * k11 - k01 * k10
+        if not det != 0.0:
+            raise np.linalg.LinAlgError("Singular matrix")
+        r0, r1 = b0 - (x0 * d0 + x1 * d1 + x2 * d2), b1 - (z0 * d0 + z1 * d1 + z2 * d2)
+        l0, l1 = (k11 * r0 - k01 * r1) / det, (k00 * r1 - k10 * r0) / det  # λ = K⁻¹ (b − J q̈_f)
+        ddq = np.array([d0 + a0 * l0 + c0 * l1, d1 + a1 * l0 + c1 * l1, d2 + a2 * l0 + c2 * l1])
+        return self._out_floats(ddq, (p0 * l0 + q0 * l1, p1 * l0 + q1 * l1, p2 * l0 + q2 * l1))
+
+    def _solve_general(self, kin, task):
+        """Any size, with numpy (the reference of :meth:`_solve_planar`)."""
         b = task.w - kin.dJdq
         Minv = small_inverse(kin.M)  # closed form for 3×3 (numpy's solve: ≈ 5 µs a call)
         ddq_f = Minv @ (self.tau_mid - kin.nle)
