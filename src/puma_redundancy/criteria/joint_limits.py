@@ -83,13 +83,18 @@ class MidRange(Criterion):
         return 2.0 * (np.asarray(q, dtype=float) - self.mid) / self.width**2
 
     def value_and_gradient(self, q, dq):
-        # per joint in floats: ≈ 0.8 µs against ≈ 1.5 µs for the three numpy operations
+        h, grad = self._value_and_gradient_list(q)
+        return h, np.array(grad)
+
+    def _value_and_gradient_list(self, q):
+        """(h1, ∇h1 as a list) per joint in floats: ≈ 0.8 µs against ≈ 1.5 µs for the three
+        numpy operations."""
         h, grad = 0.0, []
         for x, m, w, s in zip(np.asarray(q, dtype=float).tolist(), self._mid, self._width, self._slopes):
             u = (x - m) / w
             h += u * u
             grad.append(s * u)
-        return h, np.array(grad)
+        return h, grad
 
     def hessian(self, q, dq):
         return np.diag(2.0 / self.width**2)
@@ -98,9 +103,7 @@ class MidRange(Criterion):
         return np.zeros((len(self.width), len(self.width)))  # constant Hessian
 
     def float_derivatives(self, q, dq, v):
-        u = [(x - m) / w for x, m, w in zip(q.tolist(), self._mid, self._width)]
-        return (sum(a * a for a in u), [s * a for s, a in zip(self._slopes, u)], self._hessian_rows,
-                self._zero_rows)
+        return (*self._value_and_gradient_list(q), self._hessian_rows, self._zero_rows)
 
 
 @register_criterion("joint_limits_h2")
