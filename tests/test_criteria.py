@@ -123,3 +123,15 @@ def test_value_and_gradient_is_value_and_gradient(name, model, rng, sample_state
         assert h == pytest.approx(crit.value(q, dq), rel=1e-14)
         ref = np.asarray(crit.gradient(q, dq), dtype=float)
         np.testing.assert_allclose(grad, ref, rtol=0, atol=1e-13 * max(1.0, np.abs(ref).max()))
+
+
+@pytest.mark.parametrize("name", CRITERIA.names())
+def test_value_and_gradient_list_is_value_and_gradient_at(name, model, rng, sample_state):
+    """The float-list form (dynamic α's) gives value_and_gradient_at's value and gradient."""
+    crit = make_criterion(name, model)
+    for _ in range(N_STATES):
+        kin = model.compute(*sample_state(model, rng))
+        (h, grad), (h_ref, grad_ref) = crit.value_and_gradient_list(kin), crit.value_and_gradient_at(kin)
+        assert isinstance(grad, list) and all(isinstance(x, float) for x in grad)
+        assert h == pytest.approx(h_ref, rel=1e-14)
+        np.testing.assert_allclose(grad, grad_ref, rtol=0, atol=1e-14 * max(1.0, np.abs(grad_ref).max()))

@@ -186,12 +186,13 @@ def test_dynamic_alpha_one_dof_path_is_the_general_law(model, rng, sample_state,
     for _ in range(20):
         q, dq = sample_state(model, rng)
         kin = model.compute(q, dq)
-        p = np.linalg.pinv(kin.J) @ (scale * rng.normal(size=2))
+        dx = scale * rng.normal(size=2)
+        p = np.linalg.pinv(kin.J) @ dx
         fast, general = make_resolver("dynamic_alpha"), make_resolver("dynamic_alpha")
         fast.reset(model, q)
         general.reset(model, q)
         for ramp in (0.3, 1.0, 1.0):
-            a, diag_a = fast._solve_one_dof(kin, p.tolist(), ramp)
+            a, diag_a = fast._solve_one_dof(kin, dx, ramp)
             b, diag_b = general._solve_general(kin, p.tolist(), ramp)
             np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
             assert diag_a.keys() == diag_b.keys()

@@ -49,6 +49,13 @@ class Criterion(ABC):
         every control step; criteria of J override it to use kin.J (no kinematics call)."""
         return self.value_and_gradient(kin.q, kin.dq)
 
+    def value_and_gradient_list(self, kin) -> tuple[float, list]:
+        """:meth:`value_and_gradient_at` with ∇h as a list of floats, for resolvers that go on
+        in floats (dynamic α); criteria computed per joint in floats override it and skip
+        the array (≈ 0.5 µs per call)."""
+        h, grad = self.value_and_gradient_at(kin)
+        return h, grad.tolist()
+
     def hessian_rate(self, q: np.ndarray, dq: np.ndarray, v: np.ndarray) -> np.ndarray:
         """d/ds Hess h at s = 0 with the variable moved by s v (q + s v for a criterion of q,
         q̇ + s v for one of q̇), (n, n) [Hessian units per unit of v]: the extended

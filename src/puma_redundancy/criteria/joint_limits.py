@@ -86,6 +86,9 @@ class MidRange(Criterion):
         h, grad = self._value_and_gradient_list(q)
         return h, np.array(grad)
 
+    def value_and_gradient_list(self, kin):
+        return self._value_and_gradient_list(kin.q)
+
     def _value_and_gradient_list(self, q):
         """(h1, ∇h1 as a list) per joint in floats: ≈ 0.8 µs against ≈ 1.5 µs for the three
         numpy operations."""
@@ -230,9 +233,17 @@ class VelocityRoom(Criterion):
         return np.array([2 * r * r1 for r, r1, _, _ in self._ratio(q)])
 
     def value_and_gradient(self, q, dq):
-        # first order only (what the gradient-projection resolvers ask every control step):
-        # r = N/D with N = A − B, D = A + B (A = η_max, B = −η_min, smooth minima) and
-        # r′ = (N′D − ND′)/D² = 2 (A′B − AB′)/D², ≈ 2 µs against ≈ 6 µs for :meth:`_ratio`
+        h, grad = self._value_and_gradient_list(q)
+        return h, np.array(grad)
+
+    def value_and_gradient_list(self, kin):
+        return self._value_and_gradient_list(kin.q)
+
+    def _value_and_gradient_list(self, q):
+        """(h3, ∇h3 as a list) in first order only (what the gradient-projection and dynamic-α
+        resolvers ask every control step):
+        r = N/D with N = A − B, D = A + B (A = η_max, B = −η_min, smooth minima) and
+        r′ = (N′D − ND′)/D² = 2 (A′B − AB′)/D², ≈ 2 µs against ≈ 6 µs for :meth:`_ratio`."""
         eps2 = self.eps**2
         h, grad = 0.0, []
         for qi, (c, V, hi, lo) in zip(np.asarray(q, dtype=float).tolist(), self._joints):
@@ -245,7 +256,7 @@ class VelocityRoom(Criterion):
             r = (A - B) / D / 2
             h += r * r
             grad.append(2 * r * (A1 * B - A * B1) / (D * D))
-        return h, np.array(grad)
+        return h, grad
 
     def hessian(self, q, dq):
         return np.diag([2 * (r1 * r1 + r * r2) for r, r1, r2, _ in self._ratio(q)])

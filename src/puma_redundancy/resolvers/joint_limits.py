@@ -44,7 +44,7 @@ from ..criteria import CRITERIA, make_criterion
 from ..checks import number
 from ..errors import InvalidParameter
 from ..joint_bounds import VELOCITY_MARGIN
-from ..linalg import closest_solution, null_component, null_vector_2x3
+from ..linalg import closest_solution, cross3, min_norm_2row, null_component
 from .base import VelocityResolver, register_resolver
 
 #: The thesis's gains (digest §4): h1 α = −0.5, h2 α = −0.1, h3 α = −0.05; dynamic α
@@ -164,10 +164,10 @@ class DynamicAlpha(VelocityResolver):
     def solve_velocity(self, kin, task, dx_cmd):
         # per joint with Python floats (the numpy form of this loop, np.errstate and
         # np.where included, cost ≈ 170 µs per control step with h1 + h3)
-        p = closest_solution(kin.J, dx_cmd).tolist()  # q̇_p = J⁺ẋ⁺
         ramp = start_ramp(task.t, self.ramp_time)
-        solve = self._solve_one_dof if kin.J.shape == (2, 3) else self._solve_general
-        return solve(kin, p, ramp)
+        if kin.J.shape == (2, 3):
+            return self._solve_one_dof(kin, dx_cmd, ramp)
+        return self._solve_general(kin, closest_solution(kin.J, dx_cmd).tolist(), ramp)  # q̇_p = J⁺ẋ⁺
 
     def _gain(self, j: int, g_p: float, g_z: float, a_bar: float, ramp: float) -> float:
         """α_j from ∇h_j·q̇_p, ∇h_jᵀz_j and ᾱ_j (module doc); updates M_j."""
@@ -196,13 +196,15 @@ class DynamicAlpha(VelocityResolver):
             diag[keys[0]], diag[keys[1]] = alpha, h
         return np.array(dq), diag
 
-    def _solve_one_dof(self, kin, p: list, ramp: float):
+    def _solve_one_dof(self, kin, dx_cmd, ramp: float):
         """J 2×3, one degree of redundancy: every z_j = s_j n along the null vector
         n = r₀ × r₁ (s_j = n·∇h_j/‖n‖²), so the admissible gains come from the interval
         [t₋, t₊] of the t with |q̇_p + t n| ≤ q̇_max, found once: ᾱ_j = −t₋/s_j for s_j > 0,
         t₊/|s_j| for s_j < 0. The same law as :meth:`_solve_general` (to round-off), ≈ 4 µs
-        less per control step."""
-        nx, ny, nz = n = null_vector_2x3(kin.J)
+        less per control step; q̇_p = J⁺ẋ⁺ and n from one conversion of J."""
+        r0, r1 = kin.J.tolist()
+        p = min_norm_2row(r0, r1, dx_cmd.tolist())  # q̇_p = J⁺ẋ⁺
+        nx, ny, nz = n = cross3(r0, r1)
         nn = nx * nx + ny * ny + nz * nz
         if not nn > 0:
             raise np.linalg.LinAlgError("Singular matrix")
@@ -210,8 +212,7 @@ class DynamicAlpha(VelocityResolver):
         p0, p1, p2 = p
         t, diag = 0.0, {}
         for j, (crit, keys) in enumerate(zip(self.criteria, self._keys)):
-            h, grad = crit.value_and_gradient_at(kin)
-            g0, g1, g2 = grad.tolist()
+            h, (g0, g1, g2) = crit.value_and_gradient_list(kin)
             gn = nx * g0 + ny * g1 + nz * g2
             sj = gn / nn  # z_j = sj n
             a_bar = -t_lo / sj if sj > 0 else (t_hi / -sj if sj < 0 else 0.0)
