@@ -17,7 +17,8 @@ from puma_redundancy.errors import InvalidParameter, UnknownName
 from puma_redundancy.model import RobotModel
 from puma_redundancy.resolvers import (RESOLVERS, Resolver, ResolverOutput, TaskCommand, VelocityResolver,
                                       make_resolver)
-from puma_redundancy.resolvers.generalized_inverse import GeneralizedInverseResolver, Transpose
+from puma_redundancy.resolvers.generalized_inverse import (GeneralizedInverseResolver, InertiaWeightedInverse,
+                                                          PseudoInverse, Transpose, TruncatedSVD)
 from puma_redundancy.trajectory import Reference
 
 #: Random states per resolver.
@@ -192,3 +193,13 @@ def test_unknown_resolver_lists_the_valid_names():
     assert msg.startswith("unknown resolver 'no_such_resolver'; valid: ")
     assert msg.endswith(", ".join(ALL))
     assert isinstance(exc.value, InvalidParameter)
+
+
+@pytest.mark.parametrize("inverse", [PseudoInverse(), TruncatedSVD(), InertiaWeightedInverse()])
+def test_inverse_apply_is_the_inverse_times_b(inverse, model, rng, sample_state):
+    """apply(kin, b), which the fast paths compute without forming J#, is J# b."""
+    for _ in range(N_STATES):
+        kin = model.compute(*sample_state(model, rng))
+        b = rng.uniform(-5, 5, model.m)
+        ref = inverse(kin) @ b
+        np.testing.assert_allclose(inverse.apply(kin, b), ref, rtol=0, atol=1e-12 * max(1.0, np.abs(ref).max()))
