@@ -26,6 +26,10 @@ joint ranges: q̇_ref = k_p (q̄ − q) (velocity QP) and q̈_ref = k_p (q̄ −
 (acceleration QP, whose k_d also damps the internal motion). Only its null-space part
 matters while the task holds: it chooses the self-motion the constraints leave free.
 
+**Steps with no active inequality** (most of them: 87–100 % of the steps of this
+chapter's runs, 90 % of the damper QP's) are solved in closed form, the minimiser on the
+task equality alone, which is then the QP's solution (phase 0 of
+:class:`~puma_redundancy.qp_solver.TaskRelaxingQP`; diagnostic ``qp_iterations`` = 0).
 **Infeasible steps** (:class:`~puma_redundancy.qp_solver.TaskRelaxingQP`): the task is
 first a hard equality; when no q̈ meets it within the constraints, it becomes a slack of
 high weight (diagnostic ``relaxed`` = 1). **Failures**: if even the relaxed problem has
