@@ -169,8 +169,6 @@ def closest_solution(J: np.ndarray, y: np.ndarray, v: np.ndarray | None = None) 
         x = J.T @ np.linalg.solve(JJt, y)
         return x if v is None else x + (v - J.T @ np.linalg.solve(JJt, J @ v))
     r0, r1 = J.tolist()
-    if v is None:
-        return np.array(min_norm_2row(r0, r1, y.tolist()))
     a, b, c = _gram2(r0, r1)
     det = a * c - b * b
     if not det != 0.0:
@@ -178,6 +176,8 @@ def closest_solution(J: np.ndarray, y: np.ndarray, v: np.ndarray | None = None) 
     y0, y1 = y.tolist()
     i00, i01, i11 = c / det, -b / det, a / det  # (J Jᵀ)⁻¹
     l0, l1 = i00 * y0 + i01 * y1, i01 * y0 + i11 * y1
+    if v is None:
+        return np.array([x0 * l0 + x1 * l1 for x0, x1 in zip(r0, r1)])
     # J⁺y and (I − J⁺J)v apart, then summed: the null-space part's round-off stays
     # relative to |v| (J of it ≈ ε|v|), as when the two terms are computed separately
     vl = v.tolist()
@@ -187,20 +187,6 @@ def closest_solution(J: np.ndarray, y: np.ndarray, v: np.ndarray | None = None) 
         e1 += x1 * vi
     k0, k1 = i00 * e0 + i01 * e1, i01 * e0 + i11 * e1
     return np.array([(x0 * l0 + x1 * l1) + (vi - (x0 * k0 + x1 * k1)) for x0, x1, vi in zip(r0, r1, vl)])
-
-
-def min_norm_2row(r0: list, r1: list, y) -> list:
-    """J⁺y = Jᵀ(J Jᵀ)⁻¹y as a list, for a 2-row J given by its rows r0, r1 (lists of floats)
-    and y (2 floats): :func:`closest_solution`'s minimum-norm case, for callers that have
-    the rows already and go on in floats. Raises LinAlgError where J Jᵀ is singular."""
-    a, b, c = _gram2(r0, r1)
-    det = a * c - b * b
-    if not det != 0.0:
-        raise np.linalg.LinAlgError("Singular matrix")
-    y0, y1 = y
-    i00, i01, i11 = c / det, -b / det, a / det  # (J Jᵀ)⁻¹
-    l0, l1 = i00 * y0 + i01 * y1, i01 * y0 + i11 * y1
-    return [x0 * l0 + x1 * l1 for x0, x1 in zip(r0, r1)]
 
 
 def null_component(J: np.ndarray, v: np.ndarray) -> np.ndarray:
