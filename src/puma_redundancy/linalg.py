@@ -169,6 +169,8 @@ def closest_solution(J: np.ndarray, y: np.ndarray, v: np.ndarray | None = None) 
         x = J.T @ np.linalg.solve(JJt, y)
         return x if v is None else x + (v - J.T @ np.linalg.solve(JJt, J @ v))
     r0, r1 = J.tolist()
+    if len(r0) == 3:  # one degree of redundancy: the rows' cross product
+        return _closest_solution_2x3(r0, r1, y, v)
     a, b, c = _gram2(r0, r1)
     det = a * c - b * b
     if not det != 0.0:
@@ -187,6 +189,28 @@ def closest_solution(J: np.ndarray, y: np.ndarray, v: np.ndarray | None = None) 
         e1 += x1 * vi
     k0, k1 = i00 * e0 + i01 * e1, i01 * e0 + i11 * e1
     return np.array([(x0 * l0 + x1 * l1) + (vi - (x0 * k0 + x1 * k1)) for x0, x1, vi in zip(r0, r1, vl)])
+
+
+def _closest_solution_2x3(r0: list, r1: list, y: np.ndarray, v: np.ndarray | None) -> np.ndarray:
+    r""":func:`closest_solution` for J 2×3 (rows r0, r1) from n = r₀ × r₁: J⁺ = [r₁ × n,
+    n × r₀]/‖n‖² (both columns are orthogonal to n, and r_a·(r_b × n) = ±‖n‖² =
+    det(J Jᵀ)) and (I − J⁺J) v = n (n·v)/‖n‖², summed after both are formed (the
+    null-space part's round-off stays relative to |v|). ≈ 30 % fewer operations than
+    the Gram-matrix form, and ‖n‖² is free of its cancellation (det(J Jᵀ) = ac − b²
+    loses ε cond² relative, the cross product's squares ε cond). A NaN in J gives NaN,
+    as the Gram form does; an exactly rank-deficient J raises LinAlgError."""
+    nx, ny, nz = n = cross3(r0, r1)
+    nn = nx * nx + ny * ny + nz * nz
+    if nn == 0.0:
+        raise np.linalg.LinAlgError("Singular matrix")
+    (u0, u1, u2), (w0, w1, w2) = cross3(r1, n), cross3(n, r0)
+    y0, y1 = y.tolist()
+    x0, x1, x2 = (y0 * u0 + y1 * w0) / nn, (y0 * u1 + y1 * w1) / nn, (y0 * u2 + y1 * w2) / nn
+    if v is None:
+        return np.array([x0, x1, x2])
+    v0, v1, v2 = v.tolist()
+    s = (nx * v0 + ny * v1 + nz * v2) / nn
+    return np.array([x0 + s * nx, x1 + s * ny, x2 + s * nz])
 
 
 def null_component(J: np.ndarray, v: np.ndarray) -> np.ndarray:
