@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import argparse
 import fnmatch
+import importlib.util
+import math
 import sys
 import time
 from pathlib import Path
@@ -53,8 +55,10 @@ def scenario_for(resolver: str) -> tuple[str, list[str]]:
     return "pinv", [f"resolver={resolver}"]
 
 
-def median_step_us(params, resolver=None) -> tuple[float, float]:
-    """Median µs of (the whole control step, the resolver's ``solve`` alone) over one run."""
+def median_step_us(params, resolver=None) -> tuple[float, float, float]:
+    """Median µs of (the whole control step, the resolver's ``solve`` alone, ``solve`` on the
+    steps that ran a QP solver) over one run; the last is NaN for a resolver without the
+    ``qp_iterations`` diagnostic or when no step needed the solver."""
     import puma_redundancy.scenarios.core as core
 
     if resolver is None:
@@ -72,7 +76,19 @@ def median_step_us(params, resolver=None) -> tuple[float, float]:
                   np.deg2rad(params["initial"]["q0_deg"]), kp=ctl["kp"], kv=ctl["kv"], dt=sim["dt"],
                   payload=Payload(0.0, 0.0))
     del core
-    return float(np.median(rec.step_s) * 1e6), float(np.median(rec.solve_s) * 1e6)
+    return (float(np.median(rec.step_s) * 1e6), float(np.median(rec.solve_s) * 1e6),
+            solver_steps_us(rec)[1])
+
+
+def solver_steps_us(rec) -> tuple[float, float]:
+    """(share [%] of the steps, median µs of their solve) of the steps on which a QP
+    resolver ran its solver (``qp_iterations`` > 0; the others are solved in closed form,
+    :func:`puma_redundancy.qp_solver._equality_minimiser`); (NaN, NaN) without them."""
+    iters = rec.diagnostics.get("qp_iterations")
+    if iters is None or not np.any(iters > 0):
+        return math.nan, math.nan
+    sel = iters > 0
+    return float(100 * np.mean(sel)), float(np.median(rec.solve_s[sel]) * 1e6)
 
 
 def ik_solver_us(which: str, steps: int = 2000) -> float | None:
@@ -135,18 +151,22 @@ def target_us(name: str) -> float:
 
 def markdown(rows, floor, iks, repeat) -> str:
     """The run's figures as a Markdown table (docs/benchmark.md)."""
-    out = [f"# Benchmark: µs per 1 kHz control step (best of {repeat} runs' medians)", "",
+    out = [f"# Benchmark: µs per 1 kHz control step (best of {repeat} rounds' medians)", "",
            "Written by `python scripts/benchmark.py --repeat %d --markdown docs/benchmark.md`; every figure "
-           "below comes from that one run on the machine it ran on (shared: runs move by a few µs). "
+           "below comes from that one run on the machine it ran on (shared: repeat runs move by 5–30 %%; "
+           "each figure is the best median of its row over the run's rounds, every round timing every row). "
            "*solve*: the resolver's `solve` call alone, what the targets bound (closed-form ≤ %g µs, "
            "QP ≤ %g µs); *step*: the whole control step (MuJoCo RK4 step, Pinocchio terms, solve, "
-           "recording); the floor is the step with a trivial resolver (q̈ = 0)."
+           "recording); the floor is the step with a trivial resolver (q̈ = 0). *solver steps*, for the "
+           "QP resolvers: the median solve over the steps that ran ProxQP (an inequality active); the "
+           "others take the closed form of the task-only minimiser."
            % (repeat, TARGET_CLOSED_FORM_US, TARGET_QP_US), "",
-           "| resolver | scenario | solve | target | met | step | step − floor |", "|---|---|---|---|---|---|---|",
-           f"| (floor: q̈ = 0) | pinv | – | – | – | {floor:.1f} | 0.0 |"]
-    for name, scen, us, solve, target in rows:
+           "| resolver | scenario | solve | target | met | step | step − floor | solver steps |",
+           "|---|---|---|---|---|---|---|---|",
+           f"| (floor: q̈ = 0) | pinv | – | – | – | {floor:.1f} | 0.0 | – |"]
+    for name, scen, us, solve, target, solver in rows:
         out.append(f"| `{name}` | {scen} | {solve:.1f} | {target:g} | {'yes' if solve <= target else 'no'} "
-                   f"| {us:.1f} | {us - floor:.1f} |")
+                   f"| {us:.1f} | {us - floor:.1f} | {'–' if math.isnan(solver) else f'{solver:.1f}'} |")
     out += ["", "| velocity-level IK of the same task, one `solve_ik` | µs |", "|---|---|"]
     out += [f"| {which} | {us:.1f} |" if us is not None else f"| {which} | not installed |" for which, us in iks]
     return "\n".join(out) + "\n"
@@ -173,6 +193,7 @@ def main(argv=None) -> int:
     for _ in range(WARM_UP_RUNS):  # discarded: the first runs of a process are slower
         median_step_us(resolve_params("pinv"), ZeroAcceleration())
     runs = {name: scenario_for(name) for name in names}
+    ik_solvers = [which for which in ("mink", "pink") if importlib.util.find_spec(which) is not None]
     best: dict = {}
     for k in range(args.repeat):
         if args.repeat > 1:
@@ -180,24 +201,28 @@ def main(argv=None) -> int:
         figures = {None: median_step_us(resolve_params("pinv"), ZeroAcceleration())}
         for name, (scen, over) in runs.items():
             figures[name] = median_step_us(resolve_params(scen, over))
-        for key, (us, solve) in figures.items():
-            old = best.get(key, (np.inf, np.inf))
-            best[key] = (min(old[0], us), min(old[1], solve))
+        for which in ik_solvers:  # in the rounds too, so they meet the same load as the rows
+            figures[which] = (ik_solver_us(which), math.nan, math.nan)
+        for key, new in figures.items():
+            best[key] = tuple(np.fmin(best.get(key, (math.nan,) * 3), new).tolist())  # fmin skips NaN
     floor = best[None][0]
-    print(f"{'resolver':<32} {'scenario':<30} {'µs/step':>8} {'- floor':>8} {'solve':>8} {'target':>7}")
+    print(f"{'resolver':<32} {'scenario':<30} {'µs/step':>8} {'- floor':>8} {'solve':>8} {'target':>7}"
+          f"       {'solver steps':>12}")
     print(f"{'(floor: q̈ = 0)':<32} {'pinv (nominal circle)':<30} {floor:8.1f} {0.0:8.1f}")
     rows = []
     for name, (scen, _) in runs.items():
-        (us, solve), target = best[name], target_us(name)
-        rows.append((name, scen, us, solve, target))
+        (us, solve, solver), target = best[name], target_us(name)
+        rows.append((name, scen, us, solve, target, solver))
         mark = "ok" if solve <= target else "MISSED"
-        print(f"{name:<32} {scen:<30} {us:8.1f} {us - floor:8.1f} {solve:8.1f} {target:5g} {mark}", flush=True)
+        extra = "" if math.isnan(solver) else f"{solver:12.1f}"
+        print(f"{name:<32} {scen:<30} {us:8.1f} {us - floor:8.1f} {solve:8.1f} {target:5g} {mark:<6} {extra}",
+              flush=True)
     iks = []
     for which in ("mink", "pink"):
-        try:
-            us = min(ik_solver_us(which) for _ in range(args.repeat))
+        if which in ik_solvers:
+            us = best[which][0]
             print(f"{which + ' solve_ik (velocity IK only)':<32} {'nominal circle':<30} {us:8.1f}")
-        except ImportError:
+        else:
             us = None
             print(f"{which}: not installed (pip install -e '.[bench]'); skipped")
         iks.append((which, us))

@@ -30,6 +30,9 @@ def test_markdown_table_has_one_row_per_resolver_with_its_target(bench, tmp_path
     for m in rows.values():  # "met" says what the figures say
         assert (m.group(5) == "yes") == (float(m.group(3)) <= float(m.group(4)))
     assert "(floor: q̈ = 0)" in text and "mink" in text and "pink" in text
+    # the solver-steps column: a median for the QP (its run has active bounds), none for the transpose
+    solver = {m.group(1): m.group(2) for m in re.finditer(r"^\| `(\w+)` \|.*\| ([^|]+) \|$", text, re.M)}
+    assert solver["transpose"] == "–" and float(solver["qp_velocity"]) > 0
     assert "solve" in capsys.readouterr().out
 
 
