@@ -199,18 +199,26 @@ def _closest_solution_2x3(r0: list, r1: list, y: np.ndarray, v: np.ndarray | Non
     the Gram-matrix form, and ‖n‖² is free of its cancellation (det(J Jᵀ) = ac − b²
     loses ε cond² relative, the cross product's squares ε cond). A NaN in J gives NaN,
     as the Gram form does; an exactly rank-deficient J raises LinAlgError."""
-    nx, ny, nz = n = cross3(r0, r1)
-    nn = nx * nx + ny * ny + nz * nz
-    if nn == 0.0:
-        raise np.linalg.LinAlgError("Singular matrix")
-    (u0, u1, u2), (w0, w1, w2) = cross3(r1, n), cross3(n, r0)
-    y0, y1 = y.tolist()
-    x0, x1, x2 = (y0 * u0 + y1 * w0) / nn, (y0 * u1 + y1 * w1) / nn, (y0 * u2 + y1 * w2) / nn
+    (x0, x1, x2), (nx, ny, nz), nn = min_norm_2x3(r0, r1, y.tolist())
     if v is None:
         return np.array([x0, x1, x2])
     v0, v1, v2 = v.tolist()
     s = (nx * v0 + ny * v1 + nz * v2) / nn
     return np.array([x0 + s * nx, x1 + s * ny, x2 + s * nz])
+
+
+def min_norm_2x3(r0: list, r1: list, y) -> tuple[list, tuple, float]:
+    """(J⁺y as a list, n = r₀ × r₁, ‖n‖²) for J 2×3 given by its rows (lists of floats) and
+    y (2 floats), J⁺ = [r₁ × n, n × r₀]/‖n‖² (:func:`_closest_solution_2x3`): for callers
+    that go on in floats with the null vector too. A NaN in J gives NaN; an exactly
+    rank-deficient J raises LinAlgError."""
+    nx, ny, nz = n = cross3(r0, r1)
+    nn = nx * nx + ny * ny + nz * nz
+    if nn == 0.0:
+        raise np.linalg.LinAlgError("Singular matrix")
+    (u0, u1, u2), (w0, w1, w2) = cross3(r1, n), cross3(n, r0)
+    y0, y1 = y
+    return [(y0 * u0 + y1 * w0) / nn, (y0 * u1 + y1 * w1) / nn, (y0 * u2 + y1 * w2) / nn], n, nn
 
 
 def null_component(J: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -44,7 +44,7 @@ from ..criteria import CRITERIA, make_criterion
 from ..checks import number
 from ..errors import InvalidParameter
 from ..joint_bounds import VELOCITY_MARGIN
-from ..linalg import closest_solution, cross3, null_component
+from ..linalg import closest_solution, min_norm_2x3, null_component
 from .base import VelocityResolver, register_resolver
 
 #: The thesis's gains (digest §4): h1 α = −0.5, h2 α = −0.1, h3 α = −0.05; dynamic α
@@ -201,16 +201,12 @@ class DynamicAlpha(VelocityResolver):
         n = r₀ × r₁ (s_j = n·∇h_j/‖n‖²), so the admissible gains come from the interval
         [t₋, t₊] of the t with |q̇_p + t n| ≤ q̇_max, found once: ᾱ_j = −t₋/s_j for s_j > 0,
         t₊/|s_j| for s_j < 0. The same law as :meth:`_solve_general` (to round-off), ≈ 4 µs
-        less per control step. q̇_p = J⁺ẋ⁺ from n too: J⁺ = [r₁ × n, n × r₀]/‖n‖² (both
-        columns are orthogonal to n, and r_a·(r_b × n) = ±‖n‖²), ‖n‖² = det(J Jᵀ)."""
-        r0, r1 = kin.J.tolist()
-        nx, ny, nz = n = cross3(r0, r1)
-        nn = nx * nx + ny * ny + nz * nz
-        if not nn > 0:
+        less per control step; q̇_p = J⁺ẋ⁺ and n from one pass (:func:`~..linalg.min_norm_2x3`)."""
+        p, n, nn = min_norm_2x3(*kin.J.tolist(), dx_cmd.tolist())
+        if not nn > 0:  # (NaN)
             raise np.linalg.LinAlgError("Singular matrix")
-        (u0, u1, u2), (v0, v1, v2) = cross3(r1, n), cross3(n, r0)
-        y0, y1 = dx_cmd.tolist()
-        p0, p1, p2 = p = [(y0 * u0 + y1 * v0) / nn, (y0 * u1 + y1 * v1) / nn, (y0 * u2 + y1 * v2) / nn]
+        p0, p1, p2 = p
+        nx, ny, nz = n
         t_lo, t_hi = _null_interval(p, n, self._vmax)
         t, diag = 0.0, {}
         for j, (crit, keys) in enumerate(zip(self.criteria, self._keys)):
