@@ -84,6 +84,22 @@ class Criterion(ABC):
                 np.asarray(self.hessian_rate(q, dq, v), dtype=float).tolist())
 
 
+class FloatGradientCriterion(Criterion):
+    """A criterion whose value and gradient are written per joint in Python floats, in
+    :meth:`_value_and_gradient_floats` (q → (h, ∇h as a list)): the array and the list
+    forms the resolvers ask for both come from it."""
+
+    @abstractmethod
+    def _value_and_gradient_floats(self, q) -> tuple[float, list]: ...
+
+    def value_and_gradient(self, q, dq):
+        h, grad = self._value_and_gradient_floats(q)
+        return h, np.array(grad)
+
+    def value_and_gradient_list(self, kin):
+        return self._value_and_gradient_floats(kin.q)
+
+
 def diagonal_rows(d) -> list[list[float]]:
     """The rows of diag(d) as nested float lists (for :meth:`Criterion.float_derivatives`)."""
     n = len(d)

@@ -38,7 +38,7 @@ import numpy as np
 
 from .. import puma560_params as P
 from ..errors import InvalidParameter
-from .base import Criterion, diagonal_rows, register_criterion
+from .base import Criterion, FloatGradientCriterion, diagonal_rows, register_criterion
 
 #: Deceleration coefficients β [1/s] and scale χ of the thesis's h3 run (digest §4; β at
 #: the middle of its interval, χ = 0.5), for the planar PUMA's three joints.
@@ -61,7 +61,7 @@ def _limits(model):
 
 
 @register_criterion("joint_limits_h1")
-class MidRange(Criterion):
+class MidRange(FloatGradientCriterion):
     r"""h1 = Σ ((q_i − q̄_i)/Δq_i)² (Liégeois 1977; module doc), dimensionless."""
 
     variable = "q"
@@ -82,14 +82,7 @@ class MidRange(Criterion):
     def gradient(self, q, dq):
         return 2.0 * (np.asarray(q, dtype=float) - self.mid) / self.width**2
 
-    def value_and_gradient(self, q, dq):
-        h, grad = self._value_and_gradient_list(q)
-        return h, np.array(grad)
-
-    def value_and_gradient_list(self, kin):
-        return self._value_and_gradient_list(kin.q)
-
-    def _value_and_gradient_list(self, q):
+    def _value_and_gradient_floats(self, q):
         """(h1, ∇h1 as a list) per joint in floats: ≈ 0.8 µs against ≈ 1.5 µs for the three
         numpy operations."""
         h, grad = 0.0, []
@@ -106,7 +99,7 @@ class MidRange(Criterion):
         return np.zeros((len(self.width), len(self.width)))  # constant Hessian
 
     def float_derivatives(self, q, dq, v):
-        return (*self._value_and_gradient_list(q), self._hessian_rows, self._zero_rows)
+        return (*self._value_and_gradient_floats(q), self._hessian_rows, self._zero_rows)
 
 
 @register_criterion("joint_limits_h2")
@@ -168,7 +161,7 @@ def _smin(a: float, b: float, eps2: float) -> tuple[float, float, float, float]:
 
 
 @register_criterion("joint_limits_h3")
-class VelocityRoom(Criterion):
+class VelocityRoom(FloatGradientCriterion):
     r"""h3 = Σ (η̄_i/Δη_i)², the velocity-aware joint-limit criterion (module doc),
     dimensionless, in [0, ¼] per joint inside the range.
 
@@ -232,14 +225,7 @@ class VelocityRoom(Criterion):
     def gradient(self, q, dq):
         return np.array([2 * r * r1 for r, r1, _, _ in self._ratio(q)])
 
-    def value_and_gradient(self, q, dq):
-        h, grad = self._value_and_gradient_list(q)
-        return h, np.array(grad)
-
-    def value_and_gradient_list(self, kin):
-        return self._value_and_gradient_list(kin.q)
-
-    def _value_and_gradient_list(self, q):
+    def _value_and_gradient_floats(self, q):
         """(h3, ∇h3 as a list) in first order only (what the gradient-projection and dynamic-α
         resolvers ask every control step):
         r = N/D with N = A − B, D = A + B (A = η_max, B = −η_min, smooth minima) and
