@@ -39,7 +39,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .errors import InvalidParameter
-from .linalg import closest_solution, pinv_full_row_rank
+from .linalg import closest_solution, min_norm_2x3, pinv_full_row_rank
 
 #: ProxQP absolute tolerance (primal and dual residuals, ∞-norm), relative tolerance 0:
 #: far below the loop's 1e-5 m tracking error and the constraints' safety margins.
@@ -354,32 +354,36 @@ def _accept_on_task(p: QPProblem, x) -> tuple[np.ndarray, float] | None:
 
 def _accept_on_task_3x2(p: QPProblem, x) -> tuple[np.ndarray, float] | None:
     r""":func:`_accept_on_task` for 3 variables and a 2-row task (the planar arm), written
-    out with Python floats: the same checks (every box, row and task residual ≤ FEAS_TOL;
-    NaN fails; also None where a lower bound is above its upper one), projection x + Aᵀ(AAᵀ)⁻¹(b − Ax) and slack, equal up to round-off
-    (tests/test_qp.py compares the two). The numpy form cost ≈ 10 µs per step on the
-    shared machine (violation ≈ 4, projection ≈ 5, slack ≈ 1.5: ≈ 1 µs per numpy call on
-    3-vectors), this one ≈ 2.5 µs. Raises LinAlgError where AAᵀ is singular, as
-    :func:`~.linalg.pinv_full_row_rank` does."""
-    _, _, A, b = p[:4]
-    x0, x1, x2 = xl = x.tolist()
-    tol = FEAS_TOL
-    if not _meets_inequalities_3(p, xl, tol):
+    out with Python floats (:func:`_onto_task_3x2`): the same checks (every box, row and
+    task residual ≤ FEAS_TOL; NaN fails; also None where a lower bound is above its upper
+    one), projection and slack, equal up to round-off (tests/test_qp.py compares the two).
+    The numpy form cost ≈ 10 µs per step on the shared machine, this one ≈ 2.5 µs. Raises
+    LinAlgError where A is rank-deficient, as :func:`~.linalg.pinv_full_row_rank` does."""
+    xl = x.tolist()
+    if not _meets_inequalities_3(p, xl, FEAS_TOL):
         return None
-    (a0, a1, a2), (c0, c1, c2) = A.tolist()
-    b0, b1 = b.tolist()
-    r0 = b0 - (a0 * x0 + a1 * x1 + a2 * x2)
-    r1 = b1 - (c0 * x0 + c1 * x1 + c2 * x2)
+    onto = _onto_task_3x2(p.A.tolist(), p.b.tolist(), xl, FEAS_TOL)
+    return None if onto is None else (np.array(onto[0]), onto[1])
+
+
+def _onto_task_3x2(A: list, b: list, v: list, tol: float) -> tuple[list, float] | None:
+    """(x = v + A⁺(b − A v), ‖A x − b‖) for a 2×3 A (rows, floats), b and v lists; None where
+    the residual b − A v before the projection exceeds ``tol`` (or is NaN). The projection
+    is :func:`~.linalg.min_norm_2x3` of the residual (raises LinAlgError where A is
+    rank-deficient); the step it adds is orthogonal to the null space, so x keeps v's
+    null-space part."""
+    (a0, a1, a2), (c0, c1, c2) = A
+    b0, b1 = b
+    v0, v1, v2 = v
+    r0 = b0 - (a0 * v0 + a1 * v1 + a2 * v2)
+    r1 = b1 - (c0 * v0 + c1 * v1 + c2 * v2)
     if not (abs(r0) <= tol and abs(r1) <= tol):
         return None
-    g00, g01, g11 = a0 * a0 + a1 * a1 + a2 * a2, a0 * c0 + a1 * c1 + a2 * c2, c0 * c0 + c1 * c1 + c2 * c2
-    det = g00 * g11 - g01 * g01
-    if not det != 0.0:
-        raise np.linalg.LinAlgError("Singular matrix")
-    y0, y1 = (g11 * r0 - g01 * r1) / det, (g00 * r1 - g01 * r0) / det  # (AAᵀ)⁻¹ r
-    x0, x1, x2 = x0 + a0 * y0 + c0 * y1, x1 + a1 * y0 + c1 * y1, x2 + a2 * y0 + c2 * y1
+    (d0, d1, d2), _, _ = min_norm_2x3(A[0], A[1], (r0, r1))
+    x0, x1, x2 = v0 + d0, v1 + d1, v2 + d2
     s0 = a0 * x0 + a1 * x1 + a2 * x2 - b0
     s1 = c0 * x0 + c1 * x1 + c2 * x2 - b1
-    return np.array([x0, x1, x2]), math.sqrt(s0 * s0 + s1 * s1)
+    return [x0, x1, x2], math.sqrt(s0 * s0 + s1 * s1)
 
 
 def _meets_inequalities_3(p: QPProblem, x: list, tol: float) -> bool:
@@ -424,26 +428,18 @@ def _equality_minimiser_general(p: QPProblem) -> tuple[np.ndarray, float] | None
 
 
 def _equality_minimiser_3x2(p: QPProblem) -> tuple[np.ndarray, float] | None:
-    """:func:`_equality_minimiser` for 3 variables and a 2-row task, with Python floats
-    (≈ 2.5 µs; through :func:`~.linalg.closest_solution` and numpy's slack ≈ 5 µs)."""
+    """:func:`_equality_minimiser` for 3 variables and a 2-row task, with Python floats: x*
+    is −q projected onto the task (:func:`_onto_task_3x2`; ≈ 2.5 µs, through
+    :func:`~.linalg.closest_solution` and numpy's slack ≈ 5 µs)."""
     if p.P.tolist() != _EYE3:
         return None
-    (a0, a1, a2), (c0, c1, c2) = p.A.tolist()
-    b0, b1 = p.b.tolist()
-    q0, q1, q2 = p.q.tolist()
-    g00, g01, g11 = a0 * a0 + a1 * a1 + a2 * a2, a0 * c0 + a1 * c1 + a2 * c2, c0 * c0 + c1 * c1 + c2 * c2
-    det = g00 * g11 - g01 * g01
-    if not det != 0.0:
+    try:
+        onto = _onto_task_3x2(p.A.tolist(), p.b.tolist(), [-v for v in p.q.tolist()], math.inf)
+    except np.linalg.LinAlgError:  # a rank-deficient task: the solver decides
         return None
-    r0 = b0 + (a0 * q0 + a1 * q1 + a2 * q2)  # b − A(−q)
-    r1 = b1 + (c0 * q0 + c1 * q1 + c2 * q2)
-    y0, y1 = (g11 * r0 - g01 * r1) / det, (g00 * r1 - g01 * r0) / det  # (AAᵀ)⁻¹ r
-    x = [a0 * y0 + c0 * y1 - q0, a1 * y0 + c1 * y1 - q1, a2 * y0 + c2 * y1 - q2]
-    if not _meets_inequalities_3(p, x, 0.0):
+    if onto is None or not _meets_inequalities_3(p, onto[0], 0.0):  # (None: a NaN residual)
         return None
-    x0, x1, x2 = x
-    s0, s1 = a0 * x0 + a1 * x1 + a2 * x2 - b0, c0 * x0 + c1 * x1 + c2 * x2 - b1
-    return np.array(x), math.sqrt(s0 * s0 + s1 * s1)
+    return np.array(onto[0]), onto[1]
 
 
 def _slack(p: QPProblem, x) -> float:
