@@ -192,33 +192,44 @@ def closest_solution(J: np.ndarray, y: np.ndarray, v: np.ndarray | None = None) 
 
 
 def _closest_solution_2x3(r0: list, r1: list, y: np.ndarray, v: np.ndarray | None) -> np.ndarray:
-    r""":func:`closest_solution` for J 2×3 (rows r0, r1) from n = r₀ × r₁: J⁺ = [r₁ × n,
-    n × r₀]/‖n‖² (both columns are orthogonal to n, and r_a·(r_b × n) = ±‖n‖² =
-    det(J Jᵀ)) and (I − J⁺J) v = n (n·v)/‖n‖², summed after both are formed (the
-    null-space part's round-off stays relative to |v|). ≈ 30 % fewer operations than
-    the Gram-matrix form, and ‖n‖² is free of its cancellation (det(J Jᵀ) = ac − b²
-    loses ε cond² relative, the cross product's squares ε cond). A NaN in J gives NaN,
-    as the Gram form does; an exactly rank-deficient J raises LinAlgError."""
-    (x0, x1, x2), (nx, ny, nz), nn = min_norm_2x3(r0, r1, y.tolist())
+    r""":func:`closest_solution` for J 2×3 (rows r0, r1), from the rows' cross product
+    n = r₀ × r₁ (:func:`min_norm_2x3`, :func:`closest_solution_2x3`): ≈ 30 % fewer
+    operations than the Gram-matrix form, and ‖n‖² = det(J Jᵀ) is free of its
+    cancellation (ac − b² loses ε cond² relative, the cross product's squares ε cond).
+    A NaN in J gives NaN, as the Gram form does; an exactly rank-deficient J raises
+    LinAlgError."""
     if v is None:
-        return np.array([x0, x1, x2])
-    v0, v1, v2 = v.tolist()
-    s = (nx * v0 + ny * v1 + nz * v2) / nn
-    return np.array([x0 + s * nx, x1 + s * ny, x2 + s * nz])
+        return np.array(min_norm_2x3(r0, r1, y.tolist())[0])
+    return np.array(closest_solution_2x3(r0, r1, y.tolist(), v.tolist()))
+
+
+def closest_solution_2x3(r0: list, r1: list, y, v) -> list:
+    """v + J⁺(y − J v) as a list, for J 2×3 given by its rows and y (2 floats), v (3 floats):
+    the solution of J x = y nearest to v, in floats. The step J⁺(y − J v) is orthogonal to
+    the null space, so x keeps v's null-space part exactly and its round-off stays
+    relative to |v|."""
+    (a0, a1, a2), (b0, b1, b2), (v0, v1, v2), (y0, y1) = r0, r1, v, y
+    e = y0 - (a0 * v0 + a1 * v1 + a2 * v2), y1 - (b0 * v0 + b1 * v1 + b2 * v2)  # y − J v
+    (d0, d1, d2), _, _ = min_norm_2x3(r0, r1, e)
+    return [v0 + d0, v1 + d1, v2 + d2]
 
 
 def min_norm_2x3(r0: list, r1: list, y) -> tuple[list, tuple, float]:
     """(J⁺y as a list, n = r₀ × r₁, ‖n‖²) for J 2×3 given by its rows (lists of floats) and
-    y (2 floats), J⁺ = [r₁ × n, n × r₀]/‖n‖² (:func:`_closest_solution_2x3`): for callers
-    that go on in floats with the null vector too. A NaN in J gives NaN; an exactly
+    y (2 floats), J⁺ = [r₁ × n, n × r₀]/‖n‖² (both columns are orthogonal to n, and
+    r_a·(r_b × n) = ±‖n‖² = det(J Jᵀ)): for callers that go on in floats. A NaN in J gives NaN; an exactly
     rank-deficient J raises LinAlgError."""
-    nx, ny, nz = n = cross3(r0, r1)
+    (a0, a1, a2), (b0, b1, b2) = r0, r1
+    # the three cross products written out: this runs in every planar resolver's step
+    nx, ny, nz = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0  # r₀ × r₁
     nn = nx * nx + ny * ny + nz * nz
     if nn == 0.0:
         raise np.linalg.LinAlgError("Singular matrix")
-    (u0, u1, u2), (w0, w1, w2) = cross3(r1, n), cross3(n, r0)
     y0, y1 = y
-    return [(y0 * u0 + y1 * w0) / nn, (y0 * u1 + y1 * w1) / nn, (y0 * u2 + y1 * w2) / nn], n, nn
+    u0, u1, u2 = (y0 * (b1 * nz - b2 * ny) + y1 * (ny * a2 - nz * a1),  # y0 r₁ × n + y1 n × r₀
+                  y0 * (b2 * nx - b0 * nz) + y1 * (nz * a0 - nx * a2),
+                  y0 * (b0 * ny - b1 * nx) + y1 * (nx * a1 - ny * a0))
+    return [u0 / nn, u1 / nn, u2 / nn], (nx, ny, nz), nn
 
 
 def null_component(J: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -434,7 +434,8 @@ def _equality_minimiser_3x2(p: QPProblem) -> tuple[np.ndarray, float] | None:
     if p.P.tolist() != _EYE3:
         return None
     try:
-        onto = _onto_task_3x2(p.A.tolist(), p.b.tolist(), [-v for v in p.q.tolist()], math.inf)
+        q0, q1, q2 = p.q.tolist()
+        onto = _onto_task_3x2(p.A.tolist(), p.b.tolist(), (-q0, -q1, -q2), math.inf)
     except np.linalg.LinAlgError:  # a rank-deficient task: the solver decides
         return None
     if onto is None or not _meets_inequalities_3(p, onto[0], 0.0):  # (None: a NaN residual)

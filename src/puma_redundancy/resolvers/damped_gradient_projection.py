@@ -21,46 +21,29 @@ import numpy as np
 
 from ..criteria import CRITERIA, make_criterion
 from ..errors import InvalidParameter
-from ..linalg import pinv_full_row_rank, project_null
+from ..linalg import closest_solution, closest_solution_2x3, pinv_full_row_rank
 from .base import Resolver, ResolverOutput, register_resolver
 
 
 def damped_projection(kin, task, gradient: np.ndarray, alpha: float, damping: float):
-    r"""q̈ = J⁺(w − J̇q̇) + (I − J⁺J)(α ∇h − k_d q̇), the law of every damped gradient
-    projection here (singularity, obstacle, cyclic z-level); also returns J⁺."""
-    Jp = pinv_full_row_rank(kin.J)
-    if kin.J.shape == (2, 3):
-        return damped_acceleration_planar(kin, task, gradient, alpha, damping), Jp
-    return Jp @ (task.w - kin.dJdq) + project_null(kin.J, Jp, alpha * gradient - damping * kin.dq), Jp
+    r"""(q̈ of :func:`damped_acceleration`, J⁺), for the callers that need J⁺ too."""
+    return damped_acceleration(kin, task, gradient, alpha, damping), pinv_full_row_rank(kin.J)
 
 
 def damped_acceleration(kin, task, gradient: np.ndarray, alpha: float, damping: float) -> np.ndarray:
-    """q̈ of :func:`damped_projection` alone (J⁺ is not formed on the planar arm)."""
-    if kin.J.shape == (2, 3):
-        return damped_acceleration_planar(kin, task, gradient, alpha, damping)
-    return damped_projection(kin, task, gradient, alpha, damping)[0]
-
-
-def damped_acceleration_planar(kin, task, gradient: np.ndarray, alpha: float, damping: float) -> np.ndarray:
-    r"""q̈ of :func:`damped_projection` for J (2, 3), written out in Python floats and regrouped
-    as q̈ = v + Jᵀ(JJᵀ)⁻¹(w − J̇q̇ − J v), v = α∇h − k_d q̇. The numpy form costs ≈ 6 µs per
-    control step in call overheads (ten small array operations), this one ≈ 1.3 µs.
-    Raises LinAlgError where JJᵀ is singular, like :func:`pinv_full_row_rank`."""
-    (x0, x1, x2), (z0, z1, z2) = kin.J.tolist()
-    a = x0 * x0 + x1 * x1 + x2 * x2  # J Jᵀ = [[a, b], [b, c]]
-    b = x0 * z0 + x1 * z1 + x2 * z2
-    c = z0 * z0 + z1 * z1 + z2 * z2
-    det = a * c - b * b
-    if not det != 0.0:
-        raise np.linalg.LinAlgError("Singular matrix")
-    g0, g1, g2 = gradient.tolist()
-    d0, d1, d2 = kin.dq.tolist()
-    v0, v1, v2 = alpha * g0 - damping * d0, alpha * g1 - damping * d1, alpha * g2 - damping * d2
+    r"""q̈ = J⁺(w − J̇q̇) + (I − J⁺J)(α ∇h − k_d q̇), the law of every damped gradient
+    projection here (singularity, obstacle, cyclic z-level): the solution of
+    J q̈ = w − J̇q̇ nearest v = α∇h − k_d q̇ (:func:`~..linalg.closest_solution`). For J 2×3 v
+    is formed in floats too (:func:`~..linalg.closest_solution_2x3`: ≈ 1.5 µs against
+    ≈ 6 µs for the ten small array operations of the numpy form). Raises LinAlgError where
+    J is rank-deficient."""
+    if kin.J.shape != (2, 3):
+        return closest_solution(kin.J, task.w - kin.dJdq, alpha * gradient - damping * kin.dq)
+    r0, r1 = kin.J.tolist()
     (w0, w1), (f0, f1) = task.w.tolist(), kin.dJdq.tolist()
-    e0 = w0 - f0 - (x0 * v0 + x1 * v1 + x2 * v2)  # w − J̇q̇ − J v
-    e1 = w1 - f1 - (z0 * v0 + z1 * v1 + z2 * v2)
-    u0, u1 = (c * e0 - b * e1) / det, (a * e1 - b * e0) / det  # (J Jᵀ)⁻¹ e
-    return np.array([v0 + x0 * u0 + z0 * u1, v1 + x1 * u0 + z1 * u1, v2 + x2 * u0 + z2 * u1])
+    (g0, g1, g2), (d0, d1, d2) = gradient.tolist(), kin.dq.tolist()
+    v = (alpha * g0 - damping * d0, alpha * g1 - damping * d1, alpha * g2 - damping * d2)
+    return np.array(closest_solution_2x3(r0, r1, (w0 - f0, w1 - f1), v))
 
 
 class DampedGradientProjection(Resolver):

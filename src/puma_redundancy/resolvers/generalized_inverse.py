@@ -35,6 +35,11 @@ class GeneralizedInverse(ABC):
         """J# b (n,); an inverse may compute it without forming J#."""
         return self(kin) @ b
 
+    def apply_with_self_motion(self, kin: Kinematics, b: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """J# b + (I − J⁺J) v (n,): the task term plus the self-motion v projected on the null
+        space of J; an inverse may compute both in one pass."""
+        return self.apply(kin, b) + null_component(kin.J, v)
+
 
 class PseudoInverse(GeneralizedInverse):
     """Moore–Penrose J⁺ = Jᵀ(JJᵀ)⁻¹: minimum-norm joint acceleration (Whitney 1969)."""
@@ -44,6 +49,9 @@ class PseudoInverse(GeneralizedInverse):
 
     def apply(self, kin, b):
         return closest_solution(kin.J, b)
+
+    def apply_with_self_motion(self, kin, b, v):
+        return closest_solution(kin.J, b, v)  # J⁺b + (I − J⁺J) v in one pass
 
 
 class TruncatedSVD(GeneralizedInverse):
@@ -136,12 +144,7 @@ class GeneralizedInverseResolver(Resolver):
         if self.criterion is None:
             return ResolverOutput(self.inverse.apply(kin, b))
         h, grad = self.criterion.value_and_gradient_at(kin)
-        v = self.alpha * grad
-        if isinstance(self.inverse, PseudoInverse):  # J⁺b + (I − J⁺J)v in one pass
-            ddq = closest_solution(kin.J, b, v)
-        else:
-            ddq = self.inverse.apply(kin, b) + null_component(kin.J, v)
-        return ResolverOutput(ddq, {"h": h})
+        return ResolverOutput(self.inverse.apply_with_self_motion(kin, b, self.alpha * grad), {"h": h})
 
 
 #: Default self-motion gain of the "_self_motion" variants: α = −2 damps the internal
