@@ -14,7 +14,7 @@ from puma_redundancy.model import RobotModel
 from puma_redundancy.nullspace import null_space_minors
 from puma_redundancy.repeatability import extended_map, weighted_map
 from puma_redundancy.resolvers import TaskCommand, make_resolver
-from puma_redundancy.linalg import pinv_full_row_rank, project_null
+from puma_redundancy.linalg import null_component_norm, pinv_full_row_rank, project_null
 from puma_redundancy.resolvers import cyclic
 from puma_redundancy.resolvers.cyclic import (THESIS_COMPLIANCE, Z_CRITERION, Z_SIGMA, ComplianceEnergy,
                                               integrable_map)
@@ -231,7 +231,7 @@ def test_null_component_is_the_projected_length(model, rng, sample_state):
         v = rng.normal(size=3)
         Jp = pinv_full_row_rank(J)
         ref = np.linalg.norm(project_null(J, Jp, v))
-        assert cyclic.null_component(J, Jp, v) == pytest.approx(ref, rel=1e-12)
+        assert null_component_norm(J, v) == pytest.approx(ref, rel=1e-12)
 
 
 # -- the z-level improvement ---------------------------------------------------------------

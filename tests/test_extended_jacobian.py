@@ -13,6 +13,7 @@ import pytest
 
 from puma_redundancy.criteria import make_criterion
 from puma_redundancy.errors import InvalidParameter
+from puma_redundancy.linalg import adjugate_3x3
 from puma_redundancy.loop import run
 from puma_redundancy.model import RobotModel
 from puma_redundancy.plant import Plant
@@ -321,12 +322,12 @@ def test_closed_form_condition_number_matches_svd():
         ref = np.linalg.cond(A)
         if ref > EJ.COND_MAX * EJ.COND_CHECK_BAND:
             continue
-        adj, det = EJ._adjugate_3x3(A.tolist())
+        adj, det = adjugate_3x3(A.tolist())
         np.testing.assert_allclose(np.array(adj) / det, np.linalg.inv(A), rtol=0,
                                    atol=1e-15 * ref**2 * np.abs(np.linalg.inv(A)).max())
         assert EJ._cond_3x3(A.tolist(), adj, det) == pytest.approx(ref, rel=max(1e-13, 1e-16 * ref**2))
     A = [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 1.0, 5.0]]
-    assert EJ._cond_3x3(A, *EJ._adjugate_3x3(A)) == np.inf
+    assert EJ._cond_3x3(A, *adjugate_3x3(A)) == np.inf
 
 
 def test_condition_threshold_is_decided_by_lapack_near_cond_max(puma):

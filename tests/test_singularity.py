@@ -385,10 +385,10 @@ def test_gradient_projection_ascends_h_without_moving_the_tool(name, puma, rng, 
 
 
 def test_planar_damped_acceleration_equals_the_array_law(puma, rng, sample_state):
-    """damped_acceleration (Python floats for J 2×3, regrouped as v + J⁺(w − J̇q̇ − Jv)) and
-    damped_projection equal J⁺(w − J̇q̇) + (I − J⁺J)(α∇h − k_d q̇) computed with numpy."""
+    """damped_acceleration (Python floats for J 2×3, regrouped as v + J⁺(w − J̇q̇ − Jv)) equals
+    J⁺(w − J̇q̇) + (I − J⁺J)(α∇h − k_d q̇) computed with numpy."""
     from puma_redundancy.linalg import pinv_full_row_rank, project_null
-    from puma_redundancy.resolvers.damped_gradient_projection import damped_acceleration, damped_projection
+    from puma_redundancy.resolvers.damped_gradient_projection import damped_acceleration
 
     for _ in range(10):
         q, dq = sample_state(puma, rng)
@@ -397,9 +397,6 @@ def test_planar_damped_acceleration_equals_the_array_law(puma, rng, sample_state
         ref = Jp @ (task.w - kin.dJdq) + project_null(kin.J, Jp, 200.0 * grad - 16.0 * kin.dq)
         ddq = damped_acceleration(kin, task, grad, 200.0, 16.0)
         np.testing.assert_allclose(ddq, ref, rtol=1e-12, atol=1e-12)
-        ddq, Jp2 = damped_projection(kin, task, grad, 200.0, 16.0)
-        np.testing.assert_allclose(ddq, ref, rtol=1e-12, atol=1e-12)
-        np.testing.assert_array_equal(Jp2, Jp)
 
 
 def test_gradient_projection_rejects_bad_parameters():

@@ -37,14 +37,21 @@ def small_inverse(A: np.ndarray) -> np.ndarray:
 def inverse_3x3(A: list) -> list:
     """A⁻¹ of a 3×3 matrix given and returned as nested lists of floats (rows), by the
     adjugate over the determinant; raises LinAlgError where A is singular (det = 0, or NaN)."""
-    (a, b, c), (d, e, f), (g, h, i) = A
-    c00, c01, c02 = e * i - f * h, f * g - d * i, d * h - e * g  # cofactors of row 0
-    det = a * c00 + b * c01 + c * c02
+    ((a, b, c), (d, e, f), (g, h, i)), det = adjugate_3x3(A)
     if not det != 0.0:
         raise np.linalg.LinAlgError("Singular matrix")
-    return [[c00 / det, (c * h - b * i) / det, (b * f - c * e) / det],
-            [c01 / det, (a * i - c * g) / det, (c * d - a * f) / det],
-            [c02 / det, (b * g - a * h) / det, (a * e - b * d) / det]]
+    return [[a / det, b / det, c / det], [d / det, e / det, f / det], [g / det, h / det, i / det]]
+
+
+def adjugate_3x3(A: list) -> tuple[list, float]:
+    """(adj(A), det(A)) of a 3×3 matrix given as nested lists of floats (rows): A⁻¹ =
+    adj(A)/det(A)."""
+    (a, b, c), (d, e, f), (g, h, i) = A
+    c00, c01, c02 = e * i - f * h, f * g - d * i, d * h - e * g  # cofactors of row 0
+    adj = [[c00, c * h - b * i, b * f - c * e],
+           [c01, a * i - c * g, c * d - a * f],
+           [c02, b * g - a * h, a * e - b * d]]
+    return adj, a * c00 + b * c01 + c * c02
 
 
 def _gram2(r0: list, r1: list) -> tuple[float, float, float]:
@@ -247,6 +254,19 @@ def null_component(J: np.ndarray, v: np.ndarray) -> np.ndarray:
     v0, v1, v2 = v.tolist()
     s = (nx * v0 + ny * v1 + nz * v2) / nn
     return np.array([s * nx, s * ny, s * nz])
+
+
+def null_component_norm(J: np.ndarray, v: np.ndarray) -> float:
+    """‖(I − J⁺J) v‖, the length of v's null-space part. For a 2×3 J (one degree of
+    redundancy) |n·v|/‖n‖ with n = r₀ × r₁ in floats (≈ 1 µs); other shapes, or a J that
+    lost rank in floats, by :func:`null_component`."""
+    if J.shape == (2, 3):
+        nx, ny, nz = null_vector_2x3(J)
+        nn = nx * nx + ny * ny + nz * nz
+        if nn > 0.0:
+            v0, v1, v2 = v.tolist()
+            return abs(nx * v0 + ny * v1 + nz * v2) / math.sqrt(nn)
+    return float(np.linalg.norm(null_component(J, v)))
 
 
 def null_vector_2x3(J: np.ndarray) -> tuple[float, float, float]:

@@ -30,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import InvalidParameter
+from .linalg import cross3
 
 
 def _shape(J: np.ndarray) -> tuple[int, int]:
@@ -177,16 +178,13 @@ def split_planar_rate(J, H, dJ, dH, v, dv):
 
 def _minors_pair(J, v):
     """(r₁ × v, v × r₀) for the rows r₀, r₁ of a 2×3 J: vᵀ∂N/∂q_k = _contract(H, ·, ·)."""
-    (a, b, c), (d, e, f) = J
-    v0, v1, v2 = v
-    return (e * v2 - f * v1, f * v0 - d * v2, d * v1 - e * v0), (v1 * c - v2 * b, v2 * a - v0 * c, v0 * b - v1 * a)
+    return cross3(J[1], v), cross3(v, J[0])
 
 
 def minors_planar(J, H, v):
     """Signed minors N = r₀ × r₁ (the rows of a 2×3 J) and vᵀ∂N/∂q_k =
     v·(∂r₀/∂q_k × r₁ + r₀ × ∂r₁/∂q_k) = ∂r₀/∂q_k·(r₁ × v) + ∂r₁/∂q_k·(v × r₀)."""
-    (a, b, c), (d, e, f) = J
-    return [b * f - c * e, c * d - a * f, a * e - b * d], _contract(H, *_minors_pair(J, v))
+    return list(cross3(*J)), _contract(H, *_minors_pair(J, v))
 
 
 def minors_planar_rate(J, H, dJ, dH, v, dv):

@@ -74,8 +74,8 @@ import numpy as np
 from ..criteria import make_criterion
 from ..criteria.base import Criterion
 from ..errors import InvalidParameter
-from ..linalg import project_null
-from .damped_gradient_projection import damped_projection
+from ..linalg import null_component_norm
+from .damped_gradient_projection import damped_acceleration
 from .base import Resolver, ResolverOutput, register_resolver
 from ..kinematic_derivatives import planar_task_hessian, planar_task_rates
 from .extended_jacobian import FD_STEP, _planar_signs, _task_hessian_planar, optimality, project_onto_optimality
@@ -145,25 +145,10 @@ class MidRangeSelfMotion(Resolver):
         return ("h", "g")
 
     def solve(self, kin, task):
-        grad = self.criterion.gradient(kin.q, kin.dq)
-        ddq, Jp = damped_projection(kin, task, grad, -self.gain, self.damping)
+        h, grad = self.criterion.value_and_gradient_at(kin)
+        ddq = damped_acceleration(kin, task, grad, -self.gain, self.damping)
         # g = N̂ᵀ∇h1 with N̂ the unit null vector: the distance to the manifold, in ∇h1 units
-        return ResolverOutput(ddq, {"h": self.criterion.value(kin.q, kin.dq),
-                                    "g": null_component(kin.J, Jp, grad)})
-
-
-def null_component(J, J_pinv, v) -> float:
-    """‖(I − J⁺J) v‖, the length of v's null-space part. For a 2×3 J (one degree of
-    redundancy) |N·v|/‖N‖ with N = r₀ × r₁ in floats (the projector is N Nᵀ/‖N‖²): ≈ 1 µs
-    against ≈ 3 µs for the two numpy mat-vecs of the general path."""
-    if J.shape == (2, 3):
-        (a, b, c), (d, e, f) = J.tolist()
-        n0, n1, n2 = b * f - c * e, c * d - a * f, a * e - b * d
-        nn = n0 * n0 + n1 * n1 + n2 * n2
-        if nn > 0.0:  # else J has lost rank in floats: the general path
-            v0, v1, v2 = v.tolist()
-            return abs(n0 * v0 + n1 * v1 + n2 * v2) / math.sqrt(nn)
-    return float(np.linalg.norm(project_null(J, J_pinv, v)))
+        return ResolverOutput(ddq, {"h": h, "g": null_component_norm(kin.J, grad)})
 
 
 @register_resolver("cyclic_z_h1")

@@ -21,13 +21,8 @@ import numpy as np
 
 from ..criteria import CRITERIA, make_criterion
 from ..errors import InvalidParameter
-from ..linalg import closest_solution, closest_solution_2x3, pinv_full_row_rank
+from ..linalg import closest_solution, closest_solution_2x3
 from .base import Resolver, ResolverOutput, register_resolver
-
-
-def damped_projection(kin, task, gradient: np.ndarray, alpha: float, damping: float):
-    r"""(q̈ of :func:`damped_acceleration`, J⁺), for the callers that need J⁺ too."""
-    return damped_acceleration(kin, task, gradient, alpha, damping), pinv_full_row_rank(kin.J)
 
 
 def damped_acceleration(kin, task, gradient: np.ndarray, alpha: float, damping: float) -> np.ndarray:

@@ -51,6 +51,7 @@ import numpy as np
 from ..criteria import CRITERIA, make_criterion
 from ..checks import number
 from ..errors import InvalidParameter
+from ..linalg import adjugate_3x3
 from ..kinematic_derivatives import planar_axis_signs, planar_task_hessian, planar_task_rates
 from ..nullspace import NULL_SPACE_METHODS, PLANAR_NULL_SPACE_METHODS, PLANAR_NULL_SPACE_RATES, null_space_minors
 from .base import Resolver, ResolverOutput, register_resolver
@@ -382,7 +383,7 @@ def _solve_planar(kin, task, kp, kv, J, h, g, G, dGdq, dg):
     if not math.isfinite(a + b + c + d + e + f + G0 + G1 + G2 + r0 + r1 + r2):
         # NaN q̈: the loop stops with a "non-finite torque command" status
         return ResolverOutput(np.full(3, np.nan), {"h": h, "g": abs(g), "cond_Je": np.inf, "lstsq": 0.0})
-    adj, det = _adjugate_3x3(Je)
+    adj, det = adjugate_3x3(Je)
     cond = _cond_3x3(Je, adj, det)
     if not cond < COND_MAX * COND_CHECK_BAND:  # near or past the threshold: LAPACK's SVD decides
         cond = float(np.linalg.cond(np.array(Je)))
@@ -400,16 +401,6 @@ def _solve_planar(kin, task, kp, kv, J, h, g, G, dGdq, dg):
 #: the least-squares fallback switches exactly where it did. Below 1e7 the closed form is
 #: within 1e-16·cond² ≤ 1 % of the SVD's value, so it cannot be on the wrong side of 1e10.
 COND_CHECK_BAND = 1e-3
-
-
-def _adjugate_3x3(A):
-    """adj(A) (nested lists, rows) and det(A) of a 3×3 nested list: A⁻¹ = adj(A)/det(A)."""
-    (a, b, c), (d, e, f), (g, h, i) = A
-    c00, c01, c02 = e * i - f * h, f * g - d * i, d * h - e * g  # cofactors of row 0
-    adj = [[c00, c * h - b * i, b * f - c * e],
-           [c01, a * i - c * g, c * d - a * f],
-           [c02, b * g - a * h, a * e - b * d]]
-    return adj, a * c00 + b * c01 + c * c02
 
 
 def _cond_3x3(A, adj, det):

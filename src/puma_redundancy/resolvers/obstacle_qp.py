@@ -34,8 +34,6 @@ Only if the relaxed QP is infeasible too does the QP's fallback drop the damper 
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..criteria.obstacle import DEFAULT_OBSTACLE, SAFETY_DISTANCE
