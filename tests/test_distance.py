@@ -189,8 +189,8 @@ def test_point_lists_are_the_link_points(links, model, rng):
 
 @pytest.mark.parametrize("kind", ["squared", "pseudo_disc", "pseudo_ellipse"])
 def test_planar_quadratic_equals_the_array_functions(kind, links, model, rng):
-    """link_minima (value, X(λ*), interior), and link_minimum_along (value, ∇, the second
-    derivative along q̇, λ*) equal squared_distance / pseudo, on interior and clamped λ*."""
+    """nearest_on_link and value (X(λ*), interior, f*), and link_minimum_along (value, ∇, the
+    second derivative along q̇, λ*) equal squared_distance / pseudo, on interior and clamped λ*."""
     interior = clamped = 0
     for q, c in _states(rng, model):
         at, pts, s = links.at(q, True), links.point_list(q), links.sign_list
@@ -199,13 +199,15 @@ def test_planar_quadratic_equals_the_array_functions(kind, links, model, rng):
         else:
             quad = Quadric.disc(c, 0.08) if kind == "pseudo_disc" else ELLIPSE
             form, ref = PlanarQuadratic.from_quadric(quad), pseudo(at, quad, True)
-        if kind == "squared":  # clearances with radii sums s: √f* − s, f* the same floats as link_minima's
+        nearest = [form.nearest_on_link(pts, i) for i in range(3)]  # (λ*, x, z, interior)
+        minima = [form.value(x, z) for _, x, z, _ in nearest]
+        np.testing.assert_allclose(minima, ref.value, rtol=1e-12, atol=1e-14)
+        if kind == "squared":  # clearances with radii sums s: √f* − s, f* the same floats as above
             surface = rng.uniform(0, 0.1, 3).tolist()
             np.testing.assert_allclose(form.link_clearances(pts, surface), np.sqrt(ref.value) - surface, rtol=1e-12,
                                        atol=1e-14)
-            assert form.link_clearances(pts, surface) == [math.sqrt(m[0]) - s for m, s in
-                                                          zip(form.link_minima(pts), surface)]
-        for (_, x, z, inside), X, lam_ref in zip(form.link_minima(pts), ref.point, ref.lam):
+            assert form.link_clearances(pts, surface) == [math.sqrt(f) - s for f, s in zip(minima, surface)]
+        for (_, x, z, inside), X, lam_ref in zip(nearest, ref.point, ref.lam):
             np.testing.assert_allclose([x, z], X, rtol=0, atol=1e-15)
             assert inside == (0.0 < lam_ref < 1.0)
         dq = rng.uniform(-1, 1, 3)

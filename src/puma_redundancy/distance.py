@@ -334,8 +334,8 @@ class PlanarQuadratic:
         return lam, ax + lam * ex, az + lam * ez, 0.0 < raw < 1.0
 
     def link_clearances(self, points, surface) -> list[float]:
-        """√f* − sᵢ of every link, f* = f(X(λ*)) its minimum (:meth:`link_minima`'s values, the
-        same floats) and sᵢ = ``surface[i]`` [m]: the clearances for a squared distance
+        """√f* − sᵢ of every link, f* = f(X(λ*)) its minimum (:meth:`nearest_on_link` and
+        :meth:`value`, the same floats) and sᵢ = ``surface[i]`` [m]: the clearances for a squared distance
         (f ≥ 0) and the radii sums sᵢ. A loop of its own that builds no tuples (it runs at
         every control step of the obstacle resolvers)."""
         a00, a01, a11, cx, cz, k = self.a00, self.a01, self.a11, self.cx, self.cz, self.k
@@ -348,23 +348,6 @@ class PlanarQuadratic:
             lam = 0.0 if raw < 0.0 else 1.0 if raw > 1.0 else raw
             ux, uz = ax + lam * ex - cx, az + lam * ez - cz
             out.append(math.sqrt(ux * (a00 * ux + a01 * uz) + uz * (a01 * ux + a11 * uz) + k) - s)
-            ax, az = bx, bz
-        return out
-
-    def link_minima(self, points) -> list[tuple[float, float, float, bool]]:
-        """(f*, X(λ*) x, z, whether λ* is interior) of every link (:meth:`nearest_on_link`
-        in one loop)."""
-        a00, a01, a11, cx, cz, k = self.a00, self.a01, self.a11, self.cx, self.cz, self.k
-        out = []
-        (ax, az) = points[0]
-        for bx, bz in points[1:]:
-            ex, ez = bx - ax, bz - az
-            Aex, Aez = a00 * ex + a01 * ez, a01 * ex + a11 * ez
-            raw = (Aex * (cx - ax) + Aez * (cz - az)) / (Aex * ex + Aez * ez)
-            lam = 0.0 if raw < 0.0 else 1.0 if raw > 1.0 else raw
-            x, z = ax + lam * ex, az + lam * ez
-            ux, uz = x - cx, z - cz
-            out.append((ux * (a00 * ux + a01 * uz) + uz * (a01 * ux + a11 * uz) + k, x, z, 0.0 < raw < 1.0))
             ax, az = bx, bz
         return out
 

@@ -63,7 +63,7 @@ from ..distance import (PlanarLinks, PlanarQuadratic, distance_from_squared_alon
                         point_distance)
 from ..checks import number
 from ..errors import InvalidParameter
-from ..linalg import null_projector, pinv_full_row_rank
+from ..linalg import min_norm_2x3, null_projector, pinv_full_row_rank
 from .damped_gradient_projection import damped_acceleration
 from .base import Resolver, ResolverOutput, register_resolver
 from .extended_jacobian import ExtendedJacobian, project_onto_optimality
@@ -422,20 +422,13 @@ class ObstacleTaskPriority(Resolver):
         redundancy), so P v = n (n·v)/|n|² and (J_o P)ᵀ = n (n·J_o)/|n|². The array form cost
         ≈ 120 µs per control step, this one ≈ 8 µs; the critical point's derivatives are only
         computed where the escape acts (α_h > 0)."""
-        (x0, x1, x2), (z0, z1, z2) = kin.J.tolist()
-        n0, n1, n2 = x1 * z2 - x2 * z1, x2 * z0 - x0 * z2, x0 * z1 - x1 * z0
-        nn = n0 * n0 + n1 * n1 + n2 * n2
+        (w0, w1), (f0, f1) = task.w.tolist(), kin.dJdq.tolist()
+        (p0, p1, p2), (n0, n1, n2), nn = min_norm_2x3(*kin.J.tolist(), (w0 - f0, w1 - f1))  # J⁺(w − J̇q̇)
         if not nn > 0.0:
             raise np.linalg.LinAlgError("Singular matrix")
-        a = x0 * x0 + x1 * x1 + x2 * x2  # J Jᵀ = [[a, b], [b, c]], det = |n|²
-        b = x0 * z0 + x1 * z1 + x2 * z2
-        c = z0 * z0 + z1 * z1 + z2 * z2
-        (w0, w1), (f0, f1) = task.w.tolist(), kin.dJdq.tolist()
-        e0, e1 = w0 - f0, w1 - f1
-        u0, u1 = (c * e0 - b * e1) / nn, (a * e1 - b * e0) / nn  # (J Jᵀ)⁻¹ (w − J̇q̇)
         dq = kin.dq.tolist()
         k = self.damping * (n0 * dq[0] + n1 * dq[1] + n2 * dq[2]) / nn  # q̈₁ = J⁺(w − J̇q̇) − k_d P q̇
-        ddq = [x0 * u0 + z0 * u1 - k * n0, x1 * u0 + z1 * u1 - k * n1, x2 * u0 + z2 * u1 - k * n2]
+        ddq = [p0 - k * n0, p1 - k * n1, p2 - k * n2]
         points = self._points(kin)
         d, i, links = self._critical_clearance(points)
         act = smoothstep(d, self.safety_distance, self.activation_distance)
