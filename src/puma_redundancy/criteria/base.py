@@ -100,6 +100,40 @@ class FloatGradientCriterion(Criterion):
         return self._value_and_gradient_floats(kin.q)
 
 
+#: Evaluations a :class:`QMemo` keeps: q, and q ± δ where a caller takes a central
+#: difference (the general extended Jacobian, the base class's hessian_rate).
+MEMO_SIZE = 3
+
+
+class QMemo:
+    """The last :data:`MEMO_SIZE` results of a pure function of q, on the exact q (its
+    bytes), newest first: value, gradient, Hessian and rate at one q share one evaluation.
+    ``clear()`` empties it."""
+
+    def __init__(self):
+        self._items: list = []
+
+    @staticmethod
+    def key(q) -> bytes:
+        return np.asarray(q, dtype=float).tobytes()
+
+    def get(self, key):
+        """The result kept for ``key``, or None."""
+        for k, hit in self._items:
+            if k == key:
+                return hit
+        return None
+
+    def put(self, key, value):
+        """Keep ``value`` for ``key`` (the oldest result beyond MEMO_SIZE goes); returns it."""
+        self._items.insert(0, (key, value))
+        del self._items[MEMO_SIZE:]
+        return value
+
+    def clear(self):
+        self._items.clear()
+
+
 def diagonal_rows(d) -> list[list[float]]:
     """The rows of diag(d) as nested float lists (for :meth:`Criterion.float_derivatives`)."""
     n = len(d)

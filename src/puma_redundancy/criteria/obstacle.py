@@ -58,7 +58,7 @@ from .. import puma560_params as P
 from ..distance import PlanarLinks, Quadric, pseudo, squared_distance
 from ..checks import number
 from ..errors import InvalidParameter
-from .base import Criterion, register_criterion
+from .base import Criterion, QMemo, register_criterion
 
 #: The obstacle a criterion or resolver built without one uses: the ``obstacle_pinv``
 #: scenario's cylinder (centre [m], radius [m]).
@@ -81,10 +81,6 @@ BAND = 0.04
 INTERNAL_SWITCH = -0.1
 
 DISTANCES = ("euclidean", "pseudo")
-
-#: Evaluations kept by :meth:`ObstacleAvoidance.evaluate` (q, and q ± δ for a caller that
-#: differentiates numerically).
-MEMO_SIZE = 3
 
 
 class Evaluation(NamedTuple):
@@ -261,7 +257,7 @@ class ObstacleAvoidance(Criterion):
         self.grow = 2.0 * r * ri + ri**2
         self.penalty = penalty
         self.penalty_function = self._penalty(penalty, Ds, band)
-        self._memo: list = []  # (q.tobytes(), Evaluation), newest first
+        self._memo = QMemo()  # Evaluations
         # the float path (:meth:`_evaluate`): D_i = D0_i − (d_i² + k)/D_s,i², with k = 0 and D0 = 1
         # (Euclidean) or k = S* − d² = −r² (the disc's offset) and D0 = (d_m² + grow)/D_s² (pseudo)
         scale = 1.0 / Ds**2
@@ -308,17 +304,14 @@ class ObstacleAvoidance(Criterion):
         ``kin``, the Kinematics at this q if the caller has it, gives the link points
         without a Pinocchio call (:meth:`PlanarLinks.points_from`).
 
-        The last :data:`MEMO_SIZE` evaluations are memoised on the exact q (a pure function
+        The last :data:`~.base.MEMO_SIZE` evaluations are memoised on the exact q (a pure function
         of q: value, gradient, Hessian and its rate at one q share one evaluation, and a
         caller that differentiates numerically asks at q ± δ too)."""
-        key = np.asarray(q, dtype=float).tobytes()
-        for k, hit in self._memo:  # newest first
-            if k == key and (hit.hessian is not None or not hessian):
-                return hit
-        ev = self._evaluate(self._points(q, kin), hessian)
-        self._memo.insert(0, (key, ev))
-        del self._memo[MEMO_SIZE:]
-        return ev
+        key = QMemo.key(q)
+        hit = self._memo.get(key)
+        if hit is not None and (hit.hessian is not None or not hessian):
+            return hit
+        return self._memo.put(key, self._evaluate(self._points(q, kin), hessian))
 
     def _points(self, q, kin=None):
         """The joint origins and the tool point (x, z) [m]: from kin.x and kin.J when given

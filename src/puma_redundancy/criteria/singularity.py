@@ -42,7 +42,7 @@ import pinocchio as pin
 
 from ..errors import InvalidParameter
 from ..kinematic_derivatives import LEVI_CIVITA, jacobian_derivatives, planar_axis_signs, planar_minors
-from .base import Criterion, register_criterion
+from .base import Criterion, QMemo, register_criterion
 
 
 def gram_derivatives(model, q):
@@ -72,10 +72,6 @@ class _LastQ:
             self.key, self.value = key, self.fn(q)
         return self.value
 
-
-#: Planar evaluations kept by a singularity criterion: q, and q ± δ where a caller takes a
-#: central difference (the general extended Jacobian, the base class's hessian_rate).
-MEMO_SIZE = 3
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -125,7 +121,7 @@ class _JacobianCriterion(Criterion):
         self.model = model
         self._signs = planar_axis_signs(model)
         self._is_planar = self._signs is not None and model.nq == 3
-        self._memo: list = []  # (q.tobytes(), :meth:`_planar_at`'s tuple), newest first
+        self._memo = QMemo()  # :meth:`_planar_at`'s tuples
 
     def value_and_gradient_at(self, kin) -> tuple[float, np.ndarray]:
         """h and ∇h at the state of ``kin`` (a Kinematics), what a gradient projection asks
@@ -191,18 +187,15 @@ class _JacobianCriterion(Criterion):
     def _planar_at(self, q):
         """(h, ∇h, Hess h, (D, dD, HD, J)) at q from one frame Jacobian (lists; the last the
         inputs of :meth:`_planar`, for :meth:`hessian_rate`), memoised on the exact q for
-        the last :data:`MEMO_SIZE` q (value, gradient, Hessian and rate at one q share it)."""
-        key = np.asarray(q, dtype=float).tobytes()
-        for k, hit in self._memo:  # newest first
-            if k == key:
-                return hit
+        the last :data:`~.base.MEMO_SIZE` q (value, gradient, Hessian and rate at one q share it)."""
+        key = QMemo.key(q)
+        hit = self._memo.get(key)
+        if hit is not None:
+            return hit
         J = planar_task_jacobian(self.model, q)
         D, dD = planar_minors(J, self._signs)
         HD = planar_minor_hessians(D, self._signs)
-        hit = (*self._planar(D, dD, HD, J), (D, dD, HD, J.tolist()))
-        self._memo.insert(0, (key, hit))
-        del self._memo[MEMO_SIZE:]
-        return hit
+        return self._memo.put(key, (*self._planar(D, dD, HD, J), (D, dD, HD, J.tolist())))
 
     def _planar(self, D, dD, HD, J) -> tuple[float, list | None, list | None]:  # pragma: no cover
         """h, ∇h (3-list) and Hess h (3×3 lists, None when HD is None) from the minors D,
