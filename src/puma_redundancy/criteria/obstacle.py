@@ -41,10 +41,10 @@ of ``tests/test_criteria.py`` checks them where links really cross it.
 
 The criterion is evaluated in Python floats (:meth:`ObstacleAvoidance._evaluate`: value,
 gradient and Hessian in one pass over the links, shared by all three through a memo on q;
-≈ 4–8 µs against ≈ 60–120 µs for the array functions of :mod:`..distance`, which stay the
-reference: :meth:`ObstacleAvoidance._evaluate_arrays`, tested equal to round-off), and the
-Hessian's rate along the motion, which the extended Jacobian needs, in closed form
-(:meth:`ObstacleAvoidance.hessian_rate_of`, tested against finite differences).
+≈ 4–11 µs against ≈ 60–120 µs for the array functions of :mod:`..distance`, which stay the
+reference: :meth:`ObstacleAvoidance._evaluate_arrays`, tested equal to round-off); with the
+Hessian the same pass gives its rate along the motion, which the extended Jacobian needs,
+in closed form (tested against finite differences).
 """
 
 from __future__ import annotations
@@ -93,9 +93,9 @@ class Evaluation(NamedTuple):
     gradient: np.ndarray
     hessian: np.ndarray | None
     clearance: np.ndarray
-    #: with the Hessian, of the float path: (link points, the active links' terms), what
-    #: :meth:`ObstacleAvoidance.hessian_rate` needs besides q̇ (None otherwise)
-    terms: tuple | None = None
+    #: with the Hessian, of the float path: the rate of Hess h along the evaluation's joint
+    #: rates (nested rows; :meth:`ObstacleAvoidance.hessian_rate`), else None
+    rate: list | None = None
 
 
 class Penalty:
@@ -299,19 +299,22 @@ class ObstacleAvoidance(Criterion):
         cost ≈ 1 µs and never hit there)."""
         return self._evaluate(self._points(kin.q, kin), False)
 
-    def evaluate(self, q, hessian: bool = False, kin=None) -> Evaluation:
-        """h, ∇h (and Hess h) and each link's clearance, from one pass over the links;
-        ``kin``, the Kinematics at this q if the caller has it, gives the link points
-        without a Pinocchio call (:meth:`PlanarLinks.points_from`).
+    def evaluate(self, q, hessian: bool = False, kin=None, along=None) -> Evaluation:
+        """h, ∇h (and Hess h with its rate along the joint rates ``along``, zero if None) and
+        each link's clearance, from one pass over the links; ``kin``, the Kinematics at this
+        q if the caller has it, gives the link points without a Pinocchio call
+        (:meth:`PlanarLinks.points_from`).
 
-        The last :data:`~.base.MEMO_SIZE` evaluations are memoised on the exact q (a pure function
-        of q: value, gradient, Hessian and its rate at one q share one evaluation, and a
-        caller that differentiates numerically asks at q ± δ too)."""
-        key = QMemo.key(q)
+        The last :data:`~.base.MEMO_SIZE` evaluations are memoised on the exact q (and, with
+        the Hessian, ``along``): a pure function of them, so value, gradient, Hessian and
+        its rate share one evaluation, and a caller that differentiates numerically asks at
+        q ± δ too."""
+        key = QMemo.key(q) if along is None else QMemo.key(q) + QMemo.key(along)
         hit = self._memo.get(key)
         if hit is not None and (hit.hessian is not None or not hessian):
             return hit
-        return self._memo.put(key, self._evaluate(self._points(q, kin), hessian))
+        v = None if along is None else np.asarray(along, dtype=float).tolist()
+        return self._memo.put(key, self._evaluate(self._points(q, kin), hessian, v))
 
     def _points(self, q, kin=None):
         """The joint origins and the tool point (x, z) [m]: from kin.x and kin.J when given
@@ -321,10 +324,11 @@ class ObstacleAvoidance(Criterion):
             return links.points_from(kin.x, kin.J)
         return links.point_list(q)
 
-    def _evaluate(self, points, hessian):
+    def _evaluate(self, points, hessian, v=None):
         r""":meth:`_evaluate_arrays` in Python floats from the link points
-        (:meth:`PlanarLinks.point_list`), for the disc: both distances minimise d² = |X − c|²
-        along each link (:mod:`..distance`). With u_i = X_i(λ*) − c on link i, e_i its vector,
+        (:meth:`PlanarLinks.point_list`), for the disc, and with the Hessian its rate along
+        the joint rates v (a list; None: zero). Both distances minimise d² = |X − c|² along
+        each link (:mod:`..distance`). With u_i = X_i(λ*) − c on link i, e_i its vector,
         v_k = c − o_k (o_k joint k's origin), a × b = a_x b_z − a_z b_x and b⊥ = (b_z, −b_x),
         for joints k ≤ l ≤ i (zero for a joint after the link):
 
@@ -337,33 +341,49 @@ class ObstacleAvoidance(Criterion):
         sums over the links i ≥ l only three suffix sums, U_l = Σ c1ᵢ uᵢ, C_l = Σ c1ᵢ and
         M_l = Σ c2ᵢ uᵢuᵢᵀ − [interior] (c1ᵢ/eᵢ·eᵢ) eᵢeᵢᵀ:
 
-            ∂_l h = s_l U_l × v_l,   ∂_k∂_l h = s_k s_l v_k·(U_l + C_l v_l + R M_l v_l⊥),  R (a, b) = (−b, a),
+            ∂_l h = s_l U_l × v_l,   ∂_k∂_l h = s_k s_l v_k·A_l,   A_l = U_l + C_l v_l + R M_l v_l⊥,
 
-        so no per-link Jacobian or Hessian is formed. Measured with the internal penalty at
-        the scenarios' start (link points apart, ≈ 3 µs from a frame Jacobian): the array form
-        ≈ 60 µs per evaluation (≈ 120 µs with the Hessian), the per-link float form before
-        this one ≈ 7 µs (≈ 14 µs), this one ≈ 4 µs (≈ 8 µs). A link whose penalty is flat
-        (P′ = P″ = 0) adds nothing."""
+        R (a, b) = (−b, a), so no per-link Jacobian or Hessian is formed. The rate of
+        Hess h along v, what the extended Jacobian's (d/dt ∂g/∂q) q̇ needs, differentiates
+        the same sums in the same pass: the joint origins move as ȯ_{k+1} = ȯ_k + W_k K(o_{k+1} − o_k)
+        (W_k = Σ_{j≤k} s_j v_j, K(x, z) = (z, −x)), the nearest point as u̇ = ȯ_i + W_i K(X − o_i)
+        + λ̇ e (λ̇ = (ė·(c − o_i) − e·ȯ_i)/e·e where λ* is interior, ė = W_i K e), Ḋ = −2 u·u̇/D_s²,
+        P‴ from :meth:`Penalty.third`, and (d/ds) ∂_k∂_l h = s_k s_l (−ȯ_k·A_l + v_k·Ȧ_l).
+
+        Measured with the internal penalty (link points apart, ≈ 3 µs from a frame Jacobian):
+        the array form ≈ 60 µs per evaluation (≈ 120 µs with the Hessian); this one ≈ 4 µs,
+        ≈ 11 µs with the Hessian and its rate (≈ 16 µs as two passes, the rate's over stored
+        per-link terms, ≈ 40 µs more as the central difference of two Hessians). A link whose
+        penalty is flat (P′ = P″ = 0) adds nothing."""
         signs, penalty, k_off = self.links.sign_list, self.penalty_function, self._offset
         cx, cz = self._center
         n = len(signs)
         per_link = self._per_link
         value, grad, clearance = 0.0, [0.0] * n, [0.0] * n
-        hess = terms = None
+        hess = rate = None
         if hessian:
-            hess = [[0.0] * n for _ in range(n)]
-            terms = []  # per active link, for hessian_rate
-            sv = [(s * (cx - ox), s * (cz - oz)) for s, (ox, oz) in zip(signs, points)]  # s_k v_k
+            hess, rate = [[0.0] * n for _ in range(n)], [[0.0] * n for _ in range(n)]
+            W, odot, Wk = [], [(0.0, 0.0)], 0.0  # W_k and the joint origins' velocities ȯ_k
+            for k, s in enumerate(signs):
+                Wk += 0.0 if v is None else s * v[k]
+                W.append(Wk)
+                (ox, oz), (px, pz), (dx, dz) = points[k], points[k + 1], odot[k]
+                odot.append((dx + Wk * (pz - oz), dz - Wk * (px - ox)))
+            # per joint k: s_k v_k and −s_k ȯ_k, the factors of Hess h_kl and of its rate
+            sv = [(s * (cx - ox), s * (cz - oz), -s * dx, -s * dz)
+                  for s, (ox, oz), (dx, dz) in zip(signs, points, odot)]
+            dUx = dUz = dC = d00 = d01 = d11 = 0.0  # the rates of the suffix sums
         Ux = Uz = C = m00 = m01 = m11 = 0.0  # suffix sums over the links i ≥ l
         bx, bz = points[n]
         for i in range(n - 1, -1, -1):  # from the last link: the suffix sums grow with i ↓
             ax, az = points[i]
             D0, scale, w, surface, flat = per_link[i]
             ex, ez = bx - ax, bz - az
+            vx, vz = cx - ax, cz - az  # v_i: points[i] is joint i's origin
             ee = ex * ex + ez * ez
-            raw = (ex * (cx - ax) + ez * (cz - az)) / ee
+            raw = (ex * vx + ez * vz) / ee
             lam = 0.0 if raw < 0.0 else 1.0 if raw > 1.0 else raw
-            ux, uz = ax + lam * ex - cx, az + lam * ez - cz
+            ux, uz = lam * ex - vx, lam * ez - vz
             sq = ux * ux + uz * uz  # d² [m²]
             clearance[i] = math.sqrt(sq) - surface
             D = D0 - scale * (sq + k_off)
@@ -375,94 +395,45 @@ class ObstacleAvoidance(Criterion):
                 if hessian:
                     c2 = 4.0 * w * ddp * scale * scale
                     m00, m01, m11 = m00 + c2 * ux * ux, m01 + c2 * ux * uz, m11 + c2 * uz * uz
-                    interior = 0.0 < raw < 1.0
-                    if interior:
-                        ce = c1 / ee
+                    (ox, oz), Wi = odot[i], W[i]
+                    fx, fz = ox + Wi * (uz + vz), oz - Wi * (ux + vx)  # Ẋ at fixed λ (X − o_i = u + v)
+                    Dr = -2.0 * scale * (ux * fx + uz * fz)  # Ḋ
+                    c1r = -2.0 * w * ddp * scale * Dr
+                    c2r = 4.0 * w * penalty.third(D, i) * scale * scale * Dr
+                    if 0.0 < raw < 1.0:  # λ* interior: its term and λ̇
+                        ce, cer = c1 / ee, c1r / ee
                         m00, m01, m11 = m00 - ce * ex * ex, m01 - ce * ex * ez, m11 - ce * ez * ez
-                    terms.append((i, ux, uz, ex, ez, ee, interior, c1, c2, D, w, scale, ddp))
-            # joint i: ∇h_i and the column i of Hess h (rows k ≤ i) from the sums over links ≥ i
-            vx, vz = cx - ax, cz - az  # v_i: points[i] is joint i's origin
+                        erx, erz = Wi * ez, -Wi * ex  # ė = W_i K e
+                        lr = (erx * vx + erz * vz - ex * ox - ez * oz) / ee
+                        fx, fz = fx + lr * ex, fz + lr * ez
+                        d00 -= cer * ex * ex + 2.0 * ce * erx * ex
+                        d01 -= cer * ex * ez + ce * (erx * ez + ex * erz)
+                        d11 -= cer * ez * ez + 2.0 * ce * erz * ez
+                    dUx, dUz, dC = dUx + c1r * ux + c1 * fx, dUz + c1r * uz + c1 * fz, dC + c1r
+                    d00 += c2r * ux * ux + 2.0 * c2 * fx * ux
+                    d01 += c2r * ux * uz + c2 * (fx * uz + ux * fz)
+                    d11 += c2r * uz * uz + 2.0 * c2 * fz * uz
+            # joint i: ∇h_i and the column i of Hess h and of its rate (rows k ≤ i) from the
+            # sums over links ≥ i
             si = signs[i]
             grad[i] = si * (Ux * vz - Uz * vx)
             if hessian:
-                Ax = si * (Ux + C * vx - (m01 * vz - m11 * vx))  # s_i (U + C v + R M v⊥)
+                Ax = si * (Ux + C * vx - (m01 * vz - m11 * vx))  # s_i A_i
                 Az = si * (Uz + C * vz + (m00 * vz - m01 * vx))
-                row = hess[i]
-                for k, (svx, svz) in enumerate(sv[:i + 1]):
+                wx, wz = odot[i]  # v̇_i = −ȯ_i
+                Bx = si * (dUx + dC * vx - C * wx - (d01 * vz - d11 * vx) + (m01 * wz - m11 * wx))  # s_i Ȧ_i
+                Bz = si * (dUz + dC * vz - C * wz + (d00 * vz - d01 * vx) - (m00 * wz - m01 * wx))
+                row, rrow = hess[i], rate[i]
+                for k, (svx, svz, sox, soz) in enumerate(sv[:i + 1]):
                     row[k] = hess[k][i] = svx * Ax + svz * Az
+                    rrow[k] = rate[k][i] = sox * Ax + soz * Az + svx * Bx + svz * Bz
             bx, bz = ax, az
         return Evaluation(value, np.array(grad), None if hess is None else np.array(hess),
-                          np.array(clearance), None if terms is None else (points, terms))
+                          np.array(clearance), rate)
 
     def hessian_rate(self, q, dq, v):
-        """d/ds Hess h(q + s v) at s = 0 (n, n), in closed form (:meth:`hessian_rate_of`)."""
-        return np.array(self.hessian_rate_of(self.evaluate(q, True), v))
-
-    def hessian_rate_of(self, ev: Evaluation, v) -> list:
-        r"""The rate of Hess h along joint rates v (list or array) [Hess h per rad], from an
-        evaluation with the Hessian (its ``terms``; nested lists). :meth:`_evaluate`'s
-        Hess h_kl = s_k s_l v_k·A_l, A_l = U_l + C_l v_l + R M_l v_l⊥, differentiated with the
-        joint origins' velocities ȯ_{k+1} = ȯ_k + W_k K(o_{k+1} − o_k) (W_k = Σ_{j≤k} s_j v_j,
-        K(x, z) = (z, −x)), the nearest point's u̇ = ȯ_i + W_i K(X − o_i) + λ̇ e (λ̇ = (ė·(c − o_i)
-        − e·ȯ_i)/e·e where λ* is interior, ė = W_i K e), Ḋ = −2 u·u̇/D_s² and the penalty's
-        P‴ (:meth:`Penalty.third`); no central difference of the Hessian (which cost two
-        more evaluations and link-point computations per control step, ≈ 15 µs)."""
-        points, terms = ev.terms
-        signs, penalty = self.links.sign_list, self.penalty_function
-        cx, cz = self._center
-        n = len(signs)
-        v = v.tolist() if isinstance(v, np.ndarray) else v
-        W, Wsum, odot = [], 0.0, [(0.0, 0.0)]
-        for k in range(n):  # W_k and the origins' (and the tool point's) velocities
-            Wsum += signs[k] * v[k]
-            W.append(Wsum)
-            (ox, oz), (px, pz) = points[k], points[k + 1]
-            dx, dz = odot[k]
-            odot.append((dx + Wsum * (pz - oz), dz - Wsum * (px - ox)))
-        rate = [[0.0] * n for _ in range(n)]
-        Ux = Uz = C = m00 = m01 = m11 = 0.0  # the suffix sums of _evaluate
-        dUx = dUz = dC = d00 = d01 = d11 = 0.0  # and their rates
-        j = 0  # the terms run from the last link down, as this loop
-        for l in range(n - 1, -1, -1):
-            if j < len(terms) and terms[j][0] == l:  # link l is active: add its terms
-                i, ux, uz, ex, ez, ee, interior, c1, c2, D, w, scale, ddp = terms[j]
-                j += 1
-                (ax, az), (ox, oz), Wi = points[i], odot[i], W[i]
-                xx, xz = ux + cx - ax, uz + cz - az  # X − o_i
-                fx, fz = ox + Wi * xz, oz - Wi * xx  # Ẋ at fixed λ
-                Dr = -2.0 * scale * (ux * fx + uz * fz)
-                c1r = -2.0 * w * ddp * scale * Dr
-                c2r = 4.0 * w * penalty.third(D, i) * scale * scale * Dr
-                if interior:
-                    erx, erz = Wi * ez, -Wi * ex  # ė = W_i K e
-                    lr = (erx * (cx - ax) + erz * (cz - az) - ex * ox - ez * oz) / ee
-                    fx, fz = fx + lr * ex, fz + lr * ez
-                Ux, Uz, C = Ux + c1 * ux, Uz + c1 * uz, C + c1
-                dUx, dUz, dC = dUx + c1r * ux + c1 * fx, dUz + c1r * uz + c1 * fz, dC + c1r
-                m00, m01, m11 = m00 + c2 * ux * ux, m01 + c2 * ux * uz, m11 + c2 * uz * uz
-                d00 += c2r * ux * ux + 2.0 * c2 * fx * ux
-                d01 += c2r * ux * uz + c2 * (fx * uz + ux * fz)
-                d11 += c2r * uz * uz + 2.0 * c2 * fz * uz
-                if interior:
-                    ce, cer = c1 / ee, c1r / ee
-                    m00, m01, m11 = m00 - ce * ex * ex, m01 - ce * ex * ez, m11 - ce * ez * ez
-                    d00 -= cer * ex * ex + 2.0 * ce * erx * ex
-                    d01 -= cer * ex * ez + ce * (erx * ez + ex * erz)
-                    d11 -= cer * ez * ez + 2.0 * ce * erz * ez
-            ox, oz = points[l]
-            vx, vz = cx - ox, cz - oz  # v_l and its rate −ȯ_l
-            wx, wz = -odot[l][0], -odot[l][1]
-            Ax = Ux + C * vx - (m01 * vz - m11 * vx)  # A_l = U + C v + R M v⊥ (as _evaluate)
-            Az = Uz + C * vz + (m00 * vz - m01 * vx)
-            Brx = dUx + dC * vx + C * wx - (d01 * vz - d11 * vx) - (m01 * wz - m11 * wx)  # Ȧ_l
-            Brz = dUz + dC * vz + C * wz + (d00 * vz - d01 * vx) + (m00 * wz - m01 * wx)
-            sl = signs[l]
-            for k in range(l + 1):
-                (px, pz), (qx, qz) = points[k], odot[k]
-                r = signs[k] * sl * (-qx * Ax - qz * Az + (cx - px) * Brx + (cz - pz) * Brz)
-                rate[k][l] = r
-                rate[l][k] = r
-        return rate
+        """d/ds Hess h(q + s v) at s = 0 (n, n), in closed form (:meth:`_evaluate`)."""
+        return np.array(self.evaluate(q, True, along=v).rate)
 
     def _evaluate_arrays(self, q, hessian):
         """:meth:`evaluate` with the array functions of :mod:`..distance` (the reference
