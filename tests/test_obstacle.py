@@ -211,6 +211,24 @@ def test_posture_sum_float_derivatives_equal_its_array_methods(model, rng):
         np.testing.assert_array_equal(rate, crit.hessian_rate(q, None, v))
 
 
+def test_extended_jacobian_without_obstacle_is_the_zero_weight_penalty(model, rng):
+    """obstacle=None (the no-obstacle criterion: h, ∇h, Hess h and its rate all zero) gives
+    the q̈ of the same resolver with a real obstacle whose weights are 0, state after state:
+    both reduce to the posture term's extended Jacobian."""
+    free = make_resolver("obstacle_extended_jacobian", obstacle=None)
+    zero = make_resolver("obstacle_extended_jacobian", weight=0.0)
+    q0 = np.deg2rad([-30.0, 165.0, -5.0])
+    free.reset(model, q0)
+    zero.reset(model, q0)
+    for _ in range(10):
+        q, dq = q0 + rng.uniform(-0.3, 0.3, 3), rng.uniform(-1.0, 1.0, 3)
+        kin, task = model.compute(q, dq), _task(rng, model)
+        a, b = free.solve(kin, task), zero.solve(kin, task)
+        np.testing.assert_allclose(a.ddq, b.ddq, rtol=1e-12, atol=1e-12)
+        assert a.diagnostics["g"] == pytest.approx(b.diagnostics["g"], rel=1e-12, abs=1e-15)
+        assert np.isinf(a.diagnostics["clearance"]) and np.isfinite(b.diagnostics["clearance"])
+
+
 def test_criterion_bad_parameters(model):
     with pytest.raises(InvalidParameter, match="unknown penalty 'soft'; valid: external, internal"):
         ObstacleAvoidance(model, penalty="soft")
