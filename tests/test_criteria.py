@@ -135,3 +135,19 @@ def test_value_and_gradient_list_is_value_and_gradient_at(name, model, rng, samp
         assert isinstance(grad, list) and all(isinstance(x, float) for x in grad)
         assert h == pytest.approx(h_ref, rel=1e-14)
         np.testing.assert_allclose(grad, grad_ref, rtol=0, atol=1e-14 * max(1.0, np.abs(grad_ref).max()))
+
+
+def test_memo_keeps_one_result_per_q():
+    """QMemo: a result put again for the same q replaces the old one (no stale duplicate
+    taking a slot), the newest MEMO_SIZE distinct q are kept, older ones dropped."""
+    from puma_redundancy.criteria.base import MEMO_SIZE, QMemo
+
+    memo = QMemo()
+    keys = [QMemo.key(np.full(3, float(i))) for i in range(MEMO_SIZE)]
+    for i, k in enumerate(keys):
+        memo.put(k, i)
+    memo.put(keys[0], "again")  # same q, e.g. now with its Hessian
+    assert memo.get(keys[0]) == "again"
+    assert all(memo.get(k) == i for i, k in enumerate(keys) if i > 0)  # none pushed out
+    memo.put(QMemo.key(np.full(3, -1.0)), "new")
+    assert memo.get(keys[1]) is None and memo.get(keys[0]) == "again"  # the oldest goes

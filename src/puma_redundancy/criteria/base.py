@@ -125,8 +125,14 @@ class QMemo:
         return None
 
     def put(self, key, value):
-        """Keep ``value`` for ``key`` (the oldest result beyond MEMO_SIZE goes); returns it."""
-        self._items.insert(0, (key, value))
+        """Keep ``value`` for ``key``, replacing what was kept for it (the oldest result beyond
+        MEMO_SIZE goes); returns it."""
+        items = self._items
+        for i, (k, _) in enumerate(items):
+            if k == key:  # e.g. a Hessian-free evaluation superseded by one with the Hessian
+                del items[i]
+                break
+        items.insert(0, (key, value))
         del self._items[MEMO_SIZE:]
         return value
 
