@@ -146,8 +146,8 @@ def test_memo_keeps_one_result_per_q():
     keys = [QMemo.key(np.full(3, float(i))) for i in range(MEMO_SIZE)]
     for i, k in enumerate(keys):
         memo.put(k, i)
-    memo.put(keys[0], "again")  # same q, e.g. now with its Hessian
-    assert memo.get(keys[0]) == "again"
-    assert all(memo.get(k) == i for i, k in enumerate(keys) if i > 0)  # none pushed out
+    memo.put(keys[-1], "again")  # the newest q again, e.g. now with its Hessian
+    assert memo.get(keys[-1]) == "again"
+    assert all(memo.get(k) == i for i, k in enumerate(keys[:-1]))  # none pushed out
     memo.put(QMemo.key(np.full(3, -1.0)), "new")
-    assert memo.get(keys[1]) is None and memo.get(keys[0]) == "again"  # the oldest goes
+    assert memo.get(keys[0]) is None and memo.get(keys[-1]) == "again"  # the oldest goes
