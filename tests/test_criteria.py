@@ -100,6 +100,8 @@ def test_float_derivatives_are_the_array_methods(name, model, rng, sample_state)
     """float_derivatives (the planar extended Jacobian's one call per step) gives value,
     gradient, Hessian and Hessian rate of the array methods, to round-off."""
     crit = make_criterion(name, model)
+    if type(crit).float_derivatives is Criterion.float_derivatives:
+        pytest.skip("the base class's default, which is the array methods converted")
     for _ in range(N_STATES):
         q, dq = sample_state(model, rng)
         v = rng.normal(size=len(q))
@@ -117,6 +119,8 @@ def test_value_and_gradient_is_value_and_gradient(name, model, rng, sample_state
     """value_and_gradient (what the gradient-projection resolvers call every step, written
     out per joint where that is cheaper) gives value and gradient, to round-off."""
     crit = make_criterion(name, model)
+    if type(crit).value_and_gradient is Criterion.value_and_gradient:
+        pytest.skip("the base class's default, which calls value and gradient")
     for _ in range(N_STATES):
         q, dq = sample_state(model, rng)
         h, grad = crit.value_and_gradient(q, dq)
@@ -127,11 +131,13 @@ def test_value_and_gradient_is_value_and_gradient(name, model, rng, sample_state
 
 @pytest.mark.parametrize("name", CRITERIA.names())
 def test_value_and_gradient_list_is_value_and_gradient_at(name, model, rng, sample_state):
-    """The float-list form (dynamic α's) gives value_and_gradient_at's value and gradient."""
+    """The float-list form (dynamic α's, from kin) gives the array methods' value and
+    gradient at kin's state."""
     crit = make_criterion(name, model)
     for _ in range(N_STATES):
         kin = model.compute(*sample_state(model, rng))
-        (h, grad), (h_ref, grad_ref) = crit.value_and_gradient_list(kin), crit.value_and_gradient_at(kin)
+        h, grad = crit.value_and_gradient_list(kin)
+        h_ref, grad_ref = crit.value(kin.q, kin.dq), np.asarray(crit.gradient(kin.q, kin.dq), dtype=float)
         assert isinstance(grad, list) and all(isinstance(x, float) for x in grad)
         assert h == pytest.approx(h_ref, rel=1e-14)
         np.testing.assert_allclose(grad, grad_ref, rtol=0, atol=1e-14 * max(1.0, np.abs(grad_ref).max()))

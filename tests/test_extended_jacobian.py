@@ -341,7 +341,7 @@ def test_condition_threshold_is_decided_by_lapack_near_cond_max(puma):
         ref = Reference(kin.x, np.zeros(2), np.zeros(2))
         out = EJ._solve_planar(kin, task_command(0.0, ref, ref, kin), KP, KV, J.tolist(), 0.0, 0.0, G, 0.0, 0.0)
         assert out.diagnostics["lstsq"] == lstsq
-        assert out.diagnostics["cond_Je"] == pytest.approx(np.linalg.cond(np.vstack([J, G])), rel=1e-12)
+        assert out.diagnostics["cond_Je"] == pytest.approx(target, rel=1e-12)  # J_e = diag(1, 1, 1/target)
 
 
 def test_general_path_on_a_seven_joint_arm(_panda_arm_model, panda_q0):

@@ -132,4 +132,4 @@ def test_truncated_solve_is_the_truncated_inverse_applied(sigma_min):
         np.testing.assert_allclose(truncated_solve(J, sigma_min, b), truncated_pinv(J, sigma_min) @ b,
                                    rtol=1e-12, atol=1e-12 * np.abs(truncated_pinv(J, sigma_min)).max())
     J7, b3 = RNG.normal(size=(3, 7)), RNG.normal(size=3)  # the LAPACK path
-    np.testing.assert_allclose(truncated_solve(J7, sigma_min, b3), truncated_pinv(J7, sigma_min) @ b3)
+    np.testing.assert_allclose(truncated_solve(J7, sigma_min, b3), _svd_truncated(J7, sigma_min) @ b3)

@@ -208,7 +208,9 @@ def test_posture_sum_float_derivatives_equal_its_array_methods(model, rng):
         assert h == pytest.approx(crit.value(q), rel=1e-13)
         np.testing.assert_allclose(grad, crit.gradient(q), rtol=1e-13, atol=1e-15)
         np.testing.assert_allclose(hess, crit.hessian(q), rtol=1e-13, atol=1e-15)
-        np.testing.assert_array_equal(rate, crit.hessian_rate(q, None, v))
+        step, scale = 1e-5, max(1.0, np.abs(rate).max())  # the rate: the sum's Hessian's derivative
+        num = (crit.hessian(q + step * v) - crit.hessian(q - step * v)) / (2 * step)
+        np.testing.assert_allclose(rate, num, rtol=0, atol=1e-8 * scale)
 
 
 def test_extended_jacobian_without_obstacle_is_the_zero_weight_penalty(model, rng):

@@ -352,7 +352,9 @@ def test_proxsuite_backend_sends_a_changed_array(field, rng):
     want = _reference(p._replace(**{field: frozen.copy()}), False, 0.0)  # (the reference needs writable arrays)
     np.testing.assert_allclose(solve_with(frozen), want, atol=1e-6)
     np.testing.assert_allclose(solve_with(frozen), want, atol=1e-6)  # unchanged: not sent again, same answer
-    other = p._replace(q=-p.q)  # another q with the held arrays: still their problem
+    # another problem around the held array: still its problem (another q, or another b
+    # when the held array is q itself)
+    other = p._replace(q=-p.q) if field != "q" else p._replace(b=0.5 * p.b)
     x, _ = backend.solve("k", *other._replace(**{field: frozen}))
     np.testing.assert_allclose(x, _reference(other._replace(**{field: frozen.copy()}), False, 0.0), atol=1e-6)
 
