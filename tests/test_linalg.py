@@ -133,3 +133,22 @@ def test_truncated_solve_is_the_truncated_inverse_applied(sigma_min):
                                    rtol=1e-12, atol=1e-12 * np.abs(truncated_pinv(J, sigma_min)).max())
     J7, b3 = RNG.normal(size=(3, 7)), RNG.normal(size=3)  # the LAPACK path
     np.testing.assert_allclose(truncated_solve(J7, sigma_min, b3), _svd_truncated(J7, sigma_min) @ b3)
+
+
+def test_weighted_min_norm_2x3_is_the_weighted_inverse():
+    """B Jᵀ(J B Jᵀ)⁻¹ r and λ against numpy for random J 2×3 and SPD B; it solves J x = r,
+    and a singular J B Jᵀ raises."""
+    from puma_redundancy.linalg import weighted_min_norm_2x3
+
+    for _ in range(50):
+        J, L = RNG.normal(size=(2, 3)), RNG.normal(size=(3, 3))
+        B = L @ L.T + 0.1 * np.eye(3)
+        r = RNG.normal(size=2)
+        C = B @ J.T
+        lam = np.linalg.solve(J @ C, r)
+        x, got_lam = weighted_min_norm_2x3(J.tolist(), C.tolist(), r.tolist())
+        np.testing.assert_allclose(got_lam, lam, rtol=1e-10, atol=1e-12 * np.abs(lam).max())
+        np.testing.assert_allclose(x, C @ lam, rtol=1e-10, atol=1e-12 * np.abs(C @ lam).max())
+        np.testing.assert_allclose(J @ np.array(x), r, atol=1e-10 * max(1.0, np.abs(r).max()))
+    with pytest.raises(np.linalg.LinAlgError):
+        weighted_min_norm_2x3([[1.0, 2.0, 0.0], [2.0, 4.0, 0.0]], [[1.0, 2.0], [2.0, 4.0], [0.0, 0.0]], [1.0, 1.0])

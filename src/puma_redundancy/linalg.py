@@ -269,6 +269,25 @@ def null_component_norm(J: np.ndarray, v: np.ndarray) -> float:
     return float(np.linalg.norm(null_component(J, v)))
 
 
+def weighted_min_norm_2x3(J: list, C, r) -> tuple[list, tuple[float, float]]:
+    """(C λ as a list, λ) with λ = (J C)⁻¹ r, for J 2×3 (nested rows) and C = B Jᵀ (rows
+    (C_i0, C_i1)) of a symmetric positive-definite weight inverse B (3×3): C λ is the
+    solution of J x = r of least xᵀB⁻¹x, B Jᵀ(J B Jᵀ)⁻¹ r, in floats (the 2×2 J C by
+    Cramer's rule). The inertia-weighted inverse (B = M⁻¹) and the weighted torque
+    optimisation (B = M⁻¹W⁻¹M⁻¹) form their C and share this. Raises LinAlgError where
+    J C is singular."""
+    (x0, x1, x2), (z0, z1, z2) = J
+    (a0, c0), (a1, c1), (a2, c2) = C
+    k00, k01 = x0 * a0 + x1 * a1 + x2 * a2, x0 * c0 + x1 * c1 + x2 * c2
+    k10, k11 = z0 * a0 + z1 * a1 + z2 * a2, z0 * c0 + z1 * c1 + z2 * c2
+    det = k00 * k11 - k01 * k10
+    if not det != 0.0:
+        raise np.linalg.LinAlgError("Singular matrix")
+    r0, r1 = r
+    l0, l1 = (k11 * r0 - k01 * r1) / det, (k00 * r1 - k10 * r0) / det
+    return [a0 * l0 + c0 * l1, a1 * l0 + c1 * l1, a2 * l0 + c2 * l1], (l0, l1)
+
+
 def null_vector_2x3(J: np.ndarray) -> tuple[float, float, float]:
     """r₀ × r₁ for the rows of a 2×3 J: spans its null space where J has rank 2 (zero
     otherwise), with ‖r₀ × r₁‖ = √det(J Jᵀ)."""

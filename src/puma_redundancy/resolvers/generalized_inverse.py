@@ -18,7 +18,7 @@ import numpy as np
 from ..criteria import CRITERIA, make_criterion
 from ..errors import InvalidParameter
 from ..linalg import (closest_solution, inverse_3x3, null_component, pinv_full_row_rank, small_inverse, truncated_pinv,
-                      truncated_solve)
+                      truncated_solve, weighted_min_norm_2x3)
 from ..model import Kinematics
 from .base import ResolverOutput, TaskCommand, Resolver, register_resolver
 
@@ -101,19 +101,11 @@ class InertiaWeightedInverse(GeneralizedInverse):
         tested)."""
         if kin.J.shape != (2, 3):
             return self(kin) @ b
-        (x0, x1, x2), (z0, z1, z2) = kin.J.tolist()
-        # M⁻¹Jᵀ as rows (a_i, c_i), then K = J M⁻¹Jᵀ (2×2) and J_W b = M⁻¹Jᵀ K⁻¹ b
-        AC = [(m0 * x0 + m1 * x1 + m2 * x2, m0 * z0 + m1 * z1 + m2 * z2)
-              for m0, m1, m2 in inverse_3x3(kin.M.tolist())]
-        (a0, c0), (a1, c1), (a2, c2) = AC
-        k00, k01 = x0 * a0 + x1 * a1 + x2 * a2, x0 * c0 + x1 * c1 + x2 * c2
-        k10, k11 = z0 * a0 + z1 * a1 + z2 * a2, z0 * c0 + z1 * c1 + z2 * c2
-        det = k00 * k11 - k01 * k10
-        if not det != 0.0:
-            raise np.linalg.LinAlgError("Singular matrix")
-        b0, b1 = b.tolist()
-        y0, y1 = (k11 * b0 - k01 * b1) / det, (k00 * b1 - k10 * b0) / det
-        return np.array([a * y0 + c * y1 for a, c in AC])
+        J = kin.J.tolist()
+        (x0, x1, x2), (z0, z1, z2) = J
+        C = [(m0 * x0 + m1 * x1 + m2 * x2, m0 * z0 + m1 * z1 + m2 * z2)  # M⁻¹Jᵀ as rows
+             for m0, m1, m2 in inverse_3x3(kin.M.tolist())]
+        return np.array(weighted_min_norm_2x3(J, C, b.tolist())[0])
 
 
 class GeneralizedInverseResolver(Resolver):

@@ -39,12 +39,10 @@ q̇ leaves its limits).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..errors import InvalidParameter
-from ..linalg import closest_solution, inverse_3x3, null_vector_2x3, small_inverse
+from ..linalg import closest_solution, inverse_3x3, min_norm_2x3, small_inverse, weighted_min_norm_2x3
 from .base import Resolver, ResolverOutput, register_resolver
 
 
@@ -57,17 +55,9 @@ def torque_weights(model) -> np.ndarray:
 
 
 def orthonormal_null_basis(J: np.ndarray) -> np.ndarray:
-    """N (n, n − m) with orthonormal columns spanning the null space of a full-row-rank J.
-
-    For J 2×3 the unit cross product of its rows (the sign is arbitrary, as the SVD's; q̈
-    is the same either way); ``np.linalg.svd`` costs ≈ 10 µs per control step."""
-    m = J.shape[0]
-    if J.shape == (2, 3):
-        nv = null_vector_2x3(J)
-        norm = math.sqrt(nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2])
-        if norm > 0:
-            return np.array([[nv[0] / norm], [nv[1] / norm], [nv[2] / norm]])
-    return np.linalg.svd(J)[2][m:].T
+    """N (n, n − m) with orthonormal columns spanning the null space of a full-row-rank J
+    (the SVD's; the general path only: the planar one works along r₀ × r₁)."""
+    return np.linalg.svd(J)[2][J.shape[0]:].T
 
 
 class _TorqueResolver(Resolver):
@@ -117,8 +107,7 @@ class TorqueSelfMotion(_TorqueResolver):
         same for any length of n, so it is not normalised), e = τ_p − τ_mid updated by
         −s M n rather than recomputed. The same q̈ as :meth:`_solve_general` to round-off
         (tested); ≈ 5 µs against ≈ 13 µs for its numpy products on 3-vectors."""
-        p0, p1, p2 = closest_solution(kin.J, task.w - kin.dJdq).tolist()  # J⁺b
-        n0, n1, n2 = null_vector_2x3(kin.J)
+        (p0, p1, p2), (n0, n1, n2), _ = min_norm_2x3(*kin.J.tolist(), (task.w - kin.dJdq).tolist())  # J⁺b, r₀ × r₁
         (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = kin.M.tolist()
         h0, h1, h2 = kin.nle.tolist()
         t0, t1, t2 = self._tau_mid
@@ -138,11 +127,6 @@ class TorqueSelfMotion(_TorqueResolver):
         ddq_p = closest_solution(kin.J, b)  # J⁺b
         tau_p = kin.M @ ddq_p + kin.nle
         N = orthonormal_null_basis(kin.J)
-        if N.shape[1] == 1:  # one degree of redundancy: y is a scalar (no matrix products)
-            n = N[:, 0]
-            MN = kin.M @ n
-            WMN = self.W * MN
-            return self._out(kin, ddq_p - (WMN @ (tau_p - self.tau_mid)) / (MN @ WMN) * n)
         MN = kin.M @ N
         WMN = self._W_col * MN
         y = -small_inverse(MN.T @ WMN) @ (WMN.T @ (tau_p - self.tau_mid))
@@ -162,7 +146,8 @@ class WeightedInverseTorque(_TorqueResolver):
         """J 2×3, M 3×3 with Python floats: :meth:`_solve_general`'s products written out,
         the same q̈ to round-off (tested); ≈ 4.5 µs against ≈ 13 µs."""
         (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = inverse_3x3(kin.M.tolist())
-        (x0, x1, x2), (z0, z1, z2) = kin.J.tolist()  # the task rows (x, z)
+        J = kin.J.tolist()
+        (x0, x1, x2), (z0, z1, z2) = J  # the task rows (x, z)
         b0, b1 = (task.w - kin.dJdq).tolist()
         t0, t1, t2 = self._tau_mid
         h0, h1, h2 = kin.nle.tolist()
@@ -170,21 +155,17 @@ class WeightedInverseTorque(_TorqueResolver):
         d0, d1, d2 = (m00 * f0 + m01 * f1 + m02 * f2, m10 * f0 + m11 * f1 + m12 * f2,
                       m20 * f0 + m21 * f1 + m22 * f2)  # q̈_f = M⁻¹ (τ_mid − nle)
         w0, w1, w2 = self._W
-        # Z = W⁻¹ M⁻¹ Jᵀ (rows (Z_i,x, Z_i,z)), A⁻¹Jᵀ = M⁻¹ Z, K = J A⁻¹Jᵀ (2×2)
+        # Z = W⁻¹ M⁻¹ Jᵀ (rows (Z_i,x, Z_i,z)) and C = A⁻¹Jᵀ = M⁻¹ Z (A = M W M)
         p0, q0 = (m00 * x0 + m01 * x1 + m02 * x2) / w0, (m00 * z0 + m01 * z1 + m02 * z2) / w0
         p1, q1 = (m10 * x0 + m11 * x1 + m12 * x2) / w1, (m10 * z0 + m11 * z1 + m12 * z2) / w1
         p2, q2 = (m20 * x0 + m21 * x1 + m22 * x2) / w2, (m20 * z0 + m21 * z1 + m22 * z2) / w2
-        a0, c0 = m00 * p0 + m01 * p1 + m02 * p2, m00 * q0 + m01 * q1 + m02 * q2
-        a1, c1 = m10 * p0 + m11 * p1 + m12 * p2, m10 * q0 + m11 * q1 + m12 * q2
-        a2, c2 = m20 * p0 + m21 * p1 + m22 * p2, m20 * q0 + m21 * q1 + m22 * q2
-        k00, k01 = x0 * a0 + x1 * a1 + x2 * a2, x0 * c0 + x1 * c1 + x2 * c2
-        k10, k11 = z0 * a0 + z1 * a1 + z2 * a2, z0 * c0 + z1 * c1 + z2 * c2
-        det = k00 * k11 - k01 * k10
-        if not det != 0.0:
-            raise np.linalg.LinAlgError("Singular matrix")
-        r0, r1 = b0 - (x0 * d0 + x1 * d1 + x2 * d2), b1 - (z0 * d0 + z1 * d1 + z2 * d2)
-        l0, l1 = (k11 * r0 - k01 * r1) / det, (k00 * r1 - k10 * r0) / det  # λ = K⁻¹ (b − J q̈_f)
-        ddq = np.array([d0 + a0 * l0 + c0 * l1, d1 + a1 * l0 + c1 * l1, d2 + a2 * l0 + c2 * l1])
+        C = [(m00 * p0 + m01 * p1 + m02 * p2, m00 * q0 + m01 * q1 + m02 * q2),
+             (m10 * p0 + m11 * p1 + m12 * p2, m10 * q0 + m11 * q1 + m12 * q2),
+             (m20 * p0 + m21 * p1 + m22 * p2, m20 * q0 + m21 * q1 + m22 * q2)]
+        # λ = (J C)⁻¹ (b − J q̈_f), q̈ = q̈_f + C λ
+        (y0, y1, y2), (l0, l1) = weighted_min_norm_2x3(
+            J, C, (b0 - (x0 * d0 + x1 * d1 + x2 * d2), b1 - (z0 * d0 + z1 * d1 + z2 * d2)))
+        ddq = np.array([d0 + y0, d1 + y1, d2 + y2])
         return self._out_floats(ddq, (p0 * l0 + q0 * l1, p1 * l0 + q1 * l1, p2 * l0 + q2 * l1))
 
     def _solve_general(self, kin, task):
