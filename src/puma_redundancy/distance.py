@@ -176,6 +176,14 @@ class PlanarLinks:
         pts.append((px, pz))
         return pts
 
+    def points_at(self, q, kin=None) -> list[tuple[float, float]]:
+        """The joint origins and the tool point (x, z) [m] at q: from kin.x and kin.J (the
+        Kinematics at this q, task axes x, z: :meth:`points_from`, no kinematics call) when
+        given, else from one frame Jacobian (:meth:`point_list`)."""
+        if kin is not None and self.task_is_xz:
+            return self.points_from(kin.x, kin.J)
+        return self.point_list(q)
+
     def at(self, q, hessians: bool = False) -> Links:
         """The n links at q, with endpoint Jacobians (and Hessians if asked)."""
         pts = self.points(q)

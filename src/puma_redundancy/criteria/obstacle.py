@@ -297,7 +297,7 @@ class ObstacleAvoidance(Criterion):
         """h, ∇h and the clearances at the state of ``kin`` (a Kinematics), not memoised: what
         a gradient projection asks once per control step (the memo of :meth:`evaluate` would
         cost ≈ 1 µs and never hit there)."""
-        return self._evaluate(self._points(kin.q, kin), False)
+        return self._evaluate(self.links.points_at(kin.q, kin), False)
 
     def evaluate(self, q, hessian: bool = False, kin=None, along=None) -> Evaluation:
         """h, ∇h (and Hess h with its rate along the joint rates ``along``, zero if None) and
@@ -314,15 +314,7 @@ class ObstacleAvoidance(Criterion):
         if hit is not None and (hit.hessian is not None or not hessian):
             return hit
         v = None if along is None else np.asarray(along, dtype=float).tolist()
-        return self._memo.put(key, self._evaluate(self._points(q, kin), hessian, v))
-
-    def _points(self, q, kin=None):
-        """The joint origins and the tool point (x, z) [m]: from kin.x and kin.J when given
-        (task axes x, z), else from one frame Jacobian at q."""
-        links = self.links
-        if kin is not None and links.task_is_xz:
-            return links.points_from(kin.x, kin.J)
-        return links.point_list(q)
+        return self._memo.put(key, self._evaluate(self.links.points_at(q, kin), hessian, v))
 
     def _evaluate(self, points, hessian, v=None):
         r""":meth:`_evaluate_arrays` in Python floats from the link points

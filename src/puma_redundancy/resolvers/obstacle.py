@@ -364,13 +364,9 @@ class ObstacleTaskPriority(Resolver):
         second derivative along q̇ in place of its Hessian: (d, ∇d (list), q̇ᵀ Hess d q̇,
         index, every link's clearance (list)). The array form with the Hessian cost
         ≈ 100 µs per control step, this one ≈ 7 µs (:class:`..distance.PlanarQuadratic`)."""
-        points = self._points(kin)
+        points = self.links.points_at(kin.q, kin)
         d, i, clear = self._critical_clearance(points)
         return (d, *self._critical_derivatives(points, i, kin.dq.tolist()), i, clear)
-
-    def _points(self, kin):
-        links = self.links
-        return links.points_from(kin.x, kin.J) if links.task_is_xz else links.point_list(kin.q)
 
     def _critical_clearance(self, points):
         """(d [m], index, every link's clearance (list)) of the critical point (floats)."""
@@ -429,7 +425,7 @@ class ObstacleTaskPriority(Resolver):
         dq = kin.dq.tolist()
         k = self.damping * (n0 * dq[0] + n1 * dq[1] + n2 * dq[2]) / nn  # q̈₁ = J⁺(w − J̇q̇) − k_d P q̇
         ddq = [p0 - k * n0, p1 - k * n1, p2 - k * n2]
-        points = self._points(kin)
+        points = self.links.points_at(kin.q, kin)
         d, i, links = self._critical_clearance(points)
         act = smoothstep(d, self.safety_distance, self.activation_distance)
         if act > 0.0:  # the escape acts: the critical point's ∇d and q̇ᵀ Hess d q̇

@@ -88,9 +88,7 @@ class ObstacleDamper:
         computed for this ``kin`` when it has)."""
         if self._last is not None and self._last[0] is kin:
             return self._last[1]
-        links = self.links
-        points = links.points_from(kin.x, kin.J) if links.task_is_xz else links.point_list(kin.q)
-        return self._sq.link_clearances(points, self._surface)
+        return self._sq.link_clearances(self.links.points_at(kin.q, kin), self._surface)
 
     def rows(self, kin, task):
         n = len(kin.q)
@@ -114,7 +112,7 @@ class ObstacleDamper:
         :meth:`..distance.PlanarQuadratic.link_minimum_along` (no Hessian formed; the array
         form cost ≈ 110 µs per control step, this one ≈ 6 µs)."""
         links, sq = self.links, self._sq
-        points = links.points_from(kin.x, kin.J) if links.task_is_xz else links.point_list(kin.q)
+        points = links.points_at(kin.q, kin)
         clear = sq.link_clearances(points, self._surface)
         self._last = (kin, clear)
         if min(clear) >= self.influence_distance:  # the common case, no row (≈ 0.3 µs less)
