@@ -389,6 +389,13 @@ class PlanarQuadratic:
         return f, grad, curv, lam
 
 
+    def link_distance_along(self, points, signs, i: int, dq) -> tuple[list, float]:
+        """(∇d (list), q̇ᵀ Hess d q̇) of the distance d = √f* to link i (f* the minimum of
+        :meth:`link_minimum_along`) for joint rates q̇ (list): what the task priority's escape
+        law and the damper QP's rows need of a link."""
+        f, grad, curv, _ = self.link_minimum_along(points, signs, i, dq)
+        return distance_from_squared_along(f, grad, curv, dq)[1:]
+
 def _rates_along(points, signs, i, x, z, gx, gz, dq):
     """For X = (x, z) attached to link i, g = ∇_X f = (gx, gz) and joint rates q̇ (list):
     ∇f (n-list; g·∂X/∂q_k = s_k g·R u_k), the velocity Ẋ = Σ ∂X/∂q_k q̇_k = R Σ ω_k u_k

@@ -383,9 +383,9 @@ class ObstacleTaskPriority(Resolver):
         """(∇d (list), q̇ᵀ Hess d q̇) of critical point ``i`` for joint rates q̇ (list)."""
         sq, signs = self._sq, self.links.sign_list
         if self.critical == "links":
-            f, grad, curv, _ = sq.link_minimum_along(points, signs, i, dq)
-        else:  # joint i + 1 (elbow, wrist) moves with the joints up to i
-            f, grad, curv = sq.at_point_along(points, signs, i, *points[i + 1], dq)
+            return sq.link_distance_along(points, signs, i, dq)
+        # joint i + 1 (elbow, wrist) moves with the joints up to i
+        f, grad, curv = sq.at_point_along(points, signs, i, *points[i + 1], dq)
         _, grad, curv = distance_from_squared_along(f, grad, curv, dq)
         return grad, curv
 

@@ -37,7 +37,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..criteria.obstacle import DEFAULT_OBSTACLE, SAFETY_DISTANCE
-from ..distance import PlanarLinks, PlanarQuadratic, distance_from_squared_along, euclidean
+from ..distance import PlanarLinks, PlanarQuadratic, euclidean
 from ..qp_solver import SLACK_WEIGHT
 from .base import register_resolver
 from .obstacle import _as_obstacle, _distances, _gain
@@ -125,8 +125,7 @@ class ObstacleDamper:
         dq = kin.dq.tolist()
         G, h = [], []
         for i in active:
-            f, grad, curv, _ = sq.link_minimum_along(points, links.sign_list, i, dq)
-            _, grad, curv = distance_from_squared_along(f, grad, curv, dq)
+            grad, curv = sq.link_distance_along(points, links.sign_list, i, dq)
             rate = grad[0] * dq[0] + grad[1] * dq[1] + grad[2] * dq[2]
             G.append([-v for v in grad])
             h.append(curv + kv * (rate + xi * (clear[i] - self.safety_distance)))
