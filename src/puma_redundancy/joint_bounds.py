@@ -222,22 +222,25 @@ def _same_arrays(lim: JointLimits, lb: list, ub: list) -> tuple[np.ndarray, np.n
     return lb_arr, ub_arr
 
 
+def _viable_upper(a: float, room: float, v: float, dt: float) -> float:
+    """Largest q̈ after which a joint at distance ``room`` [rad] below its limit, moving at
+    ``v`` [rad/s] towards it, can still stop with deceleration ``a`` (larger root of the
+    module doc's quadratic; −a where there is no root: not viable any more)."""
+    b = dt * (2 * v + a * dt)
+    disc = b**2 - 4 * dt**2 * (v**2 - 2 * a * (room - dt * v))
+    if disc < 0:
+        return -a
+    return max((-b + math.sqrt(disc)) / (2 * dt**2), -a)
+
+
 def _near_limit_bounds(a, v, room_hi, room_lo, dqi, dt) -> tuple[float, float]:
     """(ub, lb) of one joint [rad/s²]: q̈_max = ``a``, the velocity limit ``v``, the one-step
     position bounds (``room_hi``, ``room_lo`` [rad] to the limits) and the viability
-    bounds, the larger root of the module doc's quadratic for the upper limit (moving at
-    q̇ = ``dqi`` towards it) and for the lower one (at −q̇); −a where there is no root, i.e.
-    the joint can no longer stop in time."""
-    dt2 = dt**2
-    adt, dq2, ddt = a * dt, dqi**2, dt * dqi
-    b = dt * (2 * dqi + adt)
-    disc = b**2 - 4 * dt2 * (dq2 - 2 * a * (room_hi - ddt))
-    viable_hi = -a if disc < 0 else max((-b + math.sqrt(disc)) / (2 * dt2), -a)
-    b = dt * (2 * -dqi + adt)
-    disc = b**2 - 4 * dt2 * (dq2 - 2 * a * (room_lo - dt * -dqi))
-    viable_lo = -a if disc < 0 else max((-b + math.sqrt(disc)) / (2 * dt2), -a)
-    hi = min(a, (v - dqi) / dt, 2 * (room_hi - ddt) / dt2, viable_hi)
-    lo = -min(a, (v + dqi) / dt, 2 * (room_lo + ddt) / dt2, viable_lo)
+    bounds (:func:`_viable_upper` for the upper limit, moving at q̇ = ``dqi`` towards it,
+    and for the lower one, at −q̇)."""
+    dt2, ddt = dt**2, dt * dqi
+    hi = min(a, (v - dqi) / dt, 2 * (room_hi - ddt) / dt2, _viable_upper(a, room_hi, dqi, dt))
+    lo = -min(a, (v + dqi) / dt, 2 * (room_lo + ddt) / dt2, _viable_upper(a, room_lo, -dqi, dt))
     return hi, lo
 
 
