@@ -168,46 +168,20 @@ def closest_solution(J: np.ndarray, y: np.ndarray, v: np.ndarray | None = None) 
     minimum-norm one for v = None), J (m, n) of full row rank.
 
     The law of every gradient-projection resolver (J⁺ẋ + α(I − J⁺J)∇h with v = α∇h) in
-    one pass: neither J⁺ nor the projector is formed. For m = 2 written out with Python
-    floats (≈ 3 µs; J⁺ by :func:`pinv_full_row_rank` and :func:`project_null` cost
-    ≈ 6–8 µs per control step). Raises LinAlgError where J Jᵀ is singular."""
-    if J.shape[0] != 2:
-        JJt = J @ J.T
-        x = J.T @ np.linalg.solve(JJt, y)
-        return x if v is None else x + (v - J.T @ np.linalg.solve(JJt, J @ v))
-    r0, r1 = J.tolist()
-    if len(r0) == 3:  # one degree of redundancy: the rows' cross product
-        return _closest_solution_2x3(r0, r1, y, v)
-    a, b, c = _gram2(r0, r1)
-    det = a * c - b * b
-    if not det != 0.0:
-        raise np.linalg.LinAlgError("Singular matrix")
-    y0, y1 = y.tolist()
-    i00, i01, i11 = c / det, -b / det, a / det  # (J Jᵀ)⁻¹
-    l0, l1 = i00 * y0 + i01 * y1, i01 * y0 + i11 * y1
-    if v is None:
-        return np.array([x0 * l0 + x1 * l1 for x0, x1 in zip(r0, r1)])
-    # J⁺y and (I − J⁺J)v apart, then summed: the null-space part's round-off stays
-    # relative to |v| (J of it ≈ ε|v|), as when the two terms are computed separately
-    vl = v.tolist()
-    e0 = e1 = 0.0
-    for x0, x1, vi in zip(r0, r1, vl):
-        e0 += x0 * vi
-        e1 += x1 * vi
-    k0, k1 = i00 * e0 + i01 * e1, i01 * e0 + i11 * e1
-    return np.array([(x0 * l0 + x1 * l1) + (vi - (x0 * k0 + x1 * k1)) for x0, x1, vi in zip(r0, r1, vl)])
-
-
-def _closest_solution_2x3(r0: list, r1: list, y: np.ndarray, v: np.ndarray | None) -> np.ndarray:
-    r""":func:`closest_solution` for J 2×3 (rows r0, r1), from the rows' cross product
-    n = r₀ × r₁ (:func:`min_norm_2x3`, :func:`closest_solution_2x3`): ≈ 30 % fewer
-    operations than the Gram-matrix form, and ‖n‖² = det(J Jᵀ) is free of its
-    cancellation (ac − b² loses ε cond² relative, the cross product's squares ε cond).
-    A NaN in J gives NaN, as the Gram form does; an exactly rank-deficient J raises
-    LinAlgError."""
-    if v is None:
-        return np.array(min_norm_2x3(r0, r1, y.tolist())[0])
-    return np.array(closest_solution_2x3(r0, r1, y.tolist(), v.tolist()))
+    one pass: neither J⁺ nor the projector is formed. For J 2×3 in Python floats from the
+    rows' cross product n = r₀ × r₁ (:func:`min_norm_2x3`, :func:`closest_solution_2x3`;
+    ≈ 3 µs against ≈ 6–8 µs for J⁺ by :func:`pinv_full_row_rank` and the projector), whose
+    ‖n‖² = det(J Jᵀ) is free of the Gram determinant's cancellation (ac − b² loses
+    ε cond² relative, the cross product's squares ε cond). Raises LinAlgError where J Jᵀ is
+    singular (a NaN in J gives NaN)."""
+    if J.shape == (2, 3):
+        r0, r1 = J.tolist()
+        if v is None:
+            return np.array(min_norm_2x3(r0, r1, y.tolist())[0])
+        return np.array(closest_solution_2x3(r0, r1, y.tolist(), v.tolist()))
+    JJt = J @ J.T
+    x = J.T @ np.linalg.solve(JJt, y)
+    return x if v is None else x + (v - J.T @ np.linalg.solve(JJt, J @ v))
 
 
 def closest_solution_2x3(r0: list, r1: list, y, v) -> list:
