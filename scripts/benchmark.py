@@ -77,21 +77,20 @@ def median_step_us(params, resolver=None) -> tuple[float, float, float]:
                   payload=Payload(0.0, 0.0))
     del core
     return (float(np.median(rec.step_s) * 1e6), float(np.median(rec.solve_s) * 1e6),
-            solver_steps_us(rec)[1])
+            solver_steps_us(rec))
 
 
-def solver_steps_us(rec) -> tuple[float, float]:
-    """(share [%] of the steps, median µs of their solve) of the steps on which a QP
-    resolver ran its solver (``qp_iterations`` > 0; the others are solved in closed form,
-    :func:`puma_redundancy.qp_solver._equality_minimiser`); (NaN, NaN) without them."""
+def solver_steps_us(rec) -> float:
+    """Median µs of the solve on the steps on which a QP resolver ran its solver
+    (``qp_iterations`` > 0; the others are solved in closed form,
+    :func:`puma_redundancy.qp_solver._equality_minimiser`); NaN without them."""
     iters = rec.diagnostics.get("qp_iterations")
     if iters is None or not np.any(iters > 0):
-        return math.nan, math.nan
-    sel = iters > 0
-    return float(100 * np.mean(sel)), float(np.median(rec.solve_s[sel]) * 1e6)
+        return math.nan
+    return float(np.median(rec.solve_s[iters > 0]) * 1e6)
 
 
-def ik_solver_us(which: str, steps: int = 2000) -> float | None:
+def ik_solver_us(which: str, steps: int = 2000) -> float:
     """Median µs of one velocity-level IK solve (tool position task) with mink or pink."""
     from puma_redundancy.model import MJCF_PATH, RobotModel
     from puma_redundancy.scenarios import NOMINAL_CENTER, NOMINAL_RADIUS, NOMINAL_SEED_DEG

@@ -10,15 +10,16 @@ import pytest
 
 from puma_redundancy.criteria import make_criterion
 from puma_redundancy.errors import InvalidParameter
+from puma_redundancy.kinematic_derivatives import planar_task_hessian, planar_task_rates
 from puma_redundancy.model import RobotModel
 from puma_redundancy.nullspace import null_space_minors
 from puma_redundancy.repeatability import extended_map, weighted_map
 from puma_redundancy.resolvers import TaskCommand, make_resolver
-from puma_redundancy.linalg import null_component_norm, pinv_full_row_rank, project_null
+from puma_redundancy.linalg import null_component_norm, pinv_full_row_rank
 from puma_redundancy.resolvers import cyclic
 from puma_redundancy.resolvers.cyclic import (THESIS_COMPLIANCE, Z_CRITERION, Z_SIGMA, ComplianceEnergy,
                                               integrable_map)
-from puma_redundancy.resolvers.extended_jacobian import optimality, project_onto_optimality
+from puma_redundancy.resolvers.extended_jacobian import _planar_signs, optimality, project_onto_optimality
 from puma_redundancy.scenarios import get_scenario, resolve_params, run_scenario
 from puma_redundancy.trajectory import Reference
 
@@ -34,6 +35,15 @@ CYCLIC = ["drift_z_h1", "drift_integrable_inverse", "drift_extended_jacobian"]
 @pytest.fixture(scope="module")
 def model():
     return RobotModel.planar_puma()
+
+
+def _integrable_velocity(model, k, rest, q, v):
+    """G(q) v (3-list) through the planar float path: the equilibrium's pieces at q, then
+    the map applied to the task vector v (2 floats)."""
+    J = model.jacobian(q).tolist()
+    H = planar_task_hessian(J, _planar_signs(model))
+    N, AN, s, _, _, gram = cyclic._equilibrium_planar(k, rest, q, J, H)
+    return cyclic._apply_integrable_map(J, N, AN, s, gram, v)
 
 
 def held_still(model, resolver, q, duration):
@@ -165,7 +175,7 @@ def test_planar_integrable_map_is_the_kkt_solution(model, rng, sample_state):
         G = np.column_stack([cyclic._apply_integrable_map(J.tolist(), N, AN, s, gram, v) for v in np.eye(2)])
         np.testing.assert_allclose(G, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
         v = rng.normal(size=2)
-        np.testing.assert_allclose(cyclic._integrable_velocity_planar(model, k, rest.tolist(), q, v.tolist()),
+        np.testing.assert_allclose(_integrable_velocity(model, k, rest.tolist(), q, v.tolist()),
                                    ref @ v, rtol=0, atol=1e-12 * np.abs(ref).max() * np.abs(v).max())
         f_ref, A, torque_ref = cyclic.equilibrium_terms(model, K, rest, q, J, H)
         np.testing.assert_allclose(f, f_ref, rtol=1e-12, atol=1e-12 * np.abs(f_ref).max())
@@ -200,8 +210,6 @@ def test_planar_integrable_solve_matches_general_path(model, rng, sample_state, 
 def test_planar_integrable_rate_is_the_derivative_of_G_v(model, rng, sample_state):
     """The exact d/ds [G(q + s u) v] against central differences of the planar G v: the
     difference's error falls as h² (≥ 50× from h = 1e-4 to 1e-5) towards the exact value."""
-    from puma_redundancy.kinematic_derivatives import planar_task_hessian, planar_task_rates
-    from puma_redundancy.resolvers.extended_jacobian import _planar_signs
 
     rest, signs = np.deg2rad(REST_DEG).tolist(), _planar_signs(model)
     k = np.diag(K).tolist()
@@ -215,8 +223,8 @@ def test_planar_integrable_rate_is_the_derivative_of_G_v(model, rng, sample_stat
                                                           cyclic._equilibrium_planar(k, rest, q, J, H), v))
 
         def error(h):
-            plus = cyclic._integrable_velocity_planar(model, k, rest, q + h * u, v)
-            minus = cyclic._integrable_velocity_planar(model, k, rest, q - h * u, v)
+            plus = _integrable_velocity(model, k, rest, q + h * u, v)
+            minus = _integrable_velocity(model, k, rest, q - h * u, v)
             return np.abs((np.array(plus) - np.array(minus)) / (2 * h) - exact).max() / np.abs(exact).max()
 
         coarse, fine = error(1e-4), error(1e-5)
@@ -230,7 +238,7 @@ def test_null_component_is_the_projected_length(model, rng, sample_state):
         J = model.jacobian(sample_state(model, rng)[0])
         v = rng.normal(size=3)
         Jp = pinv_full_row_rank(J)
-        ref = np.linalg.norm(project_null(J, Jp, v))
+        ref = np.linalg.norm(v - Jp @ (J @ v))
         assert null_component_norm(J, v) == pytest.approx(ref, rel=1e-12)
 
 

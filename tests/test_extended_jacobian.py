@@ -286,13 +286,6 @@ def test_planar_rate_is_the_derivative_of_dg_dq(puma, method, name):
         assert exact == pytest.approx(ref, rel=1e-8, abs=1e-9 * max(1.0, abs(ref)))
 
 
-def test_planar_task_hessian_is_the_models(puma):
-    for q in in_range_states(puma)[0]:
-        J, H = EJ._task_hessian_planar(puma, q)
-        np.testing.assert_array_equal(J, puma.jacobian(q))
-        np.testing.assert_allclose(H, puma.jacobian_hessian(q), rtol=0, atol=1e-15)
-
-
 @pytest.mark.parametrize("method", METHODS)
 def test_planar_solve_matches_lapack(puma, crit, method):
     """Adjugate solve and closed-form cond(J_e) against np.linalg.solve / np.linalg.cond."""
@@ -351,7 +344,7 @@ def test_general_path_on_a_seven_joint_arm(_panda_arm_model, panda_q0):
     arm = RobotModel(pin.Model(_panda_arm_model), "panda_hand_tcp", (0, 2))
     resolver = make_resolver("extended_jacobian_split")
     resolver.reset(arm, panda_q0)
-    assert not EJ._is_planar(arm)
+    assert EJ._planar_signs(arm) is None  # no planar fast path
     rng = np.random.default_rng(8)
     q, dq = panda_q0 + np.array([0.3, 0.6, -0.4, 0.2, 0.3, -0.2, 0.1]), rng.normal(scale=0.5, size=7)
     kin = arm.compute(q, dq)

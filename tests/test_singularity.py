@@ -387,14 +387,15 @@ def test_gradient_projection_ascends_h_without_moving_the_tool(name, puma, rng, 
 def test_planar_damped_acceleration_equals_the_array_law(puma, rng, sample_state):
     """damped_acceleration (Python floats for J 2×3, regrouped as v + J⁺(w − J̇q̇ − Jv)) equals
     J⁺(w − J̇q̇) + (I − J⁺J)(α∇h − k_d q̇) computed with numpy."""
-    from puma_redundancy.linalg import pinv_full_row_rank, project_null
+    from puma_redundancy.linalg import pinv_full_row_rank
     from puma_redundancy.resolvers.damped_gradient_projection import damped_acceleration
 
     for _ in range(10):
         q, dq = sample_state(puma, rng)
         kin, task, grad = puma.compute(q, dq), _task(rng.uniform(-5, 5, 2)), rng.uniform(-1, 1, 3)
         Jp = pinv_full_row_rank(kin.J)
-        ref = Jp @ (task.w - kin.dJdq) + project_null(kin.J, Jp, 200.0 * grad - 16.0 * kin.dq)
+        v = 200.0 * grad - 16.0 * kin.dq
+        ref = Jp @ (task.w - kin.dJdq) + v - Jp @ (kin.J @ v)  # J⁺b + (I − J⁺J) v
         ddq = damped_acceleration(kin, task, grad, 200.0, 16.0)
         np.testing.assert_allclose(ddq, ref, rtol=1e-12, atol=1e-12)
 

@@ -274,11 +274,6 @@ def cross3(a, b) -> tuple[float, float, float]:
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-def project_null(J: np.ndarray, J_pinv: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """(I − J⁺ J) v without forming the projector (two mat-vecs: cheaper per step)."""
-    return v - J_pinv @ (J @ v)
-
-
 def null_projector(J: np.ndarray, J_pinv: np.ndarray) -> np.ndarray:
     """I − J⁺ J (n, n), the orthogonal projector onto the null space of J."""
     return _identity(J.shape[1]) - J_pinv @ J

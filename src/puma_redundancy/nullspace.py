@@ -30,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import InvalidParameter
+from .kinematic_derivatives import hessian_contract, hessian_contract_rate
 from .linalg import cross3
 
 
@@ -103,42 +104,6 @@ NULL_SPACE_METHODS = {
 # a nested list H[a][i][k] = ∂J_ai/∂q_k, v 3 floats; both return N and vᵀ∂N/∂q as 3-lists.
 
 
-def _contract(H, x, y):
-    """Σ_i (H[0][i][k] x_i + H[1][i][k] y_i) for k = 0, 1, 2 (a 3-list): the contraction of
-    the planar kinematic Hessian with a pair of joint vectors, written out (the one
-    primitive of every closed form below)."""
-    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = H[0]
-    (d0, d1, d2), (e0, e1, e2), (f0, f1, f2) = H[1]
-    x0, x1, x2 = x
-    y0, y1, y2 = y
-    return [a0 * x0 + b0 * x1 + c0 * x2 + d0 * y0 + e0 * y1 + f0 * y2,
-            a1 * x0 + b1 * x1 + c1 * x2 + d1 * y0 + e1 * y1 + f1 * y2,
-            a2 * x0 + b2 * x1 + c2 * x2 + d2 * y0 + e2 * y1 + f2 * y2]
-
-
-def _contract_rate(H, x, y, D, p, r):
-    """(_contract(H, p, r), _contract(H, x, y) + _contract(D, p, r)) in one pass: the
-    contraction and its rate by the product rule, with D the rate of H and (x, y) that of
-    (p, r) (one unpacking of H; the two calls it replaces cost ≈ 0.3 µs more)."""
-    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = H[0]
-    (d0, d1, d2), (e0, e1, e2), (f0, f1, f2) = H[1]
-    (g0, g1, g2), (h0, h1, h2), (i0, i1, i2) = D[0]
-    (j0, j1, j2), (k0, k1, k2), (l0, l1, l2) = D[1]
-    x0, x1, x2 = x
-    y0, y1, y2 = y
-    p0, p1, p2 = p
-    r0, r1, r2 = r
-    return ([a0 * p0 + b0 * p1 + c0 * p2 + d0 * r0 + e0 * r1 + f0 * r2,
-             a1 * p0 + b1 * p1 + c1 * p2 + d1 * r0 + e1 * r1 + f1 * r2,
-             a2 * p0 + b2 * p1 + c2 * p2 + d2 * r0 + e2 * r1 + f2 * r2],
-            [a0 * x0 + b0 * x1 + c0 * x2 + d0 * y0 + e0 * y1 + f0 * y2
-             + g0 * p0 + h0 * p1 + i0 * p2 + j0 * r0 + k0 * r1 + l0 * r2,
-             a1 * x0 + b1 * x1 + c1 * x2 + d1 * y0 + e1 * y1 + f1 * y2
-             + g1 * p0 + h1 * p1 + i1 * p2 + j1 * r0 + k1 * r1 + l1 * r2,
-             a2 * x0 + b2 * x1 + c2 * x2 + d2 * y0 + e2 * y1 + f2 * y2
-             + g2 * p0 + h2 * p1 + i2 * p2 + j2 * r0 + k2 * r1 + l2 * r2])
-
-
 def _split_parts(J, v):
     """(det J_a, n0, n1, λ0, λ1): the split's N = [n0, n1, 1] and λ = −J_a⁻ᵀ v_top (Cramer's
     rule), flat; raises LinAlgError where J_a is exactly singular, as the general path."""
@@ -154,7 +119,7 @@ def split_planar(J, H, v):
     """Column-split N = [−J_a⁻¹ J_b ; 1] and vᵀ∂N/∂q_k = λᵀ(∂J/∂q_k N), λ = −J_a⁻ᵀ v_top
     (from ∂N_top/∂q_k = −J_a⁻¹ ∂J/∂q_k N, ∂N₂ = 0), for a 2×3 J."""
     _, n0, n1, l0, l1 = _split_parts(J, v)
-    return [n0, n1, 1.0], _contract(H, (l0 * n0, l0 * n1, l0), (l1 * n0, l1 * n1, l1))
+    return [n0, n1, 1.0], hessian_contract(H, (l0 * n0, l0 * n1, l0), (l1 * n0, l1 * n1, l1))
 
 
 def split_planar_rate(J, H, dJ, dH, v, dv):
@@ -171,29 +136,29 @@ def split_planar_rate(J, H, dJ, dH, v, dv):
     k0, k1 = (d * y1 - e * y0) / det, (b * y0 - a * y1) / det  # dλ = −J_a⁻ᵀ y
     x = (l0 * n0, l0 * n1, l0)  # λ_a N for a = 0, 1
     z = (l1 * n0, l1 * n1, l1)
-    vdN, dvdN = _contract_rate(H, (k0 * n0 + l0 * m0, k0 * n1 + l0 * m1, k0), (k1 * n0 + l1 * m0, k1 * n1 + l1 * m1, k1),
+    vdN, dvdN = hessian_contract_rate(H, (k0 * n0 + l0 * m0, k0 * n1 + l0 * m1, k0), (k1 * n0 + l1 * m0, k1 * n1 + l1 * m1, k1),
                                dH, x, z)
     return [n0, n1, 1.0], vdN, [m0, m1, 0.0], dvdN
 
 
 def _minors_pair(J, v):
-    """(r₁ × v, v × r₀) for the rows r₀, r₁ of a 2×3 J: vᵀ∂N/∂q_k = _contract(H, ·, ·)."""
+    """(r₁ × v, v × r₀) for the rows r₀, r₁ of a 2×3 J: vᵀ∂N/∂q_k = hessian_contract(H, ·, ·)."""
     return cross3(J[1], v), cross3(v, J[0])
 
 
 def minors_planar(J, H, v):
     """Signed minors N = r₀ × r₁ (the rows of a 2×3 J) and vᵀ∂N/∂q_k =
     v·(∂r₀/∂q_k × r₁ + r₀ × ∂r₁/∂q_k) = ∂r₀/∂q_k·(r₁ × v) + ∂r₁/∂q_k·(v × r₀)."""
-    return list(cross3(*J)), _contract(H, *_minors_pair(J, v))
+    return list(cross3(*J)), hessian_contract(H, *_minors_pair(J, v))
 
 
 def minors_planar_rate(J, H, dJ, dH, v, dv):
     """:func:`minors_planar`'s outputs and their rates along a joint direction u, given
     dJ = ∂J u, dH = ∂H u and dv = ∂v u: (N, vᵀ∂N, dN, d(vᵀ∂N)) as 3-lists, exact. N = r₀ × r₁
-    is bilinear in J and vᵀ∂N = _contract(H, r₁ × v, v × r₀) trilinear in (J, H, v), so each
+    is bilinear in J and vᵀ∂N = hessian_contract(H, r₁ × v, v × r₀) trilinear in (J, H, v), so each
     rate is one term per factor. The pairs (:func:`_minors_pair`) and their rates are written
     out here: with the three calls the function took ≈ 2.8 µs, now ≈ 2.1 (with
-    :func:`_contract_rate`)."""
+    :func:`..kinematic_derivatives.hessian_contract_rate`)."""
     (a, b, c), (d, e, f) = J
     (da, db, dc), (dd, de, df) = dJ
     v0, v1, v2 = v
@@ -204,7 +169,7 @@ def minors_planar_rate(J, H, dJ, dH, v, dv):
           (dd * v1 - de * v0) + (d * t1 - e * t0))  # ∂r₁ u × v + r₁ × dv
     dy = ((v1 * dc - v2 * db) + (t1 * c - t2 * b), (v2 * da - v0 * dc) + (t2 * a - t0 * c),
           (v0 * db - v1 * da) + (t0 * b - t1 * a))  # v × ∂r₀ u + dv × r₀
-    vdN, dvdN = _contract_rate(H, dx, dy, dH, x, y)
+    vdN, dvdN = hessian_contract_rate(H, dx, dy, dH, x, y)
     return ([b * f - c * e, c * d - a * f, a * e - b * d], vdN,
             [db * f - dc * e + b * df - c * de, dc * d - da * f + c * dd - a * df, da * e - db * d + a * de - b * dd],
             dvdN)

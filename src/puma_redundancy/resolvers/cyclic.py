@@ -74,11 +74,11 @@ import numpy as np
 from ..criteria import make_criterion
 from ..criteria.base import Criterion
 from ..errors import InvalidParameter
-from ..linalg import null_component_norm
+from ..linalg import cross3, null_component_norm
 from .damped_gradient_projection import damped_acceleration
 from .base import Resolver, ResolverOutput, register_resolver
-from ..kinematic_derivatives import planar_task_hessian, planar_task_rates
-from .extended_jacobian import FD_STEP, _planar_signs, _task_hessian_planar, optimality, project_onto_optimality
+from ..kinematic_derivatives import hessian_contract, hessian_contract_rate, planar_task_hessian, planar_task_rates
+from .extended_jacobian import FD_STEP, _planar_signs, optimality, project_onto_optimality
 
 #: The thesis's joint compliance [rad/(N m)] (digest §7): 1e-3 diag(0.5, 0.5, 5), the
 #: wrist ten times softer than the shoulder and the elbow, so it takes most of the
@@ -188,7 +188,7 @@ def _equilibrium_planar(k, rest, q, J, H):
     diagonal stiffness K = diag(k) [N m/rad] (the resolver's): with N = r₀ × r₁ the
     signed-minors null vector (J N = 0), returns (N, AN, s = NᵀAN, torque K(q − q_r),
     f = (JJᵀ)⁻¹Jτ, JJᵀ as (p00, p01, p11, det)); AN = K N − Σ_a f_a ∇²x_a N without A.
-    J, H nested lists (H[a][i][k] as :func:`..extended_jacobian._task_hessian_planar`).
+    J, H nested lists (H[a][i][k] as :func:`..kinematic_derivatives.planar_task_hessian`).
     Raises LinAlgError where JJᵀ or NᵀAN is exactly singular, as the KKT solve would."""
     (k0, k1, k2), (x0, x1, x2), (r0, r1, r2) = k, q.tolist(), rest
     t0, t1, t2 = k0 * (x0 - r0), k1 * (x1 - r1), k2 * (x2 - r2)
@@ -200,10 +200,9 @@ def _equilibrium_planar(k, rest, q, J, H):
     y0 = a * t0 + b * t1 + c * t2
     y1 = d * t0 + e * t1 + f * t2
     f0, f1 = (p11 * y0 - p01 * y1) / det, (p00 * y1 - p01 * y0) / det
-    N = n0, n1, n2 = b * f - c * e, c * d - a * f, a * e - b * d
-    u0, u1, u2 = _mat_vec(H[0], N)
-    v0, v1, v2 = _mat_vec(H[1], N)
-    AN = [k0 * n0 - f0 * u0 - f1 * v0, k1 * n1 - f0 * u1 - f1 * v1, k2 * n2 - f0 * u2 - f1 * v2]
+    n0, n1, n2 = cross3(*J)  # r₀ × r₁
+    u0, u1, u2 = hessian_contract(H, (f0 * n0, f0 * n1, f0 * n2), (f1 * n0, f1 * n1, f1 * n2))  # Σ_a f_a ∇²x_a N
+    AN = [k0 * n0 - u0, k1 * n1 - u1, k2 * n2 - u2]
     s = n0 * AN[0] + n1 * AN[1] + n2 * AN[2]
     if s == 0.0:
         raise np.linalg.LinAlgError("Singular matrix")
@@ -222,30 +221,6 @@ def _apply_integrable_map(J, N, AN, s, gram, v):
     y = [a * u0 + d * u1, b * u0 + e * u1, c * u0 + f * u1]  # J⁺ v
     t = (AN[0] * y[0] + AN[1] * y[1] + AN[2] * y[2]) / s
     return [y[0] - N[0] * t, y[1] - N[1] * t, y[2] - N[2] * t]
-
-
-def _integrable_velocity_planar(model, k, rest, q, v):
-    """G(q) v [rad/s per m/s of v] for n = 3, m = 2 (:func:`_apply_integrable_map`)."""
-    J, H = _task_hessian_planar(model, q)
-    N, AN, s, _, _, gram = _equilibrium_planar(k, rest, q, J, H)
-    return _apply_integrable_map(J, N, AN, s, gram, v)
-
-
-def _mat_vec(M, x):
-    """M x for a 3×3 nested list M and 3 floats x (a 3-tuple)."""
-    (a, b, c), (d, e, f), (g, h, i) = M
-    x0, x1, x2 = x
-    return a * x0 + b * x1 + c * x2, d * x0 + e * x1 + f * x2, g * x0 + h * x1 + i * x2
-
-
-def _mat_vec2(M, x, P, y):
-    """M x + P y for 3×3 nested lists M, P and 3 floats x, y (a 3-tuple)."""
-    (a, b, c), (d, e, f), (g, h, i) = M
-    (p, r, s), (t, u, v), (w, o, z) = P
-    x0, x1, x2 = x
-    y0, y1, y2 = y
-    return (a * x0 + b * x1 + c * x2 + p * y0 + r * y1 + s * y2, d * x0 + e * x1 + f * x2 + t * y0 + u * y1 + v * y2,
-            g * x0 + h * x1 + i * x2 + w * y0 + o * y1 + z * y2)
 
 
 def _integrable_velocity_rate(k, J, H, dJ, dH, u, equilibrium, v):
@@ -282,14 +257,12 @@ def _integrable_velocity_rate(k, J, H, dJ, dH, u, equilibrium, v):
     n0, n1, n2 = N
     dN = (db * f - dc * e + b * df - c * de, dc * d - da * f + c * dd - a * df, da * e - db * d + a * de - b * dd)
     m0, m1, m2 = dN
-    H0, H1 = H
-    a0, a1, a2 = _mat_vec(H0, N)  # H_a N
-    b0, b1, b2 = _mat_vec(H1, N)
-    c0, c1, c2 = _mat_vec2(dH[0], N, H0, dN)  # dH_a N + H_a dN
-    e0, e1, e2 = _mat_vec2(dH[1], N, H1, dN)
-    dA0 = k0 * m0 - df0 * a0 - f0 * c0 - df1 * b0 - f1 * e0
-    dA1 = k1 * m1 - df0 * a1 - f0 * c1 - df1 * b1 - f1 * e1
-    dA2 = k2 * m2 - df0 * a2 - f0 * c2 - df1 * b2 - f1 * e2
+    # Σ_a (df_a H_a N + f_a (dH_a N + H_a dN)), the rate of Σ_a f_a H_a N
+    _, (c0, c1, c2) = hessian_contract_rate(
+        H, (df0 * n0 + f0 * m0, df0 * n1 + f0 * m1, df0 * n2 + f0 * m2),
+        (df1 * n0 + f1 * m0, df1 * n1 + f1 * m1, df1 * n2 + f1 * m2),
+        dH, (f0 * n0, f0 * n1, f0 * n2), (f1 * n0, f1 * n1, f1 * n2))
+    dA0, dA1, dA2 = k0 * m0 - c0, k1 * m1 - c1, k2 * m2 - c2
     A0, A1, A2 = AN
     ds = m0 * A0 + m1 * A1 + m2 * A2 + n0 * dA0 + n1 * dA1 + n2 * dA2
     t = (A0 * y[0] + A1 * y[1] + A2 * y[2]) / s

@@ -124,19 +124,6 @@ def _planar_signs(model):
         return signs
 
 
-def _is_planar(model) -> bool:
-    """The planar fast paths apply (:func:`_planar_signs`)."""
-    return _planar_signs(model) is not None
-
-
-def _task_hessian_planar(model, q):
-    r"""(J, H) at q as nested float lists, J[a][i] (2, 3) and H[a][i][k] = ∂J_ai/∂q_k
-    (2, 3, 3), for a planar model (:func:`_is_planar`): the values of
-    :meth:`RobotModel.jacobian` and, to round-off, :meth:`RobotModel.jacobian_hessian`."""
-    J = model.jacobian(q).tolist()
-    return J, planar_task_hessian(J, _planar_signs(model))
-
-
 _ZERO3 = np.zeros(3)
 _ZERO3.flags.writeable = False
 
