@@ -38,7 +38,7 @@ import numpy as np
 
 from .. import puma560_params as P
 from ..errors import InvalidParameter
-from .base import Criterion, FloatGradientCriterion, diagonal_rows, register_criterion
+from .base import FloatGradientCriterion, diagonal_rows, register_criterion
 
 #: Deceleration coefficients β [1/s] and scale χ of the thesis's h3 run (digest §4; β at
 #: the middle of its interval, χ = 0.5), for the planar PUMA's three joints.
@@ -103,7 +103,7 @@ class MidRange(FloatGradientCriterion):
 
 
 @register_criterion("joint_limits_h2")
-class RangeBarrier(Criterion):
+class RangeBarrier(FloatGradientCriterion):
     r"""h2 = Σ Δq_i² / (4 (q_max,i − q_i)(q_i − q_min,i)) (Chan & Dubey 1995; module doc),
     dimensionless, ≥ n, +∞ outside the range."""
 
@@ -112,42 +112,52 @@ class RangeBarrier(Criterion):
     def __init__(self, model=None):
         self.lo, self.hi, _ = _limits(model)
         self.c = (self.hi - self.lo) ** 2 / 4
-        self._lo, self._hi, self._c = self.lo.tolist(), self.hi.tolist(), self.c.tolist()
+        self._joints = tuple(zip(self.hi.tolist(), self.lo.tolist(), self.c.tolist()))
 
-    def _terms(self, q):
-        """Per joint (Python floats: ≈ 3× faster than numpy for a few joints, and the
-        resolvers ask for it every control step): D = (q_max − q)(q − q_min) (> 0 inside
-        the range) and D' = q_max + q_min − 2q."""
-        return [((hi - qi) * (qi - lo), hi + lo - 2 * qi)
-                for qi, hi, lo in zip(np.asarray(q, dtype=float).tolist(), self._hi, self._lo)]
+    def _derivatives(self, q, v=None, second=True):
+        """(h2, ∇h2, Hess h2's diagonal, its rate along v) per joint in Python floats (≈ 3×
+        faster than numpy for a few joints; the resolvers ask every control step), the last
+        two only with ``second`` (else None): with D = (q_max − q)(q − q_min) (> 0 inside the
+        range), D′ = q_max + q_min − 2q and D″ = −2, each term c/D has the derivatives
+        −c D′/D², c (2D′² + 2D)/D³ and −6 c D′ (2D + D′²)/D⁴ (times v_i: the Hessian is
+        diagonal). Outside the range h = ∞ and that joint's derivatives are NaN."""
+        qs = np.asarray(q, dtype=float).tolist()
+        vs = [0.0] * len(qs) if v is None else np.asarray(v, dtype=float).tolist()
+        h, grad = 0.0, []
+        hess, rate = ([], []) if second else (None, None)
+        for qi, vi, (hi, lo, c) in zip(qs, vs, self._joints):
+            D, dD = (hi - qi) * (qi - lo), hi + lo - 2 * qi
+            if not D > 0:
+                h = math.inf
+                grad.append(math.nan)
+                if second:
+                    hess.append(math.nan)
+                    rate.append(math.nan)
+                continue
+            h += c / D
+            grad.append(-c * dD / D**2)
+            if second:
+                hess.append(c * (2 * dD * dD + 2 * D) / D**3)
+                rate.append(-6 * c * dD * (2 * D + dD * dD) / D**4 * vi)
+        return h, grad, hess, rate
+
+    def _value_and_gradient_floats(self, q):
+        return self._derivatives(q, second=False)[:2]
 
     def value(self, q, dq):
-        terms = self._terms(q)
-        if not all(D > 0 for D, _ in terms):
-            return np.inf
-        return float(sum(c / D for c, (D, _) in zip(self._c, terms)))
+        return self._derivatives(q, second=False)[0]
 
     def gradient(self, q, dq):
-        return np.array([-c * dD / D**2 if D > 0 else np.nan for c, (D, dD) in zip(self._c, self._terms(q))])
+        return np.array(self._derivatives(q, second=False)[1])
 
     def hessian(self, q, dq):
-        # d²/dq² (c/D) = c (2 D'² − D'' D)/D³ with D'' = −2
-        return np.diag([c * (2 * dD**2 + 2 * D) / D**3 if D > 0 else np.nan
-                        for c, (D, dD) in zip(self._c, self._terms(q))])
+        return np.diag(self._derivatives(q)[2])
 
     def hessian_rate(self, q, dq, v):
-        # d³/dq³ (c/D) = −6 c D' (2D + D'²)/D⁴, times v_i (the Hessian is diagonal)
-        return np.diag([-6 * c * dD * (2 * D + dD * dD) / D**4 * vi if D > 0 else np.nan
-                        for c, (D, dD), vi in zip(self._c, self._terms(q), np.asarray(v, dtype=float).tolist())])
+        return np.diag(self._derivatives(q, v)[3])
 
     def float_derivatives(self, q, dq, v):
-        terms = self._terms(q)
-        inside = all(D > 0 for D, _ in terms)
-        h = sum(c / D for c, (D, _) in zip(self._c, terms)) if inside else math.inf
-        grad = [-c * dD / D**2 if D > 0 else math.nan for c, (D, dD) in zip(self._c, terms)]
-        hess = [c * (2 * dD**2 + 2 * D) / D**3 if D > 0 else math.nan for c, (D, dD) in zip(self._c, terms)]
-        rate = [-6 * c * dD * (2 * D + dD * dD) / D**4 * vi if D > 0 else math.nan
-                for c, (D, dD), vi in zip(self._c, terms, v.tolist())]
+        h, grad, hess, rate = self._derivatives(q, v)
         return h, grad, diagonal_rows(hess), diagonal_rows(rate)
 
 
@@ -244,16 +254,22 @@ class VelocityRoom(FloatGradientCriterion):
             grad.append(2 * r * (A1 * B - A * B1) / (D * D))
         return h, grad
 
+    def _second_order(self, q, v=None):
+        """(h3, ∇h3, Hess h3's diagonal, its rate along v (zero for None)) as float lists
+        from :meth:`_ratio`: h = Σ r², ∇ = 2 r r′, Hess = 2 (r′² + r r″) and its q_i-derivative
+        2 (3 r′ r″ + r r‴) times v_i (the Hessian is diagonal)."""
+        terms = self._ratio(q)
+        vs = [0.0] * len(terms) if v is None else np.asarray(v, dtype=float).tolist()
+        return (sum(r * r for r, _, _, _ in terms), [2 * r * r1 for r, r1, _, _ in terms],
+                [2 * (r1 * r1 + r * r2) for r, r1, r2, _ in terms],
+                [2 * (3 * r1 * r2 + r * r3) * vi for (r, r1, r2, r3), vi in zip(terms, vs)])
+
     def hessian(self, q, dq):
-        return np.diag([2 * (r1 * r1 + r * r2) for r, r1, r2, _ in self._ratio(q)])
+        return np.diag(self._second_order(q)[2])
 
     def hessian_rate(self, q, dq, v):
-        # d/dq_i of 2 (r′² + r r″) = 2 (3 r′ r″ + r r‴), times v_i (the Hessian is diagonal)
-        return np.diag([2 * (3 * r1 * r2 + r * r3) * vi
-                        for (r, r1, r2, r3), vi in zip(self._ratio(q), np.asarray(v, dtype=float).tolist())])
+        return np.diag(self._second_order(q, v)[3])
 
     def float_derivatives(self, q, dq, v):
-        terms = self._ratio(q)
-        return (sum(r * r for r, _, _, _ in terms), [2 * r * r1 for r, r1, _, _ in terms],
-                diagonal_rows([2 * (r1 * r1 + r * r2) for r, r1, r2, _ in terms]),
-                diagonal_rows([2 * (3 * r1 * r2 + r * r3) * vi for (r, r1, r2, r3), vi in zip(terms, v.tolist())]))
+        h, grad, hess, rate = self._second_order(q, v)
+        return h, grad, diagonal_rows(hess), diagonal_rows(rate)
