@@ -362,8 +362,7 @@ class TraceCriterion(_GramCriterion):
         # Hess h = Hess det/tr − (∇det∇trᵀ + ∇tr∇detᵀ)/tr² − det Hess tr/tr² + 2 det ∇tr∇trᵀ/tr³,
         # Hess tr = 2 [[s_0 ∂_1D_01, s_0 ∂_2D_01], [·, s_0 ∂_2D_02 + s_1 ∂_2D_12]] (joints 1, 2)
         s11, s12, s22 = _planar_det_hessian(D, dD, HD)
-        (_, p01, r01), (_, _, r02), (_, _, r12) = dD
-        t11, t12, t22 = 2.0 * s0 * p01, 2.0 * s0 * r01, 2.0 * (s0 * r02 + s1 * r12)
+        t11, t12, t22 = _trace_hessian(s0, s1, dD)
         _, a1, a2 = ddet
         _, b1, b2 = dtr
         t2, t3 = tr * tr, tr * tr * tr
@@ -383,14 +382,9 @@ class TraceCriterion(_GramCriterion):
         b1, b2 = 2.0 * s0 * D[0], 2.0 * (s0 * D[1] + s1 * D[2])
         s11, s12, s22 = _planar_det_hessian(D, dD, HD)
         A = (2.0 * s11, 2.0 * s12, 2.0 * s22)  # Hess a
-
-        def hess_tr(dD):  # Hess b from ∇D (linear in it)
-            (_, p01, r01), (_, _, r02), (_, _, r12) = dD
-            return 2.0 * s0 * p01, 2.0 * s0 * r01, 2.0 * (s0 * r02 + s1 * r12)
-
-        B = hess_tr(dD)
+        B = _trace_hessian(s0, s1, dD)
         Ar = tuple(2.0 * x for x in _planar_det_hessian_rate(D, dD, HD, Dr, dDr, HDr))  # rate of Hess a
-        Br = hess_tr(dDr)
+        Br = _trace_hessian(s0, s1, dDr)  # its rate: the same formula of the minors' rates (linear)
         ar, br = a1 * v1 + a2 * v2, b1 * v1 + b2 * v2  # ȧ, ḃ
         ga = (A[0] * v1 + A[1] * v2, A[1] * v1 + A[2] * v2)  # ∇ȧ = Hess a v
         gb = (B[0] * v1 + B[1] * v2, B[1] * v1 + B[2] * v2)  # ∇ḃ
@@ -399,6 +393,13 @@ class TraceCriterion(_GramCriterion):
         return (_trace_rate_entry(Ar[0], A[0], B[0], Br[0], a1, a1, b1, b1, g1, g1, e1, e1, *c),
                 _trace_rate_entry(Ar[1], A[1], B[1], Br[1], a1, a2, b1, b2, g1, g2, e1, e2, *c),
                 _trace_rate_entry(Ar[2], A[2], B[2], Br[2], a2, a2, b2, b2, g2, g2, e2, e2, *c))
+
+
+def _trace_hessian(s0: float, s1: float, dD) -> tuple[float, float, float]:
+    """Hess tr(J Jᵀ) over joints 1, 2, entries (11, 12, 22), from the minors' gradients ∇D
+    (linear in them): 2 [[s_0 ∂_1D_01, s_0 ∂_2D_01], [·, s_0 ∂_2D_02 + s_1 ∂_2D_12]]."""
+    (_, p01, r01), (_, _, r02), (_, _, r12) = dD
+    return 2.0 * s0 * p01, 2.0 * s0 * r01, 2.0 * (s0 * r02 + s1 * r12)
 
 
 def _minors_pair(mi, mj, mk, ni, nj, nk, pi, ri, pj, rj, qi, ti, qj, tj, Hk, Hrk):
