@@ -71,11 +71,15 @@ class DampedLeastSquares(Resolver):
 
     def inverse(self, J: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
         """(J# (n, m), ker-J projector P (n, n), σ_min, λ)."""
-        m = J.shape[0]
         if J.shape == (2, 3):
             out = self._inverse_2x3(J)
             if out is not None:
                 return out
+        return self._inverse_svd(J)
+
+    def _inverse_svd(self, J):
+        """:meth:`inverse` by ``np.linalg.svd`` (any J, also rank-deficient)."""
+        m = J.shape[0]
         U, s, Vt = np.linalg.svd(J)
         lam = self.damping_factor(s[-1])
         g = np.where(s >= self.epsilon, 1.0 / np.where(s > 0, s, 1.0), s / (s**2 + lam**2 + 1e-300))
@@ -116,7 +120,8 @@ class DampedLeastSquares(Resolver):
             if out is not None:
                 ddq, sigma_min, lam = out
                 return ResolverOutput(ddq, {"sigma_min": sigma_min, "lambda": lam})
-        Jsharp, P, sigma_min, lam = self.inverse(kin.J)
+        # not 2×3, or rank < 2 (the closed form already declined): the SVD
+        Jsharp, P, sigma_min, lam = self._inverse_svd(kin.J)
         ddq = Jsharp @ b - self.damping * (P @ kin.dq)
         return ResolverOutput(ddq, {"sigma_min": sigma_min, "lambda": lam})
 
