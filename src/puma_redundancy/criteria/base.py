@@ -15,11 +15,15 @@ import numpy as np
 
 from ..registry import Registry
 
-#: Step [units of the variable] of the default :meth:`Criterion.hessian_rate`, a central
-#: difference of the Hessian along the unit direction: truncation ~ s², round-off ~ ε/s,
-#: balanced near ε^(1/3) ≈ 6e-6; 1e-5 is the extended Jacobian's own step (its
-#: ``FD_STEP``, ≤ 5e-9 relative error measured on the PUMA), which this default replaces.
-HESSIAN_RATE_STEP = 1e-5
+#: Step [units of the variable, rad for q] of the project's central differences along a
+#: unit direction: the default :meth:`Criterion.hessian_rate` (a difference of the
+#: Hessian), the general extended Jacobian's (d/dt ∂g/∂q) q̇ and the general integrable
+#: inverse's Ġ (the planar paths are exact). Truncation grows as s², round-off as
+#: ε_mach/s, balanced near ε_mach^(1/3) ≈ 6e-6. Measured on the PUMA (10 random states,
+#: against a Richardson-extrapolated reference): ≤ 5e-9 relative error for both null-space
+#: bases of the extended Jacobian at 1e-5 rad (up to 9e-9 near a pole of the split's N,
+#: tests/test_extended_jacobian.py).
+FD_STEP = 1e-5
 
 CRITERIA: Registry = Registry("criterion")
 register_criterion = CRITERIA.register
@@ -60,18 +64,18 @@ class Criterion(ABC):
         """d/ds Hess h at s = 0 with the variable moved by s v (q + s v for a criterion of q,
         q̇ + s v for one of q̇), (n, n) [Hessian units per unit of v]: the extended
         Jacobian's (d/dt ∂g/∂q) q̇ with v = q̇. This default is a central difference of
-        :meth:`hessian` along v/|v| (:data:`HESSIAN_RATE_STEP`), scaled by |v|; criteria
+        :meth:`hessian` along v/|v| (:data:`FD_STEP`), scaled by |v|; criteria
         with a closed form override it."""
         v = np.asarray(v, dtype=float)
         speed = float(np.linalg.norm(v))
         if speed == 0.0:
             return np.zeros((len(v), len(v)))
-        step = (HESSIAN_RATE_STEP / speed) * v
+        step = (FD_STEP / speed) * v
         if self.variable == "q":
             plus, minus = self.hessian(q + step, dq), self.hessian(q - step, dq)
         else:
             plus, minus = self.hessian(q, dq + step), self.hessian(q, dq - step)
-        return (np.asarray(plus, dtype=float) - np.asarray(minus, dtype=float)) * (speed / (2 * HESSIAN_RATE_STEP))
+        return (np.asarray(plus, dtype=float) - np.asarray(minus, dtype=float)) * (speed / (2 * FD_STEP))
 
     def float_derivatives(self, q: np.ndarray, dq: np.ndarray, v: np.ndarray):
         """(h, ∇h, Hess h, :meth:`hessian_rate` along v) at one state as a float and nested

@@ -72,13 +72,13 @@ import math
 import numpy as np
 
 from ..criteria import make_criterion
-from ..criteria.base import Criterion
+from ..criteria.base import FD_STEP, Criterion
 from ..errors import InvalidParameter
 from ..linalg import cross3, null_component_norm
 from .damped_gradient_projection import damped_acceleration
 from .base import Resolver, ResolverOutput, register_resolver
 from ..kinematic_derivatives import hessian_contract, hessian_contract_rate, planar_task_hessian, planar_task_rates
-from .extended_jacobian import FD_STEP, _planar_signs, optimality, project_onto_optimality
+from .extended_jacobian import _planar_signs, optimality, project_onto_optimality
 
 #: The thesis's joint compliance [rad/(N m)] (digest §7): 1e-3 diag(0.5, 0.5, 5), the
 #: wrist ten times softer than the shoulder and the elbow, so it takes most of the

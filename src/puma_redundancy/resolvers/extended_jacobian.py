@@ -23,7 +23,7 @@ arm (n = 3, m = 2, joint axes parallel, task in their plane) it is exact
 (:func:`..kinematic_derivatives.planar_task_rates`), the null-space bases' rates are
 :data:`..nullspace.PLANAR_NULL_SPACE_RATES`, and the criterion's is
 :meth:`Criterion.hessian_rate`. Elsewhere (the general numpy path, any arm) it is a central
-difference (see :data:`FD_STEP`), the reference the exact form is tested against.
+difference (see :data:`..criteria.base.FD_STEP`), the reference the exact form is tested against.
 
 The planar step runs in Python floats (:func:`_planar_terms`, :func:`_solve_planar`):
 numpy's per-call overheads on 2×3 and 3×3 arrays made the step ≈ 220 µs (split) / ≈ 420 µs
@@ -49,6 +49,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..criteria import CRITERIA, make_criterion
+from ..criteria.base import FD_STEP
 from ..checks import number
 from ..errors import InvalidParameter
 from ..linalg import adjugate_3x3
@@ -56,13 +57,6 @@ from ..kinematic_derivatives import planar_axis_signs, planar_task_hessian, plan
 from ..nullspace import NULL_SPACE_METHODS, PLANAR_NULL_SPACE_METHODS, PLANAR_NULL_SPACE_RATES, null_space_minors
 from .base import Resolver, ResolverOutput, register_resolver
 
-#: Joint-space step [rad] of the general path's central difference along q̇ for
-#: (d/dt ∂g/∂q) q̇ (the planar path's is exact): the
-#: truncation error grows as s² and the round-off as ε_mach/s, balanced near
-#: s ≈ ε_mach^(1/3) ≈ 6e-6. Measured on the PUMA (10 random states, against a
-#: Richardson-extrapolated reference): ≤ 5e-9 relative error for both bases at 1e-5 rad
-#: (up to 9e-9 near a pole of the split's N, tests/test_extended_jacobian.py).
-FD_STEP = 1e-5
 
 #: Condition number of J_e above which the solve falls back to least squares: beyond it
 #: a 1e-16-accurate solve loses more than 6 significant digits, and the q̈ it gives
