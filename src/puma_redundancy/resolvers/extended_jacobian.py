@@ -291,19 +291,24 @@ class ExtendedJacobian(Resolver):
         self.method, self.criterion_name = method, criterion
         self.kp_g, self.kv_g = _gain("kp_g", kp_g), _gain("kv_g", kv_g)
 
-    def reset(self, model, q0):
-        super().reset(model, q0)
-        self._signs = _planar_signs(model)  # once per run: the cache's weak lookup ≈ 0.25 µs a step
-        self.criterion = make_criterion(self.criterion_name, model)
-        if self.criterion.variable != "q":
+    def _criterion(self, model, q):
+        """The criterion h of a run from q (the registered one; subclasses build their own)."""
+        criterion = make_criterion(self.criterion_name, model)
+        if criterion.variable != "q":
             raise InvalidParameter(
                 f"the extended Jacobian needs a criterion of q, {self.criterion_name!r} is not"
             )
+        return criterion
+
+    def reset(self, model, q0):
+        super().reset(model, q0)
+        self._signs = _planar_signs(model)  # once per run: the cache's weak lookup ≈ 0.25 µs a step
+        self.criterion = self._criterion(model, np.asarray(q0, dtype=float))
 
     def start_configuration(self, model, q):
         """The point of g = 0 with the tool where ``q`` puts it (Newton, see
         :func:`project_onto_optimality`), so the run starts on the optimality manifold."""
-        return project_onto_optimality(model, make_criterion(self.criterion_name, model), self.method, q)
+        return project_onto_optimality(model, self._criterion(model, q), self.method, q)
 
     def diagnostic_names(self):
         return ("h", "g", "cond_Je", "lstsq")

@@ -66,7 +66,7 @@ from ..errors import InvalidParameter
 from ..linalg import min_norm_2x3, null_projector, pinv_full_row_rank
 from .damped_gradient_projection import damped_acceleration
 from .base import Resolver, ResolverOutput, register_resolver
-from .extended_jacobian import ExtendedJacobian, project_onto_optimality
+from .extended_jacobian import ExtendedJacobian
 
 #: Gradient-projection gains k_h [1/s²] on ∇Σρ P (ρ = 1, D normalised) and k_d [1/s] on
 #: q̇. Along the self-motion the bounded penalty is a spring of stiffness
@@ -265,17 +265,10 @@ class ObstacleExtendedJacobian(ExtendedJacobian):
         self.posture_weight = _gain("posture_weight", posture_weight, positive=True)
 
     def _criterion(self, model, q):
+        """posture + penalty, the posture q_p the run's start q unless given."""
         posture = q if self.posture is None else self.posture
         penalty = _penalty(model, self.obstacle, self.criterion_params)
         return _Sum(Posture(posture, self.posture_weight), penalty)
-
-    def start_configuration(self, model, q):
-        """The point of g = 0 nearest q (:func:`.extended_jacobian.project_onto_optimality`)."""
-        return project_onto_optimality(model, self._criterion(model, q), self.method, q)
-
-    def reset(self, model, q0):
-        super().reset(model, q0)  # the extended Jacobian's own set-up; its criterion is replaced
-        self.criterion = self._criterion(model, np.asarray(q0, dtype=float))
 
     def diagnostic_names(self):
         return (*super().diagnostic_names(), "clearance")
