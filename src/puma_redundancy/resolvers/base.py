@@ -62,12 +62,10 @@ class TaskCommand:
         ẋd(t + dt) + kp_velocity (xd(t) − x), x the measured task position at t.
 
         Computed per entry with Python floats, in numpy's order (the same floats): on the
-        2-D task ≈ 0.5 µs against ≈ 1.1 µs for the three numpy operations (every step of
+        2-D task ≈ 0.8 µs against ≈ 1.1 µs for the three numpy operations (every step of
         every velocity-level resolver)."""
-        k = self.kp / self.kv if self.kv > 0 else 0.0  # kp_velocity, without the property call
+        k = self.kp_velocity
         v, r, x = self.ref_next.dx.tolist(), self.ref.x.tolist(), np.asarray(x, dtype=float).tolist()
-        if len(x) == 2:  # the planar task, written out (≈ 0.2 µs less than the comprehension)
-            return np.array([v[0] + k * (r[0] - x[0]), v[1] + k * (r[1] - x[1])])
         return np.array([vi + k * (ri - xi) for vi, ri, xi in zip(v, r, x)])
 
     @property
