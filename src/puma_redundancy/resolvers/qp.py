@@ -179,13 +179,6 @@ class _QPResolver:
         for a in (self._eye, self._no_rows, self._no_bounds, self._zero_cost):
             a.flags.writeable = False
 
-    def _gain_vector(self, gain: float) -> np.ndarray:
-        """A scalar gain as a read-only vector of n entries, built once per run: array × array
-        costs ≈ 0.25 µs per step, a Python float × array ≈ 0.45 µs (the scalar's conversion);
-        the products are the same floats."""
-        v = np.full(len(self._eye), gain)
-        v.flags.writeable = False
-        return v
 
 
 #: Fallback levels of :meth:`AccelerationQP.solve`: (torque rows, provider rows) kept, and
@@ -318,13 +311,15 @@ class VelocityQP(_QPResolver, VelocityResolver):
         self.limits = self._limits(model)
         self.q_mid = (model.q_min + model.q_max) / 2
         self.qp = TaskRelaxingQP(self.backend, self.qp.slack_weight)
+        self._q_mid = self.q_mid.tolist()
         self._constant_rows(model.nq)
-        self._kp = self._gain_vector(self.kp_posture)
 
     def problem(self, kin, task, dx_cmd) -> QPProblem:
         lb, ub = velocity_step_bounds(self.limits, kin.q, kin.dq, task.dt)
-        # −q̇_ref, without the negation (same floats)
-        g = self._zero_cost if self.kp_posture == 0.0 else self._kp * (kin.q - self.q_mid)
+        # −q̇_ref = k_p (q − q̄), without the negation, per joint in floats as AccelerationQP's
+        kp = self.kp_posture
+        g = self._zero_cost if kp == 0.0 else np.array([kp * (qi - mi)
+                                                         for qi, mi in zip(kin.q.tolist(), self._q_mid)])
         return QPProblem(self._eye, g, kin.J, np.asarray(dx_cmd, dtype=float), lb, ub, self._no_rows,
                          self._no_bounds, self._no_bounds)
 
