@@ -10,7 +10,7 @@ import pytest
 
 from puma_redundancy.criteria import make_criterion
 from puma_redundancy.errors import InvalidParameter
-from puma_redundancy.kinematic_derivatives import planar_task_hessian, planar_task_rates
+from puma_redundancy.kinematic_derivatives import planar_signs, planar_task_hessian, planar_task_rates
 from puma_redundancy.model import RobotModel
 from puma_redundancy.nullspace import null_space_minors
 from puma_redundancy.repeatability import extended_map, weighted_map
@@ -19,7 +19,7 @@ from puma_redundancy.linalg import null_component_norm, pinv_full_row_rank
 from puma_redundancy.resolvers import cyclic
 from puma_redundancy.resolvers.cyclic import (THESIS_COMPLIANCE, Z_CRITERION, Z_SIGMA, ComplianceEnergy,
                                               integrable_map)
-from puma_redundancy.resolvers.extended_jacobian import _planar_signs, optimality, project_onto_optimality
+from puma_redundancy.resolvers.extended_jacobian import optimality, project_onto_optimality
 from puma_redundancy.scenarios import get_scenario, resolve_params, run_scenario
 from puma_redundancy.trajectory import Reference
 
@@ -41,7 +41,7 @@ def _integrable_velocity(model, k, rest, q, v):
     """G(q) v (3-list) through the planar float path: the equilibrium's pieces at q, then
     the map applied to the task vector v (2 floats)."""
     J = model.jacobian(q).tolist()
-    H = planar_task_hessian(J, _planar_signs(model))
+    H = planar_task_hessian(J, planar_signs(model))
     N, AN, s, _, _, gram = cyclic._equilibrium_planar(k, rest, q, J, H)
     return cyclic._apply_integrable_map(J, N, AN, s, gram, v)
 
@@ -211,7 +211,7 @@ def test_planar_integrable_rate_is_the_derivative_of_G_v(model, rng, sample_stat
     """The exact d/ds [G(q + s u) v] against central differences of the planar G v: the
     difference's error falls as h² (≥ 50× from h = 1e-4 to 1e-5) towards the exact value."""
 
-    rest, signs = np.deg2rad(REST_DEG).tolist(), _planar_signs(model)
+    rest, signs = np.deg2rad(REST_DEG).tolist(), planar_signs(model)
     k = np.diag(K).tolist()
     for _ in range(6):
         q, u = sample_state(model, rng)

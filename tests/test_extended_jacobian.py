@@ -13,6 +13,7 @@ import pytest
 
 from puma_redundancy.criteria import make_criterion
 from puma_redundancy.errors import InvalidParameter
+from puma_redundancy.kinematic_derivatives import planar_signs
 from puma_redundancy.linalg import adjugate_3x3
 from puma_redundancy.loop import run
 from puma_redundancy.model import RobotModel
@@ -249,7 +250,7 @@ def test_planar_terms_match_general_path(puma, method, name):
     here, near a pole of the split's N where the term is ≈ −640; the exact value agrees with
     a Richardson extrapolation there to 1e-13, see the next test)."""
     crit = make_criterion(name, puma)
-    signs = EJ._planar_signs(puma)
+    signs = planar_signs(puma)
     for q, dq in zip(*in_range_states(puma)):
         kin = puma.compute(q, dq)
         g, G = EJ._optimality_general(puma, crit, method, q, kin.J)
@@ -271,7 +272,7 @@ def test_planar_rate_is_the_derivative_of_dg_dq(puma, method, name):
     the rate along q̇ of the planar ∂g/∂q matches a Richardson-extrapolated central difference
     of ∂g/∂q itself (the rate's own definition, independent of the numpy path)."""
     crit = make_criterion(name, puma)
-    signs = EJ._planar_signs(puma)
+    signs = planar_signs(puma)
     for q, dq in zip(*in_range_states(puma, seed=5)):
         J = puma.jacobian(q).tolist()
         assert EJ._planar_terms(crit, method, signs, q, J, np.zeros(3))[3] == 0.0
@@ -294,7 +295,7 @@ def test_planar_solve_matches_lapack(puma, crit, method):
         kin = puma.compute(q, dq)
         ref = Reference(kin.x + rng.normal(scale=0.01, size=2), rng.normal(size=2), rng.normal(size=2))
         task = task_command(0.0, ref, ref, kin)
-        terms = EJ._planar_terms(crit, method, EJ._planar_signs(puma), q, kin.J.tolist(), dq)
+        terms = EJ._planar_terms(crit, method, planar_signs(puma), q, kin.J.tolist(), dq)
         fast = EJ._solve_planar(kin, task, KP, KV, kin.J.tolist(), *terms)
         slow = EJ._solve_general(kin, task, KP, KV, EJ.extended_terms(puma, crit, method, kin))
         np.testing.assert_allclose(fast.ddq, slow.ddq, rtol=0, atol=1e-12 * np.abs(slow.ddq).max())
@@ -344,7 +345,7 @@ def test_general_path_on_a_seven_joint_arm(_panda_arm_model, panda_q0):
     arm = RobotModel(pin.Model(_panda_arm_model), "panda_hand_tcp", (0, 2))
     resolver = make_resolver("extended_jacobian_split")
     resolver.reset(arm, panda_q0)
-    assert EJ._planar_signs(arm) is None  # no planar fast path
+    assert planar_signs(arm) is None  # no planar fast path
     rng = np.random.default_rng(8)
     q, dq = panda_q0 + np.array([0.3, 0.6, -0.4, 0.2, 0.3, -0.2, 0.1]), rng.normal(scale=0.5, size=7)
     kin = arm.compute(q, dq)

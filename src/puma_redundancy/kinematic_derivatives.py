@@ -15,6 +15,7 @@ from one Pinocchio frame Jacobian; nothing is differentiated numerically.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -85,6 +86,22 @@ def planar_axis_signs(model) -> tuple[float, ...] | None:
     if not (np.allclose(axes[[0, 2]], 0.0, atol=1e-12) and np.allclose(np.abs(axes[1]), 1.0)):
         return None
     return tuple(float(s) for s in np.sign(axes[1]))
+
+
+_SIGNS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def planar_signs(model) -> tuple[float, ...] | None:
+    """:func:`planar_axis_signs` for a planar arm with the sizes of the float fast paths
+    (3 joints, task (x, z)), else None: the one test of whether a resolver or criterion
+    takes its planar closed forms. Cached per model, weakly (the check builds a Pinocchio
+    Data; a model that is no longer used is not kept alive by the cache)."""
+    try:
+        return _SIGNS[model]
+    except KeyError:
+        signs = planar_axis_signs(model) if model.nq == 3 else None
+        _SIGNS[model] = signs
+        return signs
 
 
 def planar_minors(J: np.ndarray, signs) -> tuple[tuple, tuple]:

@@ -41,7 +41,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidParameter
-from ..kinematic_derivatives import LEVI_CIVITA, jacobian_derivatives, planar_axis_signs, planar_minors
+from ..kinematic_derivatives import LEVI_CIVITA, jacobian_derivatives, planar_minors, planar_signs
 from .base import Criterion, QMemo, register_criterion
 
 
@@ -78,7 +78,7 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 def planar_task_jacobian(model, q) -> np.ndarray:
     """The (x, z) rows of the tool Jacobian at q (2, 3) [m/rad], a view of one Pinocchio
-    frame Jacobian (the task of a planar arm, :func:`..kinematic_derivatives.planar_axis_signs`)."""
+    frame Jacobian (the task of a planar arm, :func:`..kinematic_derivatives.planar_signs`)."""
     J6 = pin.computeFrameJacobian(model.model, model.data, np.asarray(q, dtype=float), model.frame_id, _LWA)
     return J6[0:3:2]
 
@@ -119,8 +119,8 @@ class _JacobianCriterion(Criterion):
         if model is None:
             raise InvalidParameter(f"criterion {type(self).__name__} needs a robot model (model=RobotModel)")
         self.model = model
-        self._signs = planar_axis_signs(model)
-        self._is_planar = self._signs is not None and model.nq == 3
+        self._signs = planar_signs(model)
+        self._is_planar = self._signs is not None
         self._memo = QMemo()  # :meth:`_planar_at`'s tuples
 
     def value_and_gradient_at(self, kin) -> tuple[float, np.ndarray]:

@@ -77,8 +77,9 @@ from ..errors import InvalidParameter
 from ..linalg import cross3, null_component_norm
 from .damped_gradient_projection import damped_acceleration
 from .base import Resolver, ResolverOutput, register_resolver
-from ..kinematic_derivatives import hessian_contract, hessian_contract_rate, planar_task_hessian, planar_task_rates
-from .extended_jacobian import _planar_signs, optimality, project_onto_optimality
+from ..kinematic_derivatives import (hessian_contract, hessian_contract_rate, planar_signs, planar_task_hessian,
+                                    planar_task_rates)
+from .extended_jacobian import optimality, project_onto_optimality
 
 #: The thesis's joint compliance [rad/(N m)] (digest §7): 1e-3 diag(0.5, 0.5, 5), the
 #: wrist ten times softer than the shoulder and the elbow, so it takes most of the
@@ -315,7 +316,7 @@ class IntegrableInverse(Resolver):
         super().reset(model, q0)
         self.rest = self._rest(q0)
         self.criterion = ComplianceEnergy(self.compliance, self.rest)
-        self._signs = _planar_signs(model)
+        self._signs = planar_signs(model)
         self._planar = self._signs is not None
         # the planar path's K = diag(1/C) and q_r as floats
         self._stiffness, self._rest_list = np.diag(self.K).tolist(), self.rest.tolist()

@@ -43,7 +43,6 @@ NaN and the loop stops with a "non-finite torque command" status instead of an e
 from __future__ import annotations
 
 import math
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,7 +52,7 @@ from ..criteria.base import FD_STEP
 from ..checks import number
 from ..errors import InvalidParameter
 from ..linalg import adjugate_3x3
-from ..kinematic_derivatives import planar_axis_signs, planar_task_hessian, planar_task_rates
+from ..kinematic_derivatives import planar_signs, planar_task_hessian, planar_task_rates
 from ..nullspace import NULL_SPACE_METHODS, PLANAR_NULL_SPACE_METHODS, PLANAR_NULL_SPACE_RATES, null_space_minors
 from .base import Resolver, ResolverOutput, register_resolver
 
@@ -83,7 +82,7 @@ class ExtendedTerms:
 def optimality(model, criterion, method: str, q: np.ndarray, J: np.ndarray | None = None):
     """g(q) = Nᵀ∇h (r,) and ∂g/∂q (r, n) for a criterion of variable "q" (arrays); the
     planar float path (:func:`_planar_terms`) where it applies, else numpy."""
-    signs = _planar_signs(model)
+    signs = planar_signs(model)
     if signs is None:
         return _optimality_general(model, criterion, method, q, J)
     J = model.jacobian(q) if J is None else J
@@ -100,22 +99,6 @@ def _optimality_general(model, criterion, method, q, J=None):
     N = basis(J)
     dN = dbasis(J, model.jacobian_hessian(q))
     return N.T @ grad, N.T @ hess + np.einsum("i,irk->rk", grad, dN)
-
-
-_SIGNS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
-
-
-def _planar_signs(model):
-    """The joint-axis signs of a planar arm with the sizes of the fast paths (3 joints whose
-    axes are ±ŷ, task (x, z): :func:`..kinematic_derivatives.planar_axis_signs`), else None.
-    Cached per model, weakly (the check builds a Pinocchio Data; a model that is no longer
-    used is not kept alive by the cache)."""
-    try:
-        return _SIGNS[model]
-    except KeyError:
-        signs = planar_axis_signs(model) if model.m == 2 and model.nq == 3 else None
-        _SIGNS[model] = signs
-        return signs
 
 
 _ZERO3 = np.zeros(3)
@@ -164,7 +147,7 @@ def _planar_terms(criterion, method, signs, q, J, dq=None):
 
 def extended_terms(model, criterion, method: str, kin) -> ExtendedTerms:
     """g, ∂g/∂q, J_e and J̇_e q̇ at the state of ``kin`` (a :class:`Kinematics`)."""
-    signs = _planar_signs(model)
+    signs = planar_signs(model)
     if signs is not None:
         h, g, G, dGdq, _ = _planar_terms(criterion, method, signs, kin.q, kin.J.tolist(), kin.dq)
         return ExtendedTerms(h, np.array([g]), np.array([G]), np.vstack([kin.J, [G]]),
@@ -302,7 +285,7 @@ class ExtendedJacobian(Resolver):
 
     def reset(self, model, q0):
         super().reset(model, q0)
-        self._signs = _planar_signs(model)  # once per run: the cache's weak lookup ≈ 0.25 µs a step
+        self._signs = planar_signs(model)  # once per run: the cache's weak lookup ≈ 0.25 µs a step
         self.criterion = self._criterion(model, np.asarray(q0, dtype=float))
 
     def start_configuration(self, model, q):
