@@ -33,6 +33,7 @@ limits.
 from __future__ import annotations
 
 import math
+from abc import abstractmethod
 
 import numpy as np
 
@@ -102,8 +103,27 @@ class MidRange(FloatGradientCriterion):
         return (*self._value_and_gradient_floats(q), self._hessian_rows, self._zero_rows)
 
 
+class _PerJointCriterion(FloatGradientCriterion):
+    """A sum of per-joint terms (its Hessian is diagonal) whose subclass gives
+    :meth:`_second_order`: (h, ∇h, Hess h's diagonal, its rate along v) as floats and lists;
+    the array Hessian, its rate and :meth:`float_derivatives` come from it."""
+
+    @abstractmethod
+    def _second_order(self, q, v=None) -> tuple[float, list, list, list]: ...
+
+    def hessian(self, q, dq):
+        return np.diag(self._second_order(q)[2])
+
+    def hessian_rate(self, q, dq, v):
+        return np.diag(self._second_order(q, v)[3])
+
+    def float_derivatives(self, q, dq, v):
+        h, grad, hess, rate = self._second_order(q, v)
+        return h, grad, diagonal_rows(hess), diagonal_rows(rate)
+
+
 @register_criterion("joint_limits_h2")
-class RangeBarrier(FloatGradientCriterion):
+class RangeBarrier(_PerJointCriterion):
     r"""h2 = Σ Δq_i² / (4 (q_max,i − q_i)(q_i − q_min,i)) (Chan & Dubey 1995; module doc),
     dimensionless, ≥ n, +∞ outside the range."""
 
@@ -114,7 +134,7 @@ class RangeBarrier(FloatGradientCriterion):
         self.c = (self.hi - self.lo) ** 2 / 4
         self._joints = tuple(zip(self.hi.tolist(), self.lo.tolist(), self.c.tolist()))
 
-    def _derivatives(self, q, v=None, second=True):
+    def _second_order(self, q, v=None, second=True):
         """(h2, ∇h2, Hess h2's diagonal, its rate along v) per joint in Python floats (≈ 3×
         faster than numpy for a few joints; the resolvers ask every control step), the last
         two only with ``second`` (else None): with D = (q_max − q)(q − q_min) (> 0 inside the
@@ -142,23 +162,13 @@ class RangeBarrier(FloatGradientCriterion):
         return h, grad, hess, rate
 
     def _value_and_gradient_floats(self, q):
-        return self._derivatives(q, second=False)[:2]
+        return self._second_order(q, second=False)[:2]
 
     def value(self, q, dq):
-        return self._derivatives(q, second=False)[0]
+        return self._second_order(q, second=False)[0]
 
     def gradient(self, q, dq):
-        return np.array(self._derivatives(q, second=False)[1])
-
-    def hessian(self, q, dq):
-        return np.diag(self._derivatives(q)[2])
-
-    def hessian_rate(self, q, dq, v):
-        return np.diag(self._derivatives(q, v)[3])
-
-    def float_derivatives(self, q, dq, v):
-        h, grad, hess, rate = self._derivatives(q, v)
-        return h, grad, diagonal_rows(hess), diagonal_rows(rate)
+        return np.array(self._second_order(q, second=False)[1])
 
 
 def _smin(a: float, b: float, eps2: float) -> tuple[float, float, float, float]:
@@ -171,7 +181,7 @@ def _smin(a: float, b: float, eps2: float) -> tuple[float, float, float, float]:
 
 
 @register_criterion("joint_limits_h3")
-class VelocityRoom(FloatGradientCriterion):
+class VelocityRoom(_PerJointCriterion):
     r"""h3 = Σ (η̄_i/Δη_i)², the velocity-aware joint-limit criterion (module doc),
     dimensionless, in [0, ¼] per joint inside the range.
 
@@ -264,12 +274,3 @@ class VelocityRoom(FloatGradientCriterion):
                 [2 * (r1 * r1 + r * r2) for r, r1, r2, _ in terms],
                 [2 * (3 * r1 * r2 + r * r3) * vi for (r, r1, r2, r3), vi in zip(terms, vs)])
 
-    def hessian(self, q, dq):
-        return np.diag(self._second_order(q)[2])
-
-    def hessian_rate(self, q, dq, v):
-        return np.diag(self._second_order(q, v)[3])
-
-    def float_derivatives(self, q, dq, v):
-        h, grad, hess, rate = self._second_order(q, v)
-        return h, grad, diagonal_rows(hess), diagonal_rows(rate)
