@@ -26,9 +26,9 @@ except ImportError:  # run from a checkout without installing
 
 import numpy as np
 
-from puma_redundancy import qp_solver
+from puma_redundancy.numerics import qp_backend as qp_solver
 from puma_redundancy.resolvers.base import Resolver
-from puma_redundancy.scenarios import run_scenario
+from puma_redundancy.app.scenarios import run_scenario
 
 SCENARIOS = (
     "joint_limits_pinv", "qp_velocity_joint_limits", "gp_h1_joint_limits", "gp_h2_joint_limits",

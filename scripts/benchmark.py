@@ -37,7 +37,7 @@ except ImportError:  # run from a checkout without installing
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
 from puma_redundancy.resolvers import RESOLVERS, Resolver, ResolverOutput
-from puma_redundancy.scenarios import SCENARIOS, get_scenario, resolve_params, run_params
+from puma_redundancy.app.scenarios import SCENARIOS, get_scenario, resolve_params, run_params
 
 
 class ZeroAcceleration(Resolver):
@@ -59,15 +59,15 @@ def median_step_us(params, resolver=None) -> tuple[float, float, float]:
     """Median µs of (the whole control step, the resolver's ``solve`` alone, ``solve`` on the
     steps that ran a QP solver) over one run; the last is NaN for a resolver without the
     ``qp_iterations`` diagnostic or when no step needed the solver."""
-    import puma_redundancy.scenarios.core as core
+    import puma_redundancy.app.scenarios.core as core
 
     if resolver is None:
         rec = run_params(params)
     else:  # the floor: same loop and plant, trivial resolver
-        from puma_redundancy.loop import Payload, run
-        from puma_redundancy.model import RobotModel
-        from puma_redundancy.plant import Plant
-        from puma_redundancy.trajectory import TrapezoidalCircle
+        from puma_redundancy.control.loop import Payload, run
+        from puma_redundancy.robot.model import RobotModel
+        from puma_redundancy.robot.plant import Plant
+        from puma_redundancy.control.trajectory import TrapezoidalCircle
 
         tr, sim, ctl = params["trajectory"], params["sim"], params["controller"]
         traj = TrapezoidalCircle(tuple(tr["center"]), tr["radius"], tr["period"], tr["revolutions"],
@@ -83,7 +83,7 @@ def median_step_us(params, resolver=None) -> tuple[float, float, float]:
 def solver_steps_us(rec) -> float:
     """Median µs of the solve on the steps on which a QP resolver ran its solver
     (``qp_iterations`` > 0; the others are solved in closed form,
-    :func:`puma_redundancy.qp_solver._equality_minimiser`); NaN without them."""
+    :func:`puma_redundancy.numerics.qp_backend._equality_minimiser`); NaN without them."""
     iters = rec.diagnostics.get("qp_iterations")
     if iters is None or not np.any(iters > 0):
         return math.nan
@@ -92,8 +92,8 @@ def solver_steps_us(rec) -> float:
 
 def ik_solver_us(which: str, steps: int = 2000) -> float:
     """Median µs of one velocity-level IK solve (tool position task) with mink or pink."""
-    from puma_redundancy.model import MJCF_PATH, RobotModel
-    from puma_redundancy.scenarios import NOMINAL_CENTER, NOMINAL_RADIUS, NOMINAL_SEED_DEG
+    from puma_redundancy.robot.model import MJCF_PATH, RobotModel
+    from puma_redundancy.app.scenarios import NOMINAL_CENTER, NOMINAL_RADIUS, NOMINAL_SEED_DEG
 
     q = np.deg2rad(NOMINAL_SEED_DEG)
     th = np.linspace(0, 2 * np.pi, steps)
@@ -141,7 +141,7 @@ TARGET_QP_US = 25.0
 def target_us(name: str) -> float:
     """The target of a resolver: QP resolvers (those solving a TaskRelaxingQP) 25 µs,
     closed-form ones 15 µs."""
-    from puma_redundancy.qp_solver import TaskRelaxingQP
+    from puma_redundancy.numerics.qp_backend import TaskRelaxingQP
     from puma_redundancy.resolvers import make_resolver
 
     is_qp = isinstance(getattr(make_resolver(name), "qp", None), TaskRelaxingQP)

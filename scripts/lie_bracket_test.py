@@ -1,6 +1,6 @@
 #!/usr/bin/env python
 """Print the Lie-bracket repeatability test (Shamir & Yomdin) of every standard velocity
-map of the planar PUMA at sampled configurations (``puma_redundancy.repeatability``)."""
+map of the planar PUMA at sampled configurations (``puma_redundancy.analysis.repeatability``)."""
 
 import argparse
 import sys
@@ -11,7 +11,10 @@ try:
 except ImportError:  # run from a checkout without installing
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
-from puma_redundancy.repeatability import REPEATABLE_TOL, report
+import numpy as np
+
+from puma_redundancy.analysis.repeatability import REPEATABLE_TOL, report
+from puma_redundancy.app.scenarios import resolve_params
 
 if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__)
@@ -22,5 +25,6 @@ if __name__ == "__main__":
         print(f"error: --count must be a positive integer, got {args.count}", file=sys.stderr)
         sys.exit(2)
     print(f"repeatable: every bracket's relative residual outside span G <= {REPEATABLE_TOL:g}")
-    for r in report(args.count, args.seed):
+    rest = np.deg2rad(resolve_params("drift_pinv")["initial"]["q0_deg"])  # the cyclicity runs' start
+    for r in report(rest, args.count, args.seed):
         print(r.line())

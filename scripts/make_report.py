@@ -9,7 +9,7 @@ try:
 except ImportError:  # run from a checkout without installing
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
-from puma_redundancy.report import make_report
+from puma_redundancy.app.report import make_report
 
 if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__)

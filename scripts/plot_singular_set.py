@@ -4,7 +4,7 @@ r"""Figure of the planar PUMA's singular set (chapter IV, digest §5).
 Left: joint space. The manipulability √det(JJᵀ) does not depend on q1 (the joint axes
 are parallel), so it is drawn over (q2, q3); the singular set is the four points where
 it vanishes, each a line along q1 in 3-D joint space, labelled with its type
-(:func:`puma_redundancy.singularity.classify`). The box is the joint ranges of q2, q3.
+(:func:`puma_redundancy.analysis.singular_set.classify`). The box is the joint ranges of q2, q3.
 Right: the x-z plane. Each singular family's tool points, swept over q1, make a circle
 around the shoulder: solid for q1 inside its range, dotted outside; the scenario circle
 of ``singularity_pinv`` is drawn on top. With ``--runs`` the joint and tool paths of the
@@ -27,9 +27,9 @@ try:
 except ImportError:
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
-from puma_redundancy import puma560_params as P
-from puma_redundancy.model import RobotModel
-from puma_redundancy.singularity import FAMILIES, classify, manipulability, singular_set
+from puma_redundancy.robot import puma560 as P
+from puma_redundancy.robot.model import RobotModel
+from puma_redundancy.analysis.singular_set import FAMILIES, classify, manipulability, singular_set
 
 #: Grid of the manipulability map [deg] (q2, q3): a little more than a turn each, so that
 #: every singular point shows once whole, at 2° resolution (the map is smooth).
@@ -80,7 +80,7 @@ def main(argv=None) -> int:
     ax_q.set(xlabel="q2 [deg]", ylabel="q3 [deg]", xlim=(GRID_Q2[0], GRID_Q2[-1]),
              ylim=(GRID_Q3[0], GRID_Q3[-1]),
              title="singular set in joint space (a line along q1 at each point)")
-    from puma_redundancy.scenarios import get_scenario
+    from puma_redundancy.app.scenarios import get_scenario
 
     sp = get_scenario("singularity_pinv").params
     th = np.linspace(0, 2 * np.pi, 200)
@@ -88,7 +88,7 @@ def main(argv=None) -> int:
     R = sp["trajectory.radius"]
     ax_x.plot(cx + R * np.cos(th), cz + R * np.sin(th), "k--", lw=1, label="singularity_pinv circle")
     if args.runs:
-        from puma_redundancy.scenarios import run_scenario
+        from puma_redundancy.app.scenarios import run_scenario
 
         for name, label, color in RUNS:
             rec = run_scenario(name).record

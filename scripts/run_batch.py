@@ -1,4 +1,4 @@
-"""Run every scenario (or those matching patterns) in parallel; see puma_redundancy.batch."""
+"""Run every scenario (or those matching patterns) in parallel; see puma_redundancy.app.batch."""
 
 import sys
 from pathlib import Path
@@ -8,7 +8,7 @@ try:
 except ImportError:  # run from a checkout without installing
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
-from puma_redundancy.batch import main
+from puma_redundancy.app.batch import main
 
 if __name__ == "__main__":
     sys.exit(main())

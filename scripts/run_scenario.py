@@ -1,6 +1,6 @@
 #!/usr/bin/env python
 """Run a named scenario without installing the package: a thin shim over
-``puma_redundancy.cli`` (see ``python scripts/run_scenario.py --help``)."""
+``puma_redundancy.app.cli`` (see ``python scripts/run_scenario.py --help``)."""
 
 import sys
 from pathlib import Path
@@ -10,7 +10,7 @@ try:
 except ImportError:
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
-from puma_redundancy.cli import main
+from puma_redundancy.app.cli import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -1,6 +1,6 @@
 #!/usr/bin/env python
 """Classify a configuration of the planar PUMA (regular, singular type 1, 2 or 3): a thin
-shim over ``puma_redundancy.singularity_cli`` (see ``python scripts/singularity.py --help``)."""
+shim over ``puma_redundancy.app.singular_set_cli`` (see ``python scripts/singularity.py --help``)."""
 
 import sys
 from pathlib import Path
@@ -10,7 +10,7 @@ try:
 except ImportError:
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
-from puma_redundancy.singularity_cli import main
+from puma_redundancy.app.singular_set_cli import main
 
 if __name__ == "__main__":
     sys.exit(main())

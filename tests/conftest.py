@@ -7,8 +7,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from puma_redundancy.model import RobotModel
-from puma_redundancy.trajectory import TrapezoidalCircle
+from puma_redundancy.robot.model import RobotModel
+from puma_redundancy.control.trajectory import TrapezoidalCircle
 
 #: Start configuration of the runs [rad] (/tmp/try1.py, the scenarios' default): elbow
 #: bent, tool well inside the workspace, far from singular J and from the joint limits.
@@ -119,6 +119,6 @@ def circle(puma, q0) -> TrapezoidalCircle:
 def batch_docs():
     """Every registered scenario, full length, run once per session in parallel worker
     processes (the batch runner); name → the scenario's JSON document."""
-    from puma_redundancy.batch import run_batch, select
+    from puma_redundancy.app.batch import run_batch, select
 
     return run_batch(select(), progress=None)

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from puma_redundancy.metrics import METRIC_KEYS
-from puma_redundancy.plots import FIGURE_NAMES
-from puma_redundancy.scenarios import SCENARIOS
+from puma_redundancy.analysis.metrics import METRIC_KEYS
+from puma_redundancy.app.plots import FIGURE_NAMES
+from puma_redundancy.app.scenarios import SCENARIOS
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "run_scenario.py"
 SHORT = ["--set", "sim.duration=0.3"]

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from puma_redundancy.criteria import CRITERIA, Criterion, make_criterion
-from puma_redundancy.model import RobotModel
+from puma_redundancy.robot.model import RobotModel
 
 #: Random states per criterion.
 N_STATES = 10

@@ -10,18 +10,18 @@ import pytest
 
 from puma_redundancy.criteria import make_criterion
 from puma_redundancy.errors import InvalidParameter
-from puma_redundancy.kinematic_derivatives import planar_signs, planar_task_hessian, planar_task_rates
-from puma_redundancy.model import RobotModel
-from puma_redundancy.nullspace import null_space_minors
-from puma_redundancy.repeatability import extended_map, weighted_map
+from puma_redundancy.numerics.kinematic_derivatives import planar_signs, planar_task_hessian, planar_task_rates
+from puma_redundancy.robot.model import RobotModel
+from puma_redundancy.numerics.nullspace import null_space_minors
+from puma_redundancy.analysis.repeatability import extended_map, weighted_map
 from puma_redundancy.resolvers import TaskCommand, make_resolver
-from puma_redundancy.linalg import null_component_norm, pinv_full_row_rank
-from puma_redundancy.resolvers import cyclic
-from puma_redundancy.resolvers.cyclic import (THESIS_COMPLIANCE, Z_CRITERION, Z_SIGMA, ComplianceEnergy,
+from puma_redundancy.numerics.linalg import null_component_norm, pinv_full_row_rank
+from puma_redundancy.resolvers import integrable_inverse as cyclic
+from puma_redundancy.resolvers.integrable_inverse import (THESIS_COMPLIANCE, Z_CRITERION, Z_SIGMA, ComplianceEnergy,
                                               integrable_map)
 from puma_redundancy.resolvers.extended_jacobian import optimality, project_onto_optimality
-from puma_redundancy.scenarios import get_scenario, resolve_params, run_scenario
-from puma_redundancy.trajectory import Reference
+from puma_redundancy.app.scenarios import get_scenario, resolve_params, run_scenario
+from puma_redundancy.control.trajectory import Reference
 
 KP, KV, DT = 400.0, 40.0, 1e-3
 #: The scenarios' start configuration [rad] (the nominal seed on the circle's start point).
@@ -328,7 +328,7 @@ def test_baseline_drift_is_reported_and_persists(batch_docs):
 
 def test_revolution_count_is_a_parameter(tmp_path):
     """Two revolutions of the z-level scenario: two drift rows, and a revolutions figure."""
-    from puma_redundancy.plots import FIGURE_NAMES, REVOLUTIONS_FIGURE, plot_run
+    from puma_redundancy.app.plots import FIGURE_NAMES, REVOLUTIONS_FIGURE, plot_run
 
     r = run_scenario("drift_z_h1", ["trajectory.revolutions=2"])
     drift = r.metrics["cycle_drift_rad"]

@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from puma_redundancy import puma560_params as P
-from puma_redundancy.distance import (PlanarLinks, PlanarQuadratic, Quadric, distance_from_squared_along,
+from puma_redundancy.robot import puma560 as P
+from puma_redundancy.numerics.distance import (PlanarLinks, PlanarQuadratic, Quadric, distance_from_squared_along,
                                       euclidean, link_clearances, point_distance, pseudo, squared_distance)
-from puma_redundancy.plant import Obstacle, Plant
+from puma_redundancy.robot.plant import Obstacle, Plant
 
 #: Central-difference step [rad] and tolerance relative to the derivative's size (as
 #: tests/test_criteria.py: truncation ~h², round-off ~ε/h).
@@ -32,7 +32,7 @@ def links(model):
 
 @pytest.fixture(scope="module")
 def model():
-    from puma_redundancy.model import RobotModel
+    from puma_redundancy.robot.model import RobotModel
 
     return RobotModel.planar_puma()
 
@@ -76,7 +76,7 @@ def test_endpoint_jacobians_and_hessians(links, model, rng, fd):
 def test_hand_case_point_to_segment():
     """q = 0: the upper arm lies on the x axis from 0 to a2; a centre at (0.2, 0.5) is
     0.5 m from it with λ* = 0.2/a2, one at (−0.3, 0.4) 0.5 m from the shoulder (λ* = 0)."""
-    from puma_redundancy.model import RobotModel
+    from puma_redundancy.robot.model import RobotModel
 
     at = PlanarLinks(RobotModel.planar_puma()).at(np.zeros(3))
     m = euclidean(at, [0.2, 0.5])

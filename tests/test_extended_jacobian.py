@@ -13,11 +13,11 @@ import pytest
 
 from puma_redundancy.criteria import make_criterion
 from puma_redundancy.errors import InvalidParameter
-from puma_redundancy.kinematic_derivatives import planar_signs
-from puma_redundancy.linalg import adjugate_3x3
-from puma_redundancy.loop import run
-from puma_redundancy.model import RobotModel
-from puma_redundancy.plant import Plant
+from puma_redundancy.numerics.kinematic_derivatives import planar_signs
+from puma_redundancy.numerics.linalg import adjugate_3x3
+from puma_redundancy.control.loop import run
+from puma_redundancy.robot.model import RobotModel
+from puma_redundancy.robot.plant import Plant
 from puma_redundancy.resolvers import TaskCommand, make_resolver
 from puma_redundancy.resolvers import extended_jacobian as EJ
 from puma_redundancy.resolvers.extended_jacobian import (
@@ -26,8 +26,8 @@ from puma_redundancy.resolvers.extended_jacobian import (
     optimality,
     project_onto_optimality,
 )
-from puma_redundancy.trajectory import Reference, TrapezoidalCircle
-from puma_redundancy import puma560_params as P
+from puma_redundancy.control.trajectory import Reference, TrapezoidalCircle
+from puma_redundancy.robot import puma560 as P
 
 METHODS = ("split", "minors")
 Q0 = np.deg2rad([-30.0, 100.0, -30.0])

@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 
 from puma_redundancy.criteria import make_criterion
-from puma_redundancy.criteria.joint_limits import THESIS_BETA, THESIS_CHI
+from puma_redundancy.criteria.joint_range import THESIS_BETA, THESIS_CHI
 from puma_redundancy.errors import InvalidParameter
-from puma_redundancy.joint_bounds import VELOCITY_MARGIN
-from puma_redundancy.loop import Record
-from puma_redundancy.metrics import compute_metrics
-from puma_redundancy.model import RobotModel
+from puma_redundancy.numerics.joint_bounds import VELOCITY_MARGIN
+from puma_redundancy.control.loop import Record
+from puma_redundancy.analysis.metrics import compute_metrics
+from puma_redundancy.robot.model import RobotModel
 from puma_redundancy.resolvers import TaskCommand, make_resolver
-from puma_redundancy.resolvers.joint_limits import DynamicAlpha, start_ramp
-from puma_redundancy.trajectory import Reference
+from puma_redundancy.resolvers.gradient_projection import DynamicAlpha, start_ramp
+from puma_redundancy.control.trajectory import Reference
 
 DT = 1e-3
 H = 1e-6  # central-difference step (see tests/test_criteria.py)

@@ -7,8 +7,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from puma_redundancy import puma560_params as P
-from puma_redundancy.model import URDF_PATH
+from puma_redundancy.robot import puma560 as P
+from puma_redundancy.robot.model import URDF_PATH
 
 #: Random configurations per check.
 N_STATES = 20
@@ -112,7 +112,7 @@ def test_planar_task_hessian_and_rates_from_J(puma, rng, sample_state, fd):
     """The planar closed forms from J alone: H against RobotModel.jacobian_hessian, and the
     rates ∂J u, ∂H u along a direction u against central differences of J and of the
     model's H (the third derivatives of x(q))."""
-    from puma_redundancy.kinematic_derivatives import planar_axis_signs, planar_task_hessian, planar_task_rates
+    from puma_redundancy.numerics.kinematic_derivatives import planar_axis_signs, planar_task_hessian, planar_task_rates
 
     signs = planar_axis_signs(puma)
     assert signs is not None

@@ -4,7 +4,7 @@ agree with LAPACK: random matrices, near-singular and exactly rank-deficient one
 import numpy as np
 import pytest
 
-from puma_redundancy.linalg import (
+from puma_redundancy.numerics.linalg import (
     closest_solution,
     null_component,
     null_projector,
@@ -138,7 +138,7 @@ def test_truncated_solve_is_the_truncated_inverse_applied(sigma_min):
 def test_weighted_min_norm_2x3_is_the_weighted_inverse():
     """B Jᵀ(J B Jᵀ)⁻¹ r and λ against numpy for random J 2×3 and SPD B; it solves J x = r,
     and a singular J B Jᵀ raises."""
-    from puma_redundancy.linalg import weighted_min_norm_2x3
+    from puma_redundancy.numerics.linalg import weighted_min_norm_2x3
 
     for _ in range(50):
         J, L = RNG.normal(size=(2, 3)), RNG.normal(size=(3, 3))

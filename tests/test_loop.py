@@ -7,9 +7,9 @@ import re
 import numpy as np
 import pytest
 
-from puma_redundancy.loop import Payload, Record, run
-from puma_redundancy.model import RobotModel
-from puma_redundancy.plant import Plant
+from puma_redundancy.control.loop import Payload, Record, run
+from puma_redundancy.robot.model import RobotModel
+from puma_redundancy.robot.plant import Plant
 from puma_redundancy.resolvers import Resolver, ResolverOutput, make_resolver
 
 #: The project's gains [1/s², 1/s] (critically damped, 20 rad/s) and step [s].

@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from puma_redundancy.loop import Record
-from puma_redundancy.metrics import METRIC_KEYS, compute_metrics, cycle_drift
+from puma_redundancy.control.loop import Record
+from puma_redundancy.analysis.metrics import METRIC_KEYS, compute_metrics, cycle_drift
 
 TAU_MAX = np.array([186.6, 89.4, 20.1])
 Q_MIN, Q_MAX = np.deg2rad([-225.0, -45.0, -100.0]), np.deg2rad([45.0, 225.0, 100.0])

@@ -15,9 +15,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from puma_redundancy import puma560_params as P
-from puma_redundancy.model import MJCF_PATH, URDF_PATH, RobotModel
-from puma_redundancy.plant import LINK_GEOMS, OBSTACLE_GEOM, Plant
+from puma_redundancy.robot import puma560 as P
+from puma_redundancy.robot.model import MJCF_PATH, URDF_PATH, RobotModel
+from puma_redundancy.robot.plant import LINK_GEOMS, OBSTACLE_GEOM, Plant
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from puma_redundancy.errors import InvalidParameter
-from puma_redundancy.model import RobotModel
-from puma_redundancy.nullspace import (
+from puma_redundancy.robot.model import RobotModel
+from puma_redundancy.numerics.nullspace import (
     NULL_SPACE_METHODS,
     PLANAR_NULL_SPACE_METHODS,
     PLANAR_NULL_SPACE_RATES,

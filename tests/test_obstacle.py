@@ -13,16 +13,16 @@ import pytest
 from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
-from puma_redundancy.criteria.obstacle import (DEFAULT_OBSTACLE, SAFETY_DISTANCE, BoundedExternalPenalty,
+from puma_redundancy.criteria.obstacle_penalty import (DEFAULT_OBSTACLE, SAFETY_DISTANCE, BoundedExternalPenalty,
                                                ExternalPenalty, InternalPenalty, ObstacleAvoidance)
-from puma_redundancy.distance import link_clearances
+from puma_redundancy.numerics.distance import link_clearances
 from puma_redundancy.errors import InvalidParameter
-from puma_redundancy.model import RobotModel
+from puma_redundancy.robot.model import RobotModel
 from puma_redundancy.resolvers import TaskCommand, make_resolver
-from puma_redundancy.scenarios import (NOMINAL_CENTER, NOMINAL_RADIUS, get_scenario, resolve_params,
+from puma_redundancy.app.scenarios import (NOMINAL_CENTER, NOMINAL_RADIUS, get_scenario, resolve_params,
                                        run_scenario)
-from puma_redundancy.thesis import thesis_row
-from puma_redundancy.trajectory import Reference
+from puma_redundancy.app.thesis import thesis_row
+from puma_redundancy.control.trajectory import Reference
 
 H = 1e-6  # central-difference step [rad] (tests/test_criteria.py)
 FD_TOL = 1e-6

@@ -12,9 +12,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from puma_redundancy.model import RobotModel
+from puma_redundancy.robot.model import RobotModel
 from puma_redundancy.resolvers import TaskCommand, make_resolver
-from puma_redundancy.trajectory import Reference, TrapezoidalCircle
+from puma_redundancy.control.trajectory import Reference, TrapezoidalCircle
 
 #: The generalised-inverse family (transpose excluded: not exact, see test_resolvers).
 RESOLVERS = ("pinv", "svd", "weighted", "pinv_self_motion", "svd_self_motion", "weighted_self_motion")

@@ -6,8 +6,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from puma_redundancy import puma560_params as P
-from puma_redundancy.plant import Obstacle, Plant
+from puma_redundancy.robot import puma560 as P
+from puma_redundancy.robot.plant import Obstacle, Plant
 
 G = 9.81  # [m/s²], the MJCF's gravity
 

@@ -9,15 +9,15 @@ import pytest
 import qpsolvers
 
 from puma_redundancy.errors import InvalidParameter
-from puma_redundancy.joint_bounds import (POSITION_MARGIN, VELOCITY_MARGIN, JointLimits, _far_room,
+from puma_redundancy.numerics.joint_bounds import (POSITION_MARGIN, VELOCITY_MARGIN, JointLimits, _far_room,
                                           _near_limit_bounds, _uncross, acceleration_bounds, velocity_step_bounds)
-from puma_redundancy.model import RobotModel
-from puma_redundancy.qp_solver import (FEAS_TOL, ProxsuiteBackend, QPProblem, TaskRelaxingQP, _accept_on_task,
+from puma_redundancy.robot.model import RobotModel
+from puma_redundancy.numerics.qp_backend import (FEAS_TOL, ProxsuiteBackend, QPProblem, TaskRelaxingQP, _accept_on_task,
                                        _accept_on_task_3x2, _equality_minimiser_3x2, _equality_minimiser_general)
 from puma_redundancy.resolvers import TaskCommand, make_resolver
 from puma_redundancy.resolvers.qp import TORQUE_MARGIN, AccelerationQP, ConstraintProvider
-from puma_redundancy.scenarios import run_scenario
-from puma_redundancy.trajectory import Reference
+from puma_redundancy.app.scenarios import run_scenario
+from puma_redundancy.control.trajectory import Reference
 
 DT = 1e-3
 KP, KV = 400.0, 40.0

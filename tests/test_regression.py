@@ -4,8 +4,8 @@ import copy
 
 import pytest
 
-from puma_redundancy.regression import TOLERANCES, baseline_of, compare, load_baseline
-from puma_redundancy.scenarios import SCENARIOS
+from puma_redundancy.analysis.regression import TOLERANCES, baseline_of, compare, load_baseline
+from puma_redundancy.app.scenarios import SCENARIOS
 
 
 @pytest.mark.parametrize("name", SCENARIOS.names())

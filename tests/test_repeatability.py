@@ -8,11 +8,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from puma_redundancy import repeatability as R
+from puma_redundancy.analysis import repeatability as R
+from puma_redundancy.app.scenarios import resolve_params
 from puma_redundancy.criteria import make_criterion
 from puma_redundancy.errors import InvalidParameter
-from puma_redundancy.model import RobotModel
-from puma_redundancy.resolvers.cyclic import THESIS_COMPLIANCE, Z_CRITERION, ComplianceEnergy, integrable_map
+from puma_redundancy.robot.model import RobotModel
+from puma_redundancy.resolvers.integrable_inverse import THESIS_COMPLIANCE, Z_CRITERION, ComplianceEnergy, integrable_map
 
 #: Configurations sampled per map.
 N_CONFIGS = 12
@@ -113,7 +114,7 @@ def test_cyclic_resolvers_are_repeatable(model, samples):
 
 
 def test_report_lists_every_standard_map():
-    lines = {r.name: r.repeatable for r in R.report(count=4)}
+    lines = {r.name: r.repeatable for r in R.report(np.deg2rad(resolve_params("drift_pinv")["initial"]["q0_deg"]), count=4)}
     assert lines == {
         "transpose (J^T)": False, "pseudo-inverse (J^+)": False, "weighted, W = M(q)": False,
         "weighted, W = C^-1 (thesis C)": False, "extended Jacobian, h = sum q^2": True,

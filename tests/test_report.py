@@ -1,7 +1,7 @@
 """The thesis-vs-ours report renders every thesis table with well-formed rows."""
 
-from puma_redundancy.report import render
-from puma_redundancy.thesis import TABLES
+from puma_redundancy.app.report import render
+from puma_redundancy.app.thesis import TABLES
 
 
 def _rows(md: str, title: str) -> list[str]:

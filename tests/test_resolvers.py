@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 
 from puma_redundancy.errors import InvalidParameter, UnknownName
-from puma_redundancy.model import RobotModel
+from puma_redundancy.robot.model import RobotModel
 from puma_redundancy.resolvers import (RESOLVERS, Resolver, ResolverOutput, TaskCommand, VelocityResolver,
                                       make_resolver)
 from puma_redundancy.resolvers.generalized_inverse import (GeneralizedInverseResolver, InertiaWeightedInverse,
                                                           PseudoInverse, Transpose, TruncatedSVD)
-from puma_redundancy.trajectory import Reference
+from puma_redundancy.control.trajectory import Reference
 
 #: Random states per resolver.
 N_STATES = 20

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from puma_redundancy.errors import InvalidParameter
-from puma_redundancy.metrics import METRIC_KEYS
-from puma_redundancy.model import RobotModel
+from puma_redundancy.analysis.metrics import METRIC_KEYS
+from puma_redundancy.robot.model import RobotModel
 from puma_redundancy.resolvers import RESOLVERS
-from puma_redundancy.scenarios import (
+from puma_redundancy.app.scenarios import (
     DEFAULT_OBSTACLE_RADIUS, DEFAULTS, IK_TOL, REACH, REACH_MARGIN, SCENARIOS, apply_override,
     check_phenomenon, get_scenario, parse_overrides, parse_value, resolve_params, run_scenario,
 )

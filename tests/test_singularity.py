@@ -8,14 +8,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from puma_redundancy import singularity as S
+from puma_redundancy.analysis import singular_set as S
 from puma_redundancy.criteria import make_criterion
-from puma_redundancy.kinematic_derivatives import jacobian_derivatives
-from puma_redundancy.model import RobotModel
+from puma_redundancy.numerics.kinematic_derivatives import jacobian_derivatives
+from puma_redundancy.robot.model import RobotModel
 from puma_redundancy.resolvers import TaskCommand, make_resolver
-from puma_redundancy.scenarios import project_seed, run_scenario
-from puma_redundancy.singularity_cli import main as cli_main
-from puma_redundancy.trajectory import Reference
+from puma_redundancy.app.scenarios import project_seed, run_scenario
+from puma_redundancy.app.singular_set_cli import main as cli_main
+from puma_redundancy.control.trajectory import Reference
 
 #: Shoulder angles [rad] at which the singular families are checked (any q1 works).
 Q1S = np.linspace(-3.0, 3.0, 7)
@@ -249,8 +249,8 @@ def test_planar_hessian_rate_against_finite_differences(name, puma, rng, sample_
 
 
 def test_planar_minor_hessians_against_finite_differences(puma, rng, sample_state):
-    from puma_redundancy.criteria.singularity import planar_minor_hessians, planar_task_jacobian
-    from puma_redundancy.kinematic_derivatives import planar_axis_signs, planar_minors
+    from puma_redundancy.criteria.singularity_measures import planar_minor_hessians, planar_task_jacobian
+    from puma_redundancy.numerics.kinematic_derivatives import planar_axis_signs, planar_minors
 
     flipped = planar_3r((0.5, 0.4, 0.3), flipped=(0, 2))
     for robot in (puma, flipped):
@@ -267,7 +267,7 @@ def test_singular_jacobian_has_no_derivative_but_a_value(puma):
     """Where all minors vanish w and the trace criterion are 0 and not differentiable: the
     planar path gives h = 0 and no derivatives, which gradient() turns into LinAlgError, as
     inv(JJᵀ) raises in the array path."""
-    from puma_redundancy.criteria.singularity import _differentiable
+    from puma_redundancy.criteria.singularity_measures import _differentiable
 
     zero = ((0.0,) * 3,) * 3
     for name in ("manipulability", "trace_criterion"):
@@ -278,7 +278,7 @@ def test_singular_jacobian_has_no_derivative_but_a_value(puma):
 
 
 def test_planar_minors_against_the_jacobian_derivatives(puma, rng, sample_state):
-    from puma_redundancy.kinematic_derivatives import planar_axis_signs, planar_minors
+    from puma_redundancy.numerics.kinematic_derivatives import planar_axis_signs, planar_minors
 
     flipped = planar_3r((0.5, 0.4, 0.3), flipped=(0, 2))
     assert planar_axis_signs(flipped) == (-1.0, 1.0, -1.0)
@@ -296,7 +296,7 @@ def test_planar_minors_against_the_jacobian_derivatives(puma, rng, sample_state)
 
 
 def test_panda_is_not_planar(panda):
-    from puma_redundancy.kinematic_derivatives import planar_axis_signs
+    from puma_redundancy.numerics.kinematic_derivatives import planar_axis_signs
 
     assert planar_axis_signs(panda) is None
 
@@ -387,8 +387,8 @@ def test_gradient_projection_ascends_h_without_moving_the_tool(name, puma, rng, 
 def test_planar_damped_acceleration_equals_the_array_law(puma, rng, sample_state):
     """damped_acceleration (Python floats for J 2×3, regrouped as v + J⁺(w − J̇q̇ − Jv)) equals
     J⁺(w − J̇q̇) + (I − J⁺J)(α∇h − k_d q̇) computed with numpy."""
-    from puma_redundancy.linalg import pinv_full_row_rank
-    from puma_redundancy.resolvers.damped_gradient_projection import damped_acceleration
+    from puma_redundancy.numerics.linalg import pinv_full_row_rank
+    from puma_redundancy.resolvers.singularity_gradient_projection import damped_acceleration
 
     for _ in range(10):
         q, dq = sample_state(puma, rng)

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from puma_redundancy.errors import InvalidParameter
-from puma_redundancy.model import RobotModel
+from puma_redundancy.robot.model import RobotModel
 from puma_redundancy.resolvers import TaskCommand, make_resolver
-from puma_redundancy.resolvers.torque import TorqueSelfMotion, orthonormal_null_basis, torque_weights
-from puma_redundancy.trajectory import Reference
+from puma_redundancy.resolvers.torque_optimisation import TorqueSelfMotion, orthonormal_null_basis, torque_weights
+from puma_redundancy.control.trajectory import Reference
 
 DT = 1e-3
 N_STATES = 20

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from puma_redundancy.trajectory import TrapezoidalCircle
+from puma_redundancy.control.trajectory import TrapezoidalCircle
 
 #: Time step of the central differences [s]: truncation ~h²·|x'''| ≈ 1e-12, round-off
 #: ~ε/h ≈ 1e-10 on positions of order 1 m.

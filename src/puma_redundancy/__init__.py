@@ -2,7 +2,7 @@
 MuJoCo plant, pluggable resolvers)."""
 
 from .errors import InvalidParameter, PumaRedundancyError, UnknownName
-from .model import MJCF_PATH, URDF_PATH, Kinematics, RobotModel
+from .robot.model import MJCF_PATH, URDF_PATH, Kinematics, RobotModel
 
 __all__ = ["InvalidParameter", "Kinematics", "MJCF_PATH", "PumaRedundancyError", "RobotModel",
            "URDF_PATH", "UnknownName"]

@@ -1,9 +1,6 @@
 """Optimisation criteria (value, gradient, Hessian), registered by name."""
 
-from . import energy  # noqa: F401  (registers)
-from . import singularity  # noqa: F401  (registers)
-from . import obstacle  # noqa: F401  (registers)
-from . import joint_limits  # noqa: F401  (registers; chapter III)
+from . import joint_norms, joint_range, obstacle_penalty, singularity_measures  # noqa: F401  (register)
 from .base import CRITERIA, Criterion, make_criterion, register_criterion
 
 __all__ = ["CRITERIA", "Criterion", "make_criterion", "register_criterion"]

@@ -1,12 +1,8 @@
 """Redundancy resolvers, registered by name (see :mod:`.base` for the contract)."""
 
-from . import generalized_inverse  # noqa: F401  (registers)
-from . import extended_jacobian  # noqa: F401  (registers)
-from . import cyclic  # noqa: F401  (registers; chapter VI)
-from . import qp  # noqa: F401  (registers; chapter III)
-from . import joint_limits, torque  # noqa: F401  (register; chapter III)
-from . import damped_gradient_projection, damped_least_squares  # noqa: F401  (registers; chapter IV)
-from . import obstacle, obstacle_qp  # noqa: F401  (registers; chapter V)
+from . import (damped_least_squares, extended_jacobian, generalized_inverse, gradient_projection,  # noqa: F401
+               integrable_inverse, obstacle_avoidance, obstacle_damper_qp, qp,  # (register)
+               singularity_gradient_projection, torque_optimisation)
 from .base import RESOLVERS, Resolver, ResolverOutput, TaskCommand, VelocityResolver, make_resolver, register_resolver
 
 __all__ = ["RESOLVERS", "Resolver", "ResolverOutput", "TaskCommand", "VelocityResolver", "make_resolver",

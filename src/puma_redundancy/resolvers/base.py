@@ -4,7 +4,7 @@ Every redundancy resolver turns the measured state and the task command into a j
 acceleration q̈ [rad/s²]; the loop then applies τ = M q̈ + nle (computed torque).
 The loop gives a resolver:
 
-* ``kin`` (:class:`~puma_redundancy.model.Kinematics`): q, q̇, x, J, J̇q̇, M, nle at the
+* ``kin`` (:class:`~puma_redundancy.robot.model.Kinematics`): q, q̇, x, J, J̇q̇, M, nle at the
   measured state;
 * ``task`` (:class:`TaskCommand`): the reference now and one step ahead, the commanded
   task acceleration w = ẍd + Kv (ẋd − ẋ) + Kp (xd − x), the gains and the step dt.
@@ -30,12 +30,21 @@ from typing import Mapping, NamedTuple
 
 import numpy as np
 
-from ..model import Kinematics, RobotModel
+from ..robot.model import Kinematics, RobotModel
 from ..registry import Registry
-from ..trajectory import Reference
+from ..errors import InvalidParameter
 
 RESOLVERS: Registry = Registry("resolver")
 register_resolver = RESOLVERS.register
+
+
+@dataclass(frozen=True)
+class Reference:
+    """Desired task position [m], velocity [m/s] and acceleration [m/s²] at one instant."""
+
+    x: np.ndarray
+    dx: np.ndarray
+    ddx: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -138,8 +147,6 @@ def make_resolver(name: str, **params) -> Resolver:
 
 def raise_invalid_params(name, factory, exc):
     import inspect
-
-    from ..errors import InvalidParameter
 
     sig = inspect.signature(factory)
     valid = [p for p in sig.parameters if p != "self"]

@@ -23,7 +23,7 @@ import math
 import numpy as np
 
 from ..errors import InvalidParameter
-from ..linalg import gain_inverse_2row, gain_solve_2row, null_vector_2x3, singular_2row
+from ..numerics.linalg import gain_inverse_2row, gain_solve_2row, null_vector_2x3, singular_2row
 from .base import Resolver, ResolverOutput, register_resolver
 
 #: Singular value [m/rad] below which damping starts. On the singularity circle the

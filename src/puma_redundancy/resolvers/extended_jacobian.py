@@ -51,9 +51,9 @@ from ..criteria import CRITERIA, make_criterion
 from ..criteria.base import FD_STEP
 from ..checks import number
 from ..errors import InvalidParameter
-from ..linalg import adjugate_3x3
-from ..kinematic_derivatives import planar_signs, planar_task_hessian, planar_task_rates
-from ..nullspace import NULL_SPACE_METHODS, PLANAR_NULL_SPACE_METHODS, PLANAR_NULL_SPACE_RATES, null_space_minors
+from ..numerics.linalg import adjugate_3x3
+from ..numerics.kinematic_derivatives import planar_signs, planar_task_hessian, planar_task_rates
+from ..numerics.nullspace import NULL_SPACE_METHODS, PLANAR_NULL_SPACE_METHODS, PLANAR_NULL_SPACE_RATES, null_space_minors
 from .base import Resolver, ResolverOutput, register_resolver
 
 

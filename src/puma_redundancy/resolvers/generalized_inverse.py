@@ -17,9 +17,9 @@ import numpy as np
 
 from ..criteria import CRITERIA, make_criterion
 from ..errors import InvalidParameter
-from ..linalg import (closest_solution, inverse_3x3, null_component, pinv_full_row_rank, small_inverse, truncated_pinv,
+from ..numerics.linalg import (closest_solution, inverse_3x3, null_component, pinv_full_row_rank, small_inverse, truncated_pinv,
                       truncated_solve, weighted_min_norm_2x3)
-from ..model import Kinematics
+from ..robot.model import Kinematics
 from .base import ResolverOutput, TaskCommand, Resolver, register_resolver
 
 

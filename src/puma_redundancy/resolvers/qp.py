@@ -7,7 +7,7 @@ r"""Chapter III by optimisation: the task as an equality of a small QP under joi
       min ½ ‖q̇⁺ − q̇_ref‖²   s.t.   J q̇⁺ = ẋ⁺,   lb ≤ q̇⁺ ≤ ub,
 
   with Cheng's combined position/velocity/acceleration bounds
-  (:func:`~puma_redundancy.joint_bounds.velocity_step_bounds`), embedded in the torque
+  (:func:`~puma_redundancy.numerics.joint_bounds.velocity_step_bounds`), embedded in the torque
   loop as q̈ = (q̇⁺ − q̇)/Δt (:class:`~.base.VelocityResolver`).
 * :class:`AccelerationQP`, the reference of this chapter (as TSID and OpenSoT do it):
 
@@ -16,7 +16,7 @@ r"""Chapter III by optimisation: the task as an equality of a small QP under joi
                                   τ_min − nle ≤ M q̈ ≤ τ_max − nle,
                                   G q̈ ≤ h       (extra constraint providers).
 
-  The bounds (:func:`~puma_redundancy.joint_bounds.acceleration_bounds`) keep every
+  The bounds (:func:`~puma_redundancy.numerics.joint_bounds.acceleration_bounds`) keep every
   joint able to stop before its position limit, so q and q̇ stay inside their limits;
   the torque rows are the computed-torque law τ = M q̈ + nle itself, so the plant never
   has to clip.
@@ -29,8 +29,8 @@ matters while the task holds: it chooses the self-motion the constraints leave f
 **Steps with no active inequality** (most of them: 87–100 % of the steps of this
 chapter's runs, 90 % of the damper QP's) are solved in closed form, the minimiser on the
 task equality alone, which is then the QP's solution (phase 0 of
-:class:`~puma_redundancy.qp_solver.TaskRelaxingQP`; diagnostic ``qp_iterations`` = 0).
-**Infeasible steps** (:class:`~puma_redundancy.qp_solver.TaskRelaxingQP`): the task is
+:class:`~puma_redundancy.numerics.qp_backend.TaskRelaxingQP`; diagnostic ``qp_iterations`` = 0).
+**Infeasible steps** (:class:`~puma_redundancy.numerics.qp_backend.TaskRelaxingQP`): the task is
 first a hard equality; when no q̈ meets it within the constraints, it becomes a slack of
 high weight (diagnostic ``relaxed`` = 1). **Failures**: if even the relaxed problem has
 no solution (its inequalities contradict each other, e.g. braking a joint in time needs
@@ -59,10 +59,10 @@ import numpy as np
 
 from ..checks import number
 from ..errors import InvalidParameter
-from ..joint_bounds import JointLimits, acceleration_bounds, velocity_step_bounds
-from ..linalg import pinv_full_row_rank
-from ..model import Kinematics
-from ..qp_solver import BACKENDS, SLACK_WEIGHT, QPProblem, TaskRelaxingQP
+from ..numerics.joint_bounds import JointLimits, acceleration_bounds, velocity_step_bounds
+from ..numerics.linalg import pinv_full_row_rank
+from ..robot.model import Kinematics
+from ..numerics.qp_backend import BACKENDS, SLACK_WEIGHT, QPProblem, TaskRelaxingQP
 from .base import Resolver, ResolverOutput, TaskCommand, VelocityResolver, register_resolver
 
 

@@ -1,0 +1,157 @@
+r"""Command line: run a named scenario, print a one-screen summary, write JSON and figures.
+
+    puma-scenario NAME [--set KEY=VALUE ...] [--out DIR] [--json FILE] [--no-plots]
+    puma-scenario --list
+    puma-scenario --describe NAME [--set KEY=VALUE ...]
+
+Exit codes: 0 the run finished (status "ok"); 1 the run diverged (what was recorded is
+still written); 2 bad input: one ``error: ...`` line on stderr, nothing simulated, no
+file or folder written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from ..errors import InvalidParameter
+from . import scenarios as S
+from ..analysis.metrics import compute_metrics
+from .plots import plot_run
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2 (argparse prints the usage too)
+        raise InvalidParameter(message)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="puma-scenario", description="Run a named planar-PUMA scenario.")
+    p.add_argument("name", nargs="?", help="scenario name (see --list)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a parameter, e.g. trajectory.radius=0.1 (value parsed as JSON)")
+    p.add_argument("--out", type=Path, help="output folder (default out/NAME)")
+    p.add_argument("--json", type=Path, help="also write the JSON to this file")
+    p.add_argument("--no-plots", action="store_true", help="do not draw the figures")
+    p.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    p.add_argument("--describe", metavar="NAME", help="print a scenario's documentation and parameters")
+    return p
+
+
+def _fmt(v, digits=3):
+    if v is None:
+        return "n/a"
+    if isinstance(v, list):
+        return "[" + ", ".join(_fmt(a, digits) for a in v) + "]"
+    if isinstance(v, float):
+        return f"{v:.{digits}g}"
+    return str(v)
+
+
+def summary(result, shown_text: str, out_dir: Path | None, figures: int) -> str:
+    """The one-screen text summary of a run."""
+    m, p = result.metrics, result.params
+    lines = [
+        f"scenario   {result.scenario}",
+        f"resolver   {p['resolver']} {json.dumps(p['resolver_params'])}",
+        f"status     {m['status']}",
+        f"steps      {m['steps']} in {m['wall_s']:.2f} s ({_fmt(m['steps_per_s'])} steps/s)",
+        f"start      q0 = {_fmt(p['initial']['q0_deg'], 4)} deg",
+        f"tracking   max |e| {_fmt(m['max_err_mm'])} mm (x {_fmt(m['max_err_x_mm'])},"
+        f" z {_fmt(m['max_err_z_mm'])}), rms {_fmt(m['rms_err_mm'])} mm",
+        f"torque     max |tau cmd| {_fmt(m['max_abs_tau_nm'])} N m,"
+        f" applied {_fmt(m['max_abs_tau_applied_nm'])}, saturated steps {_fmt(m['tau_saturated_steps'])}",
+        f"limits     q excursion {_fmt(m['q_limit_violation_per_joint_rad'])} rad,"
+        f" qdot excursion {_fmt(m['qdot_limit_violation_per_joint_rad_s'])} rad/s",
+        f"margins    min to q limits {_fmt(m['min_q_margin_per_joint_rad'])} rad, to qdot limits"
+        f" {_fmt(m['min_qdot_margin_per_joint_rad_s'])} rad/s,"
+        f" max |tau|/tau_max {_fmt(m['max_tau_ratio_per_joint'])}",
+    ]
+    if m["relaxed_steps"] is not None or m["qp_failed_steps"] is not None:
+        lines.append(f"qp         task relaxed on {_fmt(m['relaxed_steps'])} steps,"
+                     f" QP failed on {_fmt(m['qp_failed_steps'])} steps")
+    if m["tau_saturated_steps_after_payload"] is not None:
+        lines.append(f"payload    saturated steps after {p['payload']['time']:g} s:"
+                     f" {_fmt(m['tau_saturated_steps_after_payload'])}")
+    if p["obstacle"] is not None:
+        lines.append(f"obstacle   min clearance {_fmt(m['min_clearance_mm'])} mm,"
+                     f" contact steps {m['contact_steps']}")
+    if m["cycle_drift_rad"] is not None:
+        lines.append(f"drift      per revolution [rad]: {_fmt(m['cycle_drift_rad'])};"
+                     f" max after the first {_fmt(m['max_cycle_drift_after_first_rad'])} rad")
+    if m.get("min_manipulability_m2") is not None:
+        lines.append(f"singular   min sqrt(det JJ^T) {_fmt(m['min_manipulability_m2'])} m²/rad², min |Mn_i|"
+                     f" {_fmt(m['min_abs_minor_m2'])} m²/rad², max |qdd| {_fmt(m['max_abs_ddq_rad_s2'])} rad/s²")
+    lines.append(f"phenomenon {shown_text}")
+    if out_dir is not None:
+        figs = f", {figures} figures" if figures else ""
+        lines.append(f"output     {out_dir}/ (metrics.json{figs})")
+    return "\n".join(lines)
+
+
+def _check_outputs(out_dir: Path, json_file: Path | None) -> None:
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InvalidParameter(f"--out {out_dir} exists and is not a folder; valid: a folder or a new path")
+    if json_file is not None:
+        if json_file.is_dir():
+            raise InvalidParameter(f"--json {json_file} is a folder; valid: a file path")
+        parent = json_file.parent
+        if not parent.is_dir() and parent.resolve() != out_dir.resolve():
+            raise InvalidParameter(
+                f"--json {json_file}: folder {parent} does not exist; valid: a file in an existing folder")
+
+
+def main(argv=None) -> int:
+    try:
+        return _main(argv)
+    except InvalidParameter as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _main(argv) -> int:
+
+    args = _parser().parse_args(argv)
+    if args.list:
+        width = max(len(n) for n in S.SCENARIOS.names())
+        for n in S.SCENARIOS.names():
+            print(f"{n:<{width}}  {S.get_scenario(n).summary}")
+        return 0
+    if args.describe:
+        s = S.get_scenario(args.describe)
+        params = S.resolve_params(args.describe, args.overrides)
+        metric, op, thr = s.key_metric
+        print(f"{s.name}: {s.summary}\n\n{s.doc}\n\nphenomenon: {metric} {op} {thr:g}\n"
+              f"scenario parameters: {json.dumps(s.params)}\n"
+              f"resolved parameters:\n{json.dumps(params, indent=2)}")
+        return 0
+    if args.name is None:
+        raise InvalidParameter(
+            "no scenario given; valid: a scenario name (see --list), --list or --describe NAME")
+    scenario = S.get_scenario(args.name)
+    out_dir = args.out if args.out is not None else Path("out") / args.name
+    _check_outputs(out_dir, args.json)
+    params = S.resolve_params(args.name, args.overrides)  # every check happens here, before the run
+
+    record = S.run_params(params)
+    result = S.Result(args.name, record, params, compute_metrics(record, params))
+    shown, shown_text = S.check_phenomenon(scenario, result.metrics)
+    doc = {"scenario": args.name, "resolver": params["resolver"], "params": params, "metrics": result.metrics,
+           "phenomenon": {"key_metric": list(scenario.key_metric), "shown": shown}}
+    text = json.dumps(doc, indent=2, allow_nan=False)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "metrics.json").write_text(text + "\n")
+    if args.json is not None:
+        args.json.write_text(text + "\n")
+    figures = 0
+    if not args.no_plots:
+
+        figures = len(plot_run(record, params, out_dir))
+    print(summary(result, shown_text, out_dir, figures))
+    return 0 if record.status == "ok" else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

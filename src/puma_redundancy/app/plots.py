@@ -1,0 +1,277 @@
+r"""PNG figures of a recorded run, in the spirit of the thesis's plots.
+
+* ``path.png``: the x-z plane, desired and actual tool paths (MuJoCo's tool site), a few
+  arm poses drawn from the joint positions of the Pinocchio model, the obstacle and its
+  safety circle (radius r + d_s, when the resolver has a ``safety_distance`` d_s);
+* ``joints.png``: joint positions [deg] and velocities [rad/s] against their limits;
+* ``torques.png``: torques commanded and applied [N m] against their limits;
+* ``errors.png``: tracking errors x − xd and z − zd [mm] over time;
+* ``revolutions.png`` (runs of more than one revolution): each joint over the phase of
+  the revolution, one line per revolution, and |q(t) − q(t − T)| [rad] on a log axis, the
+  drift revolution over revolution (:func:`plot_revolutions`);
+* ``clearance.png`` (runs with an obstacle): each link's clearance to the cylinder [mm]
+  over time, MuJoCo's ``mj_geomDistance``, against the safety distance d_s and contact
+  (:func:`plot_clearance`).
+
+matplotlib is imported only when a figure is drawn, with the non-interactive Agg backend.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from ..numerics.distance import PlanarLinks, euclidean
+from ..robot.model import RobotModel
+from ..robot.plant import LINK_GEOMS
+from ..robot.puma560 import LINK_RADIUS
+
+#: Arm poses drawn on the path figure, evenly spaced in time (start and end included).
+N_POSES = 5
+FIGURE_NAMES = ("path.png", "joints.png", "torques.png", "errors.png")
+_JOINTS = ("q1", "q2", "q3")
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _finish(ax, xlabel: str, ylabel: str, title: str) -> None:
+    """Axis labels, grid, legend and title of a single-axes figure."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title(title)
+
+
+def _save(fig, path: Path, plt, dpi: int = 100) -> None:
+    """Lay out, write the PNG and free the figure."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+
+
+def arm_points(model, q) -> np.ndarray:
+    """(x, z) [m] of the shoulder, elbow, wrist and tool for configuration q (4, 2)."""
+    import pinocchio as pin
+
+    pin.forwardKinematics(model.model, model.data, np.asarray(q, dtype=float))
+    joints = [model.data.oMi[j].translation[[0, 2]] for j in range(1, model.model.njoints)]
+    return np.array([*joints, model.tool_position(q)])
+
+
+def _capsules(ax, plt, pts, label) -> None:
+    """The links as MuJoCo's capsules (segments widened by their radii)."""
+
+    for i, (a, b, r) in enumerate(zip(pts[:-1], pts[1:], LINK_RADIUS)):
+        u = (b - a) / max(np.linalg.norm(b - a), 1e-12)
+        n = r * np.array([-u[1], u[0]])
+        kw = dict(color="tab:red", alpha=0.35, lw=0)
+        ax.add_patch(plt.Polygon([a + n, b + n, b - n, a - n], label=label if i == 0 else None, **kw))
+        for p in (a, b):
+            ax.add_patch(plt.Circle(p, r, **kw))
+
+
+def _events(ax, params):
+    p = params.get("payload") or {}
+    if p.get("mass", 0) > 0:
+        ax.axvline(p["time"], color="tab:purple", lw=0.8, ls=":", label=f"payload {p['mass']:g} kg")
+
+
+def _critical_point(ax, model, q, center) -> None:
+    """The point of the links nearest the obstacle (on the nearest capsule's axis) and the
+    segment from the obstacle's centre to it."""
+
+    if len(LINK_RADIUS) != model.nq:
+        return
+    links = PlanarLinks(model).at(q)
+    m = euclidean(links, center)
+    i = int(np.argmin(m.value - links.radius))
+    p = m.point[i]
+    ax.plot([center[0], p[0]], [center[1], p[1]], ":", color="k", lw=1)
+    ax.plot(*p, "kx", ms=7, label="critical point at the closest approach")
+
+
+def plot_path(record, params, model, path: Path, plt) -> None:
+    fig, ax = plt.subplots(figsize=(6.5, 6))
+    N = record.steps
+    steps = np.linspace(0, N, N_POSES).round().astype(int) if N else []
+    times = ", ".join(f"{k * record.dt:g}" for k in steps)
+    for i, k in enumerate(steps):  # k = N: the final state
+        pts = arm_points(model, record.q[k] if k < N else record.q_end)
+        shade = 0.75 - 0.6 * i / max(N_POSES - 1, 1)
+        ax.plot(pts[:, 0], pts[:, 1], "-o", color=str(shade), lw=2.5, ms=4, zorder=1,
+                label=f"arm at t = {times} s (light: early)" if i == 0 else None)
+    ax.plot(record.xd[:, 0], record.xd[:, 1], "--", color="tab:blue", lw=1.5, label="desired", zorder=2)
+    ax.plot(record.x[:, 0], record.x[:, 1], "-", color="tab:red", lw=1, label="actual (plant)", zorder=3)
+    obs = params.get("obstacle")
+    if obs is not None:
+        c, r = obs["center"], obs["radius"]
+        d = np.nanmin(record.clearance, axis=1) if N else np.array([np.nan])
+        if np.any(np.isfinite(d)):  # the closest approach, links drawn with their capsule radii
+            k = int(np.nanargmin(d))
+            _capsules(ax, plt, arm_points(model, record.q[k]),
+                      f"closest approach, t = {record.t[k]:.2f} s ({d[k] * 1e3:.1f} mm)")
+            _critical_point(ax, model, record.q[k], c)
+        ax.add_patch(plt.Circle(c, r, color="tab:orange", alpha=0.5, label="obstacle"))
+        ds = (params.get("resolver_params") or {}).get("safety_distance")
+        if isinstance(ds, (int, float)) and ds > 0:
+            ax.add_patch(plt.Circle(c, r + ds, fill=False, ls="--", color="tab:orange",
+                                    label=f"safety circle r + d_s (d_s = {ds * 1e3:g} mm)"))
+    ax.plot(0, 0, "ks", ms=8, label="shoulder (base)")
+    ax.set_aspect("equal")
+    _finish(ax, "x [m]", "z [m]", f"{params['resolver']}: tool path in the x-z plane")
+    _save(fig, path, plt, dpi=110)
+
+
+def _limit_lines(ax, lo, hi):
+    for v in (lo, hi):
+        ax.axhline(v, color="k", ls="--", lw=0.8)
+
+
+def plot_joints(record, params, path: Path, plt) -> None:
+    fig, axes = plt.subplots(3, 2, figsize=(10, 7), sharex=True)
+    t = record.t
+    for i in range(3):
+        a = axes[i, 0]
+        a.plot(t, np.rad2deg(record.q[:, i]), color="tab:blue")
+        _limit_lines(a, np.rad2deg(record.q_min[i]), np.rad2deg(record.q_max[i]))
+        a.set_ylabel(f"{_JOINTS[i]} [deg]")
+        b = axes[i, 1]
+        b.plot(t, record.dq[:, i], color="tab:green")
+        _limit_lines(b, -record.qdot_max[i], record.qdot_max[i])
+        b.set_ylabel(f"{_JOINTS[i]} rate [rad/s]")
+        for ax in (a, b):
+            ax.grid(alpha=0.3)
+            _events(ax, params)
+    axes[0, 0].set_title("joint positions (dashed: limits)")
+    axes[0, 1].set_title("joint velocities (dashed: limits)")
+    axes[2, 0].set_xlabel("t [s]")
+    axes[2, 1].set_xlabel("t [s]")
+    _save(fig, path, plt, dpi=100)
+
+
+def plot_torques(record, params, path: Path, plt) -> None:
+    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    for i, ax in enumerate(axes):
+        ax.plot(record.t, record.tau_cmd[:, i], color="tab:gray", lw=1, label="commanded")
+        ax.plot(record.t, record.tau_applied[:, i], color="tab:red", lw=1, label="applied")
+        _limit_lines(ax, -record.tau_max[i], record.tau_max[i])
+        lim = 1.5 * record.tau_max[i]  # commanded torques can be huge; keep the limits readable
+        lo, hi = ax.get_ylim()
+        ax.set_ylim(max(lo, -lim), min(hi, lim))
+        ax.set_ylabel(f"τ{i + 1} [N m]")
+        ax.grid(alpha=0.3)
+        _events(ax, params)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[0].set_title("joint torques (dashed: limits; axes clipped at 1.5 × limit)")
+    axes[-1].set_xlabel("t [s]")
+    _save(fig, path, plt, dpi=100)
+
+
+def plot_errors(record, params, path: Path, plt) -> None:
+    fig, axes = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
+    e = (record.x - record.xd) * 1e3
+    for i, (ax, lab) in enumerate(zip(axes, ("x", "z"))):
+        ax.plot(record.t, e[:, i], color="tab:blue")
+        ax.set_ylabel(f"{lab} − {lab}d [mm]")
+        ax.grid(alpha=0.3)
+        _events(ax, params)
+    axes[0].set_title("tracking error (plant tool site − desired)")
+    axes[-1].set_xlabel("t [s]")
+    _save(fig, path, plt, dpi=100)
+
+
+REVOLUTIONS_FIGURE = "revolutions.png"
+#: Floor [rad] of the log axis of the revolution-over-revolution differences: below the
+#: round-off of the plant's state accumulated over a run, so exact zeros stay drawable.
+DRIFT_FLOOR = 1e-14
+
+
+def plot_revolutions(record, params, path: Path, plt) -> None:
+    """Joint paths revolution over revolution: left, q_i [deg] against the time within the
+    revolution, one line per revolution (on top of each other for a cyclic resolver);
+    right, |q_i(t) − q_i(t − T)| [rad] for the revolutions after the first."""
+    T = params["trajectory"]["period"]
+    per = int(round(T / record.dt))
+    R = -(-record.steps // per) if record.steps else 0
+    fig, axes = plt.subplots(3, 2, figsize=(10, 7), sharex=True)
+    cmap = plt.get_cmap("viridis")
+    for k in range(R):
+        rows = slice(k * per, min((k + 1) * per, record.steps))
+        phase = record.t[rows] - k * T
+        color = cmap(k / max(R - 1, 1))
+        for i in range(3):
+            axes[i, 0].plot(phase, np.rad2deg(record.q[rows, i]), color=color, lw=1,
+                            label=f"revolution {k + 1}")
+            if k > 0:
+                prev = record.q[rows.start - per:rows.stop - per, i]
+                diff = np.maximum(np.abs(record.q[rows, i] - prev), DRIFT_FLOOR)
+                axes[i, 1].semilogy(phase, diff, color=color, lw=1, label=f"{k + 1} − {k}")
+    for i in range(3):
+        axes[i, 0].set_ylabel(f"{_JOINTS[i]} [deg]")
+        axes[i, 1].set_ylabel(f"|Δ{_JOINTS[i]}| [rad]")
+        for ax in axes[i]:
+            ax.grid(alpha=0.3)
+    axes[0, 0].set_title("joint paths, one line per revolution")
+    axes[0, 1].set_title("revolution over revolution |q(t) − q(t − T)|")
+    axes[0, 0].legend(loc="best", fontsize=7)
+    if R > 1:
+        axes[0, 1].legend(loc="best", fontsize=7)
+    axes[2, 0].set_xlabel("t within the revolution [s]")
+    axes[2, 1].set_xlabel("t within the revolution [s]")
+    fig.suptitle(f"{params['resolver']}: {R} revolutions of {T:g} s")
+    _save(fig, path, plt, dpi=100)
+
+
+CLEARANCE_FIGURE = "clearance.png"
+
+
+def plot_clearance(record, params, path: Path, plt) -> None:
+    """Each link's clearance to the obstacle [mm] over time (MuJoCo), the safety distance
+    d_s (dashed, when the resolver has one) and zero (contact), contact steps shaded."""
+
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    for i, name in enumerate(LINK_GEOMS):
+        ax.plot(record.t, record.clearance[:, i] * 1e3, lw=1.2, label=name)
+    ds = (params.get("resolver_params") or {}).get("safety_distance")
+    if isinstance(ds, (int, float)) and ds > 0:
+        ax.axhline(ds * 1e3, color="tab:orange", ls="--", lw=1, label=f"safety distance {ds * 1e3:g} mm")
+    ax.axhline(0.0, color="k", lw=0.8)
+    if np.any(record.contacts):
+        ax.fill_between(record.t, 0, 1, where=record.contacts > 0, color="tab:red", alpha=0.15,
+                        transform=ax.get_xaxis_transform(), label="contact (MuJoCo)")
+    finite = record.clearance[np.isfinite(record.clearance)] * 1e3
+    if finite.size:  # keep the approach readable: the far links would flatten it
+        ax.set_ylim(min(-5.0, finite.min() - 5.0), min(finite.max(), 4 * max(finite.min(), 50.0)) + 10.0)
+    _finish(ax, "t [s]", "clearance [mm]",
+            f"{params['resolver']}: link–obstacle clearance (MuJoCo mj_geomDistance)")
+    _save(fig, path, plt, dpi=100)
+
+
+def plot_run(record, params: dict, out_dir, model=None) -> list[Path]:
+    """Write the figures of a run to ``out_dir`` (which must exist): the four of
+    :data:`FIGURE_NAMES`, :data:`REVOLUTIONS_FIGURE` for more than one revolution and
+    :data:`CLEARANCE_FIGURE` with an obstacle; their paths."""
+
+    plt = _pyplot()
+    out = Path(out_dir)
+    model = RobotModel.planar_puma() if model is None else model
+    paths = [out / n for n in FIGURE_NAMES]
+    plot_path(record, params, model, paths[0], plt)
+    plot_joints(record, params, paths[1], plt)
+    plot_torques(record, params, paths[2], plt)
+    plot_errors(record, params, paths[3], plt)
+    if params["trajectory"]["revolutions"] > 1:
+        paths.append(out / REVOLUTIONS_FIGURE)
+        plot_revolutions(record, params, paths[-1], plt)
+    if params.get("obstacle") is not None:
+        paths.append(out / CLEARANCE_FIGURE)
+        plot_clearance(record, params, paths[-1], plt)
+    return paths

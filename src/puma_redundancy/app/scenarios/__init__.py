@@ -1,0 +1,17 @@
+"""Named scenarios (see :mod:`.core` for the parameter tree, checks and runner).
+
+Each chapter's scenarios live in their own module and register on import; add a module
+here when a chapter brings scenarios.
+"""
+
+from . import cyclicity, inverses, limits, obstacles, phenomena, singularities  # noqa: F401  (register)
+from .core import (DEFAULT_OBSTACLE_RADIUS, DEFAULTS, IK_TOL, IK_ITERS, LEAVES, NOMINAL_CENTER, NOMINAL_RADIUS,
+                   NOMINAL_SEED_DEG, REACH, REACH_MARGIN, SCENARIOS, VALID_KEYS, Result, Scenario,
+                   apply_override, check_phenomenon, get_scenario, key_metric_value, parse_overrides,
+                   parse_value, project_seed, register_scenario, resolve_params, run_params, run_scenario)
+
+__all__ = ["DEFAULT_OBSTACLE_RADIUS", "DEFAULTS", "IK_ITERS", "IK_TOL", "LEAVES", "NOMINAL_CENTER",
+           "NOMINAL_RADIUS", "NOMINAL_SEED_DEG", "REACH", "REACH_MARGIN", "Result", "SCENARIOS", "Scenario",
+           "VALID_KEYS", "apply_override", "check_phenomenon", "get_scenario", "key_metric_value",
+           "parse_overrides", "parse_value", "project_seed", "register_scenario", "resolve_params",
+           "run_params", "run_scenario"]

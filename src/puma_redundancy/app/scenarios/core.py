@@ -1,0 +1,475 @@
+r"""Named scenarios: a documented parameter tree per run, validated before anything runs.
+
+A scenario is a name, a one-line summary, a documentation paragraph, the parameters it
+changes from :data:`DEFAULTS` and the metric that shows its phenomenon (``key_metric``).
+:func:`resolve_params` merges defaults, the scenario's parameters and the user's dotted
+overrides (``trajectory.radius=0.1``; values parsed as JSON where possible), checks
+every value and the geometry (reach, joint limits, obstacle), and projects the seed
+configuration onto the circle's start point. :func:`run_scenario` then simulates it.
+
+Every problem raises :class:`~puma_redundancy.errors.InvalidParameter` with one line
+naming what was wrong and what is valid, before any simulation step.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import operator
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...robot import puma560 as P
+from ...errors import InvalidParameter
+from ...registry import Registry
+from ...analysis.metrics import compute_metrics
+from ...control.loop import Payload, run
+from ...control.trajectory import TrapezoidalCircle
+from ...numerics.distance import link_clearances
+from ...resolvers import RESOLVERS, make_resolver
+from ...robot.model import RobotModel
+from ...robot.plant import LINK_GEOMS, Obstacle, Plant
+from ..thesis import thesis_row
+
+# --------------------------------------------------------------------------------------
+# The default parameter tree. Every run starts from it; each value is explained here.
+# --------------------------------------------------------------------------------------
+
+#: The nominal circle (chapter II and the drift/obstacle baselines): radius 0.15 m,
+#: centre (0.6681, −0.2323) m, in front of and below the shoulder (x ∈ [0.52, 0.82] m,
+#: z ∈ [−0.38, −0.08] m), started at its +x point counter-clockwise. Centre = x(seed) −
+#: R·(1, 0), so the seed is on the start point. Chosen by a search over elbow-up postures
+#: as one of the few where pinv, svd *and* the inertia-weighted inverse all stay inside
+#: every position and velocity limit (the weighted inverse moves the light wrist a lot):
+#: q̇ peaks at 0.87 rad/s (limit 2), τ at 43 / 6.5 / 0.4 N m, q2 at 208° (limit 225°).
+NOMINAL_CENTER = [0.6681, -0.2323]
+NOMINAL_RADIUS = 0.15
+#: Seed [deg]: upper arm 30° above the horizontal, forearm 45° below it, last link 40°
+#: below it (elbow up); every joint inside its range.
+NOMINAL_SEED_DEG = [-30.0, 165.0, -5.0]
+
+DEFAULTS: dict = {
+    "trajectory": {
+        "center": NOMINAL_CENTER,  # [m] (x, z), see NOMINAL_CENTER
+        "radius": NOMINAL_RADIUS,  # [m]
+        "period": 4.0,  # [s] per revolution: the thesis's 4 s (digest §1, §7)
+        "revolutions": 1,  # the thesis's tracking tests are one revolution (4 for cyclicity)
+        "accel_time": 1.0,  # [s] not in the thesis: ramps of a quarter period, a plateau of half
+        "start_angle_deg": 0.0,  # [deg] start at the circle's +x point
+        "direction": 1,  # +1 counter-clockwise in (x, z)
+    },
+    # The seed of the start configuration [deg]; the run starts at the configuration
+    # nearest it that puts the tool on the circle's start point (see project_seed).
+    # check_limits: refuse a start outside the joint ranges; false only where the phenomenon
+    # itself lies outside them (singularity_pinv: the folded wrist needs q3 ≈ 183°).
+    "initial": {"q_deg": NOMINAL_SEED_DEG, "check_limits": True},
+    "obstacle": None,  # or {"center": [x, z] m, "radius": m}; see DEFAULT_OBSTACLE_RADIUS
+    "payload": {
+        "mass": 0.0,  # [kg] none by default; the thesis's test uses 27 kg
+        "time": 2.0,  # [s] when it is attached: the thesis's 2 s
+    },
+    "sim": {
+        "dt": 0.001,  # [s] a 1 kHz control loop and plant step
+        "duration": None,  # [s] None: the trajectory's duration (period × revolutions)
+    },
+    # Task PD gains: natural frequency ωn = sqrt(kp) = 20 rad/s, critically damped
+    # (kv = 2 ωn): fast against the 4 s circle, slow against the loop (ωn dt = 0.02 rad).
+    "controller": {"kp": 400.0, "kv": 40.0},
+    "resolver": "pinv",  # the thesis's baseline: the Moore–Penrose pseudo-inverse
+    "resolver_params": {},  # passed to make_resolver(resolver, **resolver_params)
+}
+
+#: Radius [m] of an obstacle created by setting only ``obstacle.center``: the 8 cm of the
+#: obstacle_pinv scenario, of the order of the links' capsule radii (0.03–0.06 m) and
+#: small against the 0.43 m links, so the self-motion can go around it.
+DEFAULT_OBSTACLE_RADIUS = 0.08
+
+#: Reach of the planar arm [m] from the shoulder: a2 + |(a3, d4)| + L.
+REACH = P.A2 + math.hypot(P.A3, P.D4) + P.TOOL_LENGTH
+#: A circle must stay this far [m] inside the reach: at the boundary the arm is fully
+#: stretched, singular, and no resolver can track a circle touching it. Kept small (5 mm)
+#: so that circles passing near the stretched arm stay allowed: the nominal circle's
+#: farthest point is 9 mm inside, and the singularity scenario needs to come close.
+REACH_MARGIN = 0.005
+
+#: Start-point projection: Gauss–Newton with minimum-norm steps, stopped below
+#: IK_TOL [m] (far below the ≈1e-5 m tracking error of the loop) or after IK_ITERS.
+IK_TOL = 1e-9
+IK_ITERS = 100
+
+# --------------------------------------------------------------------------------------
+# Value checks: each returns the normalised value or raises with "KEY must be ..., got ...".
+# --------------------------------------------------------------------------------------
+
+
+def _is_num(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _bad(key, what, v):
+    shown = json.dumps(v) if _jsonable(v) else repr(v)
+    raise InvalidParameter(f"{key} must be {what}, got {shown}")
+
+
+def _jsonable(v) -> bool:
+    try:
+        json.dumps(v, allow_nan=False)
+        return True
+    except (TypeError, ValueError):
+        return False
+
+
+def _num(key, v):
+    return float(v) if _is_num(v) else _bad(key, "a finite number", v)
+
+
+def _positive(key, v):
+    return float(v) if _is_num(v) and v > 0 else _bad(key, "a number > 0", v)
+
+
+def _nonneg(key, v):
+    return float(v) if _is_num(v) and v >= 0 else _bad(key, "a number >= 0", v)
+
+
+def _positive_or_null(key, v):
+    return None if v is None else (float(v) if _is_num(v) and v > 0 else _bad(key, "a number > 0 or null", v))
+
+
+def _posint(key, v):
+    ok = isinstance(v, int) and not isinstance(v, bool) and v >= 1
+    return v if ok else _bad(key, "a positive integer", v)
+
+
+def _sign(key, v):
+    return v if v in (1, -1) and not isinstance(v, bool) else _bad(key, "1 or -1", v)
+
+
+def _vector(n):
+    def check(key, v):
+        if isinstance(v, (list, tuple)) and len(v) == n and all(_is_num(a) for a in v):
+            return [float(a) for a in v]
+        return _bad(key, f"a list of {n} finite numbers", v)
+
+    return check
+
+
+def _bool(key, v):
+    return v if isinstance(v, bool) else _bad(key, "true or false", v)
+
+
+def _name(key, v):
+    return v if isinstance(v, str) and v else _bad(key, "a name (string)", v)
+
+
+#: The settable leaves of the tree and their checks.
+LEAVES = {
+    "trajectory.center": _vector(2),
+    "trajectory.radius": _positive,
+    "trajectory.period": _positive,
+    "trajectory.revolutions": _posint,
+    "trajectory.accel_time": _positive,
+    "trajectory.start_angle_deg": _num,
+    "trajectory.direction": _sign,
+    "initial.q_deg": _vector(3),
+    "initial.check_limits": _bool,
+    "obstacle.center": _vector(2),
+    "obstacle.radius": _positive,
+    "payload.mass": _nonneg,
+    "payload.time": _nonneg,
+    "sim.dt": _positive,
+    "sim.duration": _positive_or_null,
+    "controller.kp": _nonneg,
+    "controller.kv": _nonneg,
+    "resolver": _name,
+}
+#: Keys that are not leaves: the whole obstacle (null or {center, radius}), the whole
+#: resolver_params dict, and any resolver_params.NAME (checked by the resolver itself).
+VALID_KEYS = sorted([*LEAVES, "obstacle", "resolver_params", "resolver_params.NAME"])
+
+# --------------------------------------------------------------------------------------
+# Overrides
+# --------------------------------------------------------------------------------------
+
+
+def parse_value(text: str, key: str = "value"):
+    """A value as JSON if it parses (numbers, lists, null, true/false, objects), else the
+    string itself (``resolver=pinv``). JSON's NaN and Infinity are rejected."""
+
+    def non_finite(c):
+        raise InvalidParameter(f"{key} must be finite, got {c}")
+
+    try:
+        return json.loads(text, parse_constant=non_finite)
+    except json.JSONDecodeError:
+        return text
+
+
+def parse_overrides(items) -> list[tuple[str, object]]:
+    """``["KEY=VALUE", ...]`` (or a mapping KEY → value, or (KEY, value) pairs) to pairs."""
+    if isinstance(items, dict):
+        return list(items.items())
+    out = []
+    for item in items:
+        if isinstance(item, tuple):
+            out.append(item)
+            continue
+        key, sep, text = str(item).partition("=")
+        if not sep or not key.strip():
+            raise InvalidParameter(
+                f"malformed override {item!r}: expected KEY=VALUE, e.g. trajectory.radius=0.1")
+        out.append((key.strip(), parse_value(text.strip(), key.strip())))
+    return out
+
+
+def apply_override(tree: dict, key: str, value) -> None:
+    """Set ``key`` (dotted) in ``tree`` after checking it; see :data:`VALID_KEYS`."""
+    if key in LEAVES:
+        group, _, leaf = key.rpartition(".")
+        checked = LEAVES[key](key, value)
+        if not group:
+            tree[leaf] = checked
+            return
+        if group == "obstacle" and tree["obstacle"] is None:
+            tree["obstacle"] = {"center": None, "radius": DEFAULT_OBSTACLE_RADIUS}
+        tree[group][leaf] = checked
+    elif key == "obstacle":
+        if value is None:
+            tree["obstacle"] = None
+            return
+        if not (isinstance(value, dict) and set(value) == {"center", "radius"}):
+            _bad("obstacle", 'null or {"center": [x, z], "radius": r}', value)
+        tree["obstacle"] = {k: LEAVES[f"obstacle.{k}"](f"obstacle.{k}", value[k])
+                            for k in ("center", "radius")}
+    elif key == "resolver_params":
+        if not isinstance(value, dict) or not _jsonable(value):
+            _bad(key, "a JSON object of resolver parameters", value)
+        tree["resolver_params"] = copy.deepcopy(value)
+    elif key.startswith("resolver_params.") and len(key) > len("resolver_params."):
+        if not _jsonable(value):
+            _bad(key, "a JSON value", value)
+        tree["resolver_params"][key[len("resolver_params."):]] = value
+    else:
+        raise InvalidParameter(f"unknown key {key!r}; valid: {', '.join(VALID_KEYS)}")
+
+
+# --------------------------------------------------------------------------------------
+# Scenarios
+# --------------------------------------------------------------------------------------
+
+_OPS = {">": operator.gt, ">=": operator.ge, "<": operator.lt, "<=": operator.le}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A named run.
+
+    Attributes:
+        name, summary, doc: registry name, one line, one paragraph (what it shows, why
+            these parameters).
+        params: dotted overrides of :data:`DEFAULTS` (the scenario's own values).
+        key_metric: (metric, op, threshold) that shows the phenomenon, e.g.
+            ``("q_limit_violation_rad", ">", 0.0)``; ``metric[i]`` picks joint i of a
+            per-joint metric (or row i of a per-revolution one; ``[-1]`` the last), and a
+            list metric is reduced by the max of its absolute values.
+        thesis_row: (table, row) of :data:`puma_redundancy.app.thesis.TABLES` this scenario
+            reproduces, for the thesis-vs-ours report; None for methods beyond the thesis
+            and for the baselines.
+    """
+
+    name: str
+    summary: str
+    doc: str
+    params: dict
+    key_metric: tuple[str, str, float]
+    thesis_row: tuple[str, str] | None = None
+
+    def __post_init__(self):
+        if self.thesis_row is not None:
+
+            thesis_row(*self.thesis_row)  # a typo fails at import, naming the valid rows
+
+
+SCENARIOS: Registry = Registry("scenario")
+
+
+def register_scenario(s: Scenario) -> Scenario:
+    SCENARIOS.register(s.name)(lambda: s)
+    return s
+
+
+def get_scenario(name: str) -> Scenario:
+    return SCENARIOS.get(name)()
+
+
+def key_metric_value(scenario: Scenario, metrics: dict):
+    """The value the scenario's phenomenon check compares (None if not available)."""
+    name = scenario.key_metric[0]
+    index = None
+    if name.endswith("]"):
+        name, _, idx = name[:-1].partition("[")
+        index = int(idx)
+    v = metrics.get(name)
+    if v is not None and index is not None:  # a negative index counts from the end
+        v = v[index] if -len(v) <= index < len(v) else None  # e.g. a run cut short
+    if isinstance(v, list):
+        flat = [abs(a) for a in np.ravel(np.array(v, dtype=float)) if np.isfinite(a)]
+        v = max(flat) if flat else None
+    return v
+
+
+def check_phenomenon(scenario: Scenario, metrics: dict) -> tuple[bool, str]:
+    """(shown, one-line text) for the scenario's key metric."""
+    metric, op, threshold = scenario.key_metric
+    v = key_metric_value(scenario, metrics)
+    if v is None:
+        return False, f"{metric} not available: phenomenon not shown"
+    shown = bool(_OPS[op](v, threshold))
+    return shown, f"{metric} = {v:.6g} {op} {threshold:g}: {'shown' if shown else 'NOT shown'}"
+
+
+# --------------------------------------------------------------------------------------
+# Resolution and run
+# --------------------------------------------------------------------------------------
+
+
+def project_seed(model, seed_rad, target) -> tuple[np.ndarray, float, int]:
+    """Nearest configuration to ``seed_rad`` with the tool at ``target`` [m]: Gauss–Newton
+    from the seed with minimum-norm steps Δq = J⁺ (target − x(q)) (each step the least
+    joint motion that removes the linearised error). Returns (q, residual [m], iterations)."""
+    q = np.array(seed_rad, dtype=float)
+    for it in range(IK_ITERS + 1):
+        e = np.asarray(target) - model.tool_position(q)
+        if np.linalg.norm(e) < IK_TOL:
+            return q, float(np.linalg.norm(e)), it
+        q = q + np.linalg.pinv(model.jacobian(q)) @ e
+    return q, float(np.linalg.norm(e)), IK_ITERS
+
+
+def _check_limits(model, q, what):
+    for i, (v, lo, hi) in enumerate(zip(q, model.q_min, model.q_max)):
+        if not lo <= v <= hi:
+            raise InvalidParameter(
+                f"{what} is outside the joint limits: q{i + 1} = {np.rad2deg(v):.2f} deg not in "
+                f"[{np.rad2deg(lo):.1f}, {np.rad2deg(hi):.1f}] deg"
+            )
+
+
+def _pass_obstacle(tree: dict) -> None:
+    """An obstacle-aware resolver (its factory takes an ``obstacle`` parameter) is told the
+    scenario's obstacle (None when there is none) unless ``resolver_params.obstacle`` is set;
+    it is written into the resolved ``resolver_params``, so the JSON shows what the
+    controller knew. Other resolvers are left alone."""
+    import inspect
+
+    takes = "obstacle" in inspect.signature(RESOLVERS.get(tree["resolver"])).parameters
+    if takes and "obstacle" not in tree["resolver_params"]:
+        tree["resolver_params"]["obstacle"] = copy.deepcopy(tree["obstacle"])
+
+
+def _check_start_clear(model, q0, obs) -> None:
+    """The arm must not start inside the obstacle (MuJoCo would push it apart at t = 0)."""
+
+    clear = link_clearances(model, q0, obs["center"], obs["radius"])
+    i = int(np.argmin(clear))
+    if clear[i] < 0:
+        raise InvalidParameter(
+            f"obstacle overlaps the arm at the start configuration: link {LINK_GEOMS[i]} is "
+            f"{-clear[i] * 1e3:.1f} mm inside it at q0 = {np.rad2deg(q0).round(2).tolist()} deg; valid: an "
+            f"obstacle clear of the start pose (move obstacle.center, or the start with "
+            f"trajectory.start_angle_deg)")
+
+
+def resolve_params(name: str, overrides=()) -> dict:
+    """The fully resolved, checked, JSON-able parameter tree of scenario ``name`` with
+    ``overrides``; ``initial.q0_deg`` is the projected start configuration."""
+
+    scenario = get_scenario(name)
+    tree = copy.deepcopy(DEFAULTS)
+    for key, value in [*scenario.params.items(), *parse_overrides(overrides)]:
+        apply_override(tree, key, value)
+    tr, obs, sim = tree["trajectory"], tree["obstacle"], tree["sim"]
+    if tr["accel_time"] > tr["period"] / 2:
+        raise InvalidParameter(f"trajectory.accel_time must be in (0, period/2 = {tr['period'] / 2:g}] s, "
+                               f"got {tr['accel_time']:g}")
+    duration = sim["duration"] if sim["duration"] is not None else tr["period"] * tr["revolutions"]
+    if duration < sim["dt"]:
+        raise InvalidParameter(
+            f"sim.duration must be at least one step (sim.dt = {sim['dt']:g} s), got {duration:g}")
+    cx, cz = tr["center"]
+    far = math.hypot(cx, cz) + tr["radius"]
+    if far > REACH - REACH_MARGIN:
+        raise InvalidParameter(
+            f"circle out of reach: its farthest point is {far:.4f} m from the shoulder; valid: at most "
+            f"{REACH - REACH_MARGIN:.4f} m (reach {REACH:.4f} m minus a {REACH_MARGIN:g} m margin)"
+        )
+    if obs is not None:
+        if obs["center"] is None:
+            raise InvalidParameter(
+                "obstacle.center must be set (a list of 2 numbers [m]) when obstacle.radius is")
+        d = math.hypot(*obs["center"])
+        if d <= obs["radius"]:
+            raise InvalidParameter(
+                f"obstacle contains the robot base: its centre is {d:.4f} m from the shoulder and its radius "
+                f"{obs['radius']:g} m; valid: radius < distance from the origin"
+            )
+    model = RobotModel.planar_puma()
+    _pass_obstacle(tree)
+    resolver = make_resolver(tree["resolver"], **tree["resolver_params"])
+    seed = np.deg2rad(tree["initial"]["q_deg"])
+    check = tree["initial"]["check_limits"]
+    if check:
+        _check_limits(model, seed, f"start configuration seed initial.q_deg = {tree['initial']['q_deg']}")
+    th = math.radians(tr["start_angle_deg"])
+    start = np.array([cx + tr["radius"] * math.cos(th), cz + tr["radius"] * math.sin(th)])
+    q0, residual, iters = project_seed(model, seed, start)
+    if not residual < IK_TOL or not np.all(np.isfinite(q0)):
+        raise InvalidParameter(
+            f"the start configuration did not converge: from the seed {tree['initial']['q_deg']} deg the "
+            f"tool stays {residual:.3g} m from the start point {start.round(4).tolist()} after {iters} "
+            f"iterations; valid: a seed from which the start point is reached")
+    q_on_path = q0
+    q0 = resolver.start_configuration(model, q0)  # e.g. onto the extended Jacobian's g = 0
+    if check:
+        _check_limits(model, q0, f"projected start configuration {np.rad2deg(q0).round(2).tolist()} deg")
+    if obs is not None:
+        _check_start_clear(model, q0, obs)
+    resolver.reset(model, q0)  # builds the resolver's criteria: a bad criterion name fails here
+    # the seed itself when it is already the start (no degree round trip)
+    unchanged = iters == 0 and q0 is q_on_path
+    tree["initial"]["q0_deg"] = list(tree["initial"]["q_deg"]) if unchanged else np.rad2deg(q0).tolist()
+    tree["sim"]["duration"] = float(duration)
+    return tree
+
+
+@dataclass
+class Result:
+    """A run: its scenario name, the loop's Record, the resolved parameters, the metrics."""
+
+    scenario: str
+    record: object
+    params: dict
+    metrics: dict
+
+
+def run_params(params: dict):
+    """Simulate a resolved parameter tree (from :func:`resolve_params`); the Record."""
+
+    tr, obs, sim, ctl = params["trajectory"], params["obstacle"], params["sim"], params["controller"]
+    model = RobotModel.planar_puma()
+    plant = Plant(None if obs is None else Obstacle(tuple(obs["center"]), obs["radius"]), dt=sim["dt"])
+    traj = TrapezoidalCircle(tuple(tr["center"]), tr["radius"], tr["period"], tr["revolutions"],
+                             tr["accel_time"], math.radians(tr["start_angle_deg"]), tr["direction"])
+    resolver = make_resolver(params["resolver"], **params["resolver_params"])
+    return run(model, plant, resolver, traj, np.deg2rad(params["initial"]["q0_deg"]), kp=ctl["kp"],
+               kv=ctl["kv"], dt=sim["dt"], duration=sim["duration"],
+               payload=Payload(params["payload"]["mass"], params["payload"]["time"]))
+
+
+def run_scenario(name: str, overrides=()) -> Result:
+    """Resolve, check and simulate scenario ``name``; the metrics are computed on the plant."""
+
+    params = resolve_params(name, overrides)
+    record = run_params(params)
+    return Result(name, record, params, compute_metrics(record, params))

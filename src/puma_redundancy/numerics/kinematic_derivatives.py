@@ -1,0 +1,201 @@
+r"""The task Jacobian and its first and second derivatives, for criteria built on J.
+
+Singularity criteria are functions of J(q) (manipulability, minors, trace of (JJᵀ)⁻¹), so
+their gradients need ∂J/∂q and their Hessians ∂²J/∂q². For a chain of revolute joints,
+with ω_i the world axis of joint i, o_i a point on it and p the tool point,
+
+    J_i = ω_i × (p − o_i),
+    ∂J_i/∂q_k = ω_a × J_b,                       a = min(i, k), b = max(i, k),
+    ∂²J_i/∂q_k∂q_l = (∂ω_a/∂q_l) × J_b + ω_a × ∂J_b/∂q_l,   ∂ω_a/∂q_l = ω_l × ω_a (l < a), else 0,
+
+because the tool point moves with every joint and the axis of joint a only with the
+joints before it (the first formula is :meth:`RobotModel.jacobian_hessian`'s). All come
+from one Pinocchio frame Jacobian; nothing is differentiated numerically.
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@dataclass(frozen=True)
+class JacobianDerivatives:
+    """J(q) and its derivatives, restricted to the task axes.
+
+    Attributes:
+        J: (m, n) [m/rad]; H: H[:, i, k] = ∂J_i/∂q_k (m, n, n) [m/rad²];
+        T: T[:, i, k, l] = ∂²J_i/∂q_k∂q_l (m, n, n, n) [m/rad³].
+    """
+
+    J: np.ndarray
+    H: np.ndarray
+    T: np.ndarray
+
+
+#: Levi-Civita symbol: (a × b)_i = ε_ijk a_j b_k.
+LEVI_CIVITA = np.zeros((3, 3, 3))
+LEVI_CIVITA[0, 1, 2] = LEVI_CIVITA[1, 2, 0] = LEVI_CIVITA[2, 0, 1] = 1.0
+LEVI_CIVITA[0, 2, 1] = LEVI_CIVITA[2, 1, 0] = LEVI_CIVITA[1, 0, 2] = -1.0
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product along the first axis of two (3, ...) arrays of the same shape."""
+    return np.einsum("ijk,j...,k...->i...", LEVI_CIVITA, a, b)
+
+
+def _indices(n: int):
+    """Index arrays of the module-doc formulas for n joints: a = min(i, k), b = max(i, k)
+    (n, n), l (n, n, n), and the mask l < a as (n, n) [a, l]."""
+    idx = np.arange(n)
+    lo, hi = np.minimum.outer(idx, idx), np.maximum.outer(idx, idx)
+    return lo, hi, np.broadcast_to(idx, (n, n, n)), idx[None, :] < idx[:, None]
+
+
+def jacobian_derivatives(model, q: np.ndarray) -> JacobianDerivatives:
+    """J, ∂J/∂q and ∂²J/∂q² of ``model`` (a :class:`~puma_redundancy.robot.model.RobotModel`,
+    revolute joints) at ``q`` (module doc)."""
+    q = np.asarray(q, dtype=float)
+    J6 = pin.computeFrameJacobian(model.model, model.data, q, model.frame_id, _LWA)
+    Jv, w = J6[:3], J6[3:]  # (3, n): linear part and joint axes
+    n = len(q)
+    lo, hi, ll, before = _indices(n)
+    H3 = _cross(w[:, lo], Jv[:, hi])  # (3, n, n)
+    # ∂ω_a/∂q_l = ω_l × ω_a for l < a, as dw[:, a, l]
+    dw = _cross(np.broadcast_to(w[:, None, :], (3, n, n)), np.broadcast_to(w[:, :, None], (3, n, n))) * before
+    a, b = np.broadcast_to(lo[:, :, None], (n, n, n)), np.broadcast_to(hi[:, :, None], (n, n, n))
+    T3 = _cross(dw[:, a, ll], Jv[:, b]) + _cross(w[:, a], H3[:, b, ll])
+    ax = list(model.task_axes)
+    return JacobianDerivatives(Jv[ax], H3[ax], T3[ax])
+
+
+def planar_axis_signs(model) -> tuple[float, ...] | None:
+    """Signs s_k of the joint axes s_k ŷ when ``model`` (a RobotModel) is a planar arm in the
+    x-z plane with the task (x, z), else None. Rotations about ±y keep every later axis
+    along ±y, so the check at the neutral configuration holds at every q."""
+    if tuple(model.task_axes) != (0, 2):
+        return None
+    J6 = pin.computeFrameJacobian(model.model, model.model.createData(), pin.neutral(model.model),
+                                  model.frame_id, _LWA)
+    axes = J6[3:]
+    if not (np.allclose(axes[[0, 2]], 0.0, atol=1e-12) and np.allclose(np.abs(axes[1]), 1.0)):
+        return None
+    return tuple(float(s) for s in np.sign(axes[1]))
+
+
+_SIGNS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def planar_signs(model) -> tuple[float, ...] | None:
+    """:func:`planar_axis_signs` for a planar arm with the sizes of the float fast paths
+    (3 joints, task (x, z)), else None: the one test of whether a resolver or criterion
+    takes its planar closed forms. Cached per model, weakly (the check builds a Pinocchio
+    Data; a model that is no longer used is not kept alive by the cache)."""
+    try:
+        return _SIGNS[model]
+    except KeyError:
+        signs = planar_axis_signs(model) if model.nq == 3 else None
+        _SIGNS[model] = signs
+        return signs
+
+
+def planar_minors(J: np.ndarray, signs) -> tuple[tuple, tuple]:
+    r"""The 2×2 minors (D_01, D_02, D_12), D_jl = det(J_j, J_l), of a planar 3-joint arm's task
+    Jacobian J (2, 3) [m²/rad²] and their gradients (∇D_01, ∇D_02, ∇D_12) in q [m²/rad³],
+    as Python floats.
+
+    With J_k = s_k R (p − o_k) and R a quarter turn, ∂J_i/∂q_k = s_min(i,k) R J_max(i,k);
+    det(R u, v) = u·v = −det(u, R v), hence, with G_ab = J_a·J_b,
+
+        ∂_k D_jl = 0 (k ≤ j),   s_j G_kl − s_k G_jl (j < k < l),   s_j G_kl − s_l G_jk (k ≥ l).
+
+    Exists because the array path (:func:`jacobian_derivatives` and the Gram matrices) cost
+    ≈ 150 µs per control step of a gradient projection; this one ≈ 1 µs."""
+    (x0, x1, x2), (z0, z1, z2) = J.tolist()
+    s0, s1, s2 = signs
+    g01, g02, g11, g12, g22 = x0 * x1 + z0 * z1, x0 * x2 + z0 * z2, x1 * x1 + z1 * z1, x1 * x2 + z1 * z2, \
+        x2 * x2 + z2 * z2
+    d12 = s0 * g12 - s1 * g02  # ∂D_01/∂q_2 = ∂D_02/∂q_1
+    minors = (x0 * z1 - x1 * z0, x0 * z2 - x2 * z0, x1 * z2 - x2 * z1)
+    return minors, ((0.0, s0 * g11 - s1 * g01, d12), (0.0, d12, s0 * g22 - s2 * g02),
+                    (0.0, 0.0, s1 * g22 - s2 * g12))
+
+
+def planar_task_hessian(J, signs):
+    r"""H[a][i][k] = ∂J_ai/∂q_k [m/rad²] (nested lists, 2×3×3) of a planar arm (axes s_k ŷ,
+    task (x, z); :func:`planar_axis_signs`) from its task Jacobian J (nested 2×3 list) alone:
+    ∂J_i/∂q_k = s_a R J_b, a = min(i, k), b = max(i, k), R (x, z) = (z, −x) the quarter
+    turn ŷ × (·). Equal to :meth:`RobotModel.jacobian_hessian` to round-off (tested).
+    Symmetric in (i, k): each off-diagonal product is formed once."""
+    (x0, x1, x2), (z0, z1, z2) = J
+    s0, s1, s2 = signs
+    z01, z02, z12 = s0 * z1, s0 * z2, s1 * z2
+    x01, x02, x12 = -s0 * x1, -s0 * x2, -s1 * x2
+    return ([[s0 * z0, z01, z02], [z01, s1 * z1, z12], [z02, z12, s2 * z2]],
+            [[-s0 * x0, x01, x02], [x01, -s1 * x1, x12], [x02, x12, -s2 * x2]])
+
+
+def planar_task_rates(J, signs, u):
+    r"""Rates of J and H along a joint direction u (3 floats) for the planar arm of
+    :func:`planar_task_hessian`: dJ = ∂J u [m/rad per rad of u] (2×3) and dH[a][i][k] =
+    Σ_l ∂²J_ai/∂q_k∂q_l u_l (2×3×3), both nested lists.
+
+    The axes are parallel (∂ω = 0) and J_i ⊥ ŷ, so with P_b = Σ_l s_min(b,l) u_l J_max(b,l)
+    (2-vectors): dJ_b = R P_b and dH_ik = s_a R dJ_b = −s_a P_b (R² = −1). Exact: the third
+    derivatives of x(q) that a central difference of H would stand in for."""
+    (x0, x1, x2), (z0, z1, z2) = J
+    s0, s1, s2 = signs
+    u0, u1, u2 = u
+    a0, a1, a2 = s0 * u0, s0 * u1, s0 * u2  # b = 0: min(0, l) = 0, max(0, l) = l
+    c1, e1 = a0 + s1 * u1, s1 * u2  # b = 1: J_1 for l = 0, 1; s1 u2 J_2 for l = 2
+    c2 = c1 + s2 * u2  # b = 2: max(2, l) = 2 for every l
+    p0x, p0z = a0 * x0 + a1 * x1 + a2 * x2, a0 * z0 + a1 * z1 + a2 * z2
+    p1x, p1z = c1 * x1 + e1 * x2, c1 * z1 + e1 * z2
+    p2x, p2z = c2 * x2, c2 * z2
+    dJ = [[p0z, p1z, p2z], [-p0x, -p1x, -p2x]]
+    x01, x02, x12 = -s0 * p1x, -s0 * p2x, -s1 * p2x  # symmetric in (i, k): formed once
+    z01, z02, z12 = -s0 * p1z, -s0 * p2z, -s1 * p2z
+    return dJ, ([[-s0 * p0x, x01, x02], [x01, -s1 * p1x, x12], [x02, x12, -s2 * p2x]],
+                [[-s0 * p0z, z01, z02], [z01, -s1 * p1z, z12], [z02, z12, -s2 * p2z]])
+
+
+def hessian_contract(H, x, y):
+    """Σ_i (H[0][i][k] x_i + H[1][i][k] y_i) for k = 0, 1, 2 (a 3-list): the contraction of
+    the planar kinematic Hessian (:func:`planar_task_hessian`, symmetric in i, k) with a
+    pair of joint vectors, Σ_a x_aᵀ H_a, written out: the one primitive of the planar
+    null-space closed forms (:mod:`.nullspace`) and of the integrable inverse's."""
+    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = H[0]
+    (d0, d1, d2), (e0, e1, e2), (f0, f1, f2) = H[1]
+    x0, x1, x2 = x
+    y0, y1, y2 = y
+    return [a0 * x0 + b0 * x1 + c0 * x2 + d0 * y0 + e0 * y1 + f0 * y2,
+            a1 * x0 + b1 * x1 + c1 * x2 + d1 * y0 + e1 * y1 + f1 * y2,
+            a2 * x0 + b2 * x1 + c2 * x2 + d2 * y0 + e2 * y1 + f2 * y2]
+
+
+def hessian_contract_rate(H, x, y, D, p, r):
+    """(hessian_contract(H, p, r), hessian_contract(H, x, y) + hessian_contract(D, p, r)) in one pass: the
+    contraction and its rate by the product rule, with D the rate of H and (x, y) that of
+    (p, r) (one unpacking of H; the two calls it replaces cost ≈ 0.3 µs more)."""
+    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = H[0]
+    (d0, d1, d2), (e0, e1, e2), (f0, f1, f2) = H[1]
+    (g0, g1, g2), (h0, h1, h2), (i0, i1, i2) = D[0]
+    (j0, j1, j2), (k0, k1, k2), (l0, l1, l2) = D[1]
+    x0, x1, x2 = x
+    y0, y1, y2 = y
+    p0, p1, p2 = p
+    r0, r1, r2 = r
+    return ([a0 * p0 + b0 * p1 + c0 * p2 + d0 * r0 + e0 * r1 + f0 * r2,
+             a1 * p0 + b1 * p1 + c1 * p2 + d1 * r0 + e1 * r1 + f1 * r2,
+             a2 * p0 + b2 * p1 + c2 * p2 + d2 * r0 + e2 * r1 + f2 * r2],
+            [a0 * x0 + b0 * x1 + c0 * x2 + d0 * y0 + e0 * y1 + f0 * y2
+             + g0 * p0 + h0 * p1 + i0 * p2 + j0 * r0 + k0 * r1 + l0 * r2,
+             a1 * x0 + b1 * x1 + c1 * x2 + d1 * y0 + e1 * y1 + f1 * y2
+             + g1 * p0 + h1 * p1 + i1 * p2 + j1 * r0 + k1 * r1 + l1 * r2,
+             a2 * x0 + b2 * x1 + c2 * x2 + d2 * y0 + e2 * y1 + f2 * y2
+             + g2 * p0 + h2 * p1 + i2 * p2 + j2 * r0 + k2 * r1 + l2 * r2])

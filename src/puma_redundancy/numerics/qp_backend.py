@@ -1,0 +1,450 @@
+r"""The QP layer of the optimisation resolvers: a small QP with a task equality that is
+relaxed, not dropped, when the constraints cannot all hold.
+
+A :class:`QPProblem` is
+
+    min ½ xᵀPx + qᵀx   s.t.   A x = b  (the task),   lb ≤ x ≤ ub,   l ≤ C x ≤ u.
+
+:class:`TaskRelaxingQP` solves it in up to three phases:
+
+0. for P = I (the resolvers' cost ½‖x − x_ref‖²), the minimiser on the task equality
+   alone, in closed form; when it meets every inequality it is the QP's solution and no
+   solver runs (most control steps: no bound is active; 0 iterations);
+1. the task as a hard equality (the normal case: the task is met to round-off);
+2. if phase 1 fails (infeasible, or the solver gives up), the equality becomes a slack
+   of high weight, the penalty ½ ρ ‖A x − b‖² added to the cost (the slack
+   s = A x − b eliminated), so the task is met as closely as the inequalities allow:
+   the step is counted as *relaxed*.
+
+If phase 2 fails too (the inequalities are inconsistent among themselves, or the solver
+fails), :meth:`TaskRelaxingQP.solve` returns ``x = None`` and the caller applies its
+documented fallback. A solution is only accepted after its constraint residuals are
+checked here (:data:`FEAS_TOL`), whatever status the solver reports.
+
+Backends (``backend``): ``"proxsuite"`` keeps one ProxQP dense solver per problem size
+and warm-starts it from the previous step's solution (the default; ≈ 10 µs for the
+3-variable problems here, with the proximal parameters of :data:`PROX_RHO`); ``"qpsolvers"``
+goes through ``qpsolvers.solve_problem`` with ``solver="proxqp"``, warm-started by
+``initvals`` (a new solver each call, ProxQP's default proximal parameters: slower, the
+reference implementation). Both use the same tolerances.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+from abc import ABC, abstractmethod
+from typing import NamedTuple
+
+import numpy as np
+
+from ..errors import InvalidParameter
+from .linalg import closest_solution, min_norm_2x3, pinv_full_row_rank
+
+#: ProxQP absolute tolerance (primal and dual residuals, ∞-norm), relative tolerance 0:
+#: far below the loop's 1e-5 m tracking error and the constraints' safety margins.
+EPS_ABS = 1e-9
+#: ProxQP outer-iteration cap: the warm-started problems here take 2–5 iterations; an
+#: infeasible one is detected within ≈ 10. The cap only bounds a pathological step.
+MAX_ITER = 200
+#: A solution is accepted when every constraint holds to this [units of the row]:
+#: 10 × the solver tolerance.
+FEAS_TOL = 10 * EPS_ABS
+#: Default slack weight ρ of the relaxed task, relative to the cost's unit weight: the
+#: task's residual outweighs the regularisation a million times, yet P stays well
+#: conditioned enough (cond ≈ 1e6) for ProxQP at EPS_ABS.
+SLACK_WEIGHT = 1e6
+#: ProxQP's proximal parameters (primal ρ, dual μ_eq and μ_in) of the ``"proxsuite"``
+#: backend's *warm* steps, at the small end of ProxQP's range (it lowers μ ten-fold per
+#: outer iteration, down to 1e-9 and 1e-8). Its defaults (1e-6, 1e-3, 1e-1) suit a cold
+#: start from far away, and the cold solves keep them: with these small values from a far
+#: iterate ProxQP often stops on a spurious infeasibility (random problems of
+#: tests/test_qp.py). From the previous step's solution, these small, well-scaled problems
+#: then take ≈ 1 outer iteration instead of 2–3: measured 12.4 → 8.5 µs (velocity QP) and
+#: 17.5 → 9.7 µs (acceleration QP, torque rows) per update + solve. The solutions meet the
+#: same tolerances; along the chapter's runs both settings agree with DAQP's to ≈ 1e-8
+#: (worst step) after the task projection. A failed warm step is retried cold, as before.
+#: (None, None, None) keeps ProxQP's own values: the previous results to round-off, but
+#: ≈ 7–10 µs more per step (2–3 iterations).
+PROX_RHO, PROX_MU_EQ, PROX_MU_IN = 1e-9, 1e-7, 1e-6
+
+BACKENDS = ("proxsuite", "qpsolvers")
+
+
+class QPProblem(NamedTuple):
+    """min ½ xᵀPx + qᵀx s.t. A x = b, lb ≤ x ≤ ub, l ≤ C x ≤ u (module doc).
+
+    Shapes: P (n, n), q (n,), A (m, n), b (m,), lb, ub (n,), C (k, n), l, u (k,); k may be 0.
+    Infinite entries of lb, ub, l, u mean "no bound". :meth:`check` raises
+    InvalidParameter on a malformed problem (e.g. a lower bound above its upper bound).
+
+    An immutable record built every control step: a NamedTuple, whose construction costs
+    ≈ 0.3 µs against ≈ 1.5 µs for the frozen dataclass it was.
+    """
+
+    P: np.ndarray
+    q: np.ndarray
+    A: np.ndarray
+    b: np.ndarray
+    lb: np.ndarray
+    ub: np.ndarray
+    C: np.ndarray
+    l: np.ndarray
+    u: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return len(self.q)
+
+    def check(self) -> "QPProblem":
+        """Raise InvalidParameter naming the first malformed item; return self."""
+        n = self.n
+        shapes = {"P": (n, n), "A": (len(self.b), n), "lb": (n,), "ub": (n,), "C": (len(self.l), n),
+                  "u": (len(self.l),)}
+        for name, shape in shapes.items():
+            if np.shape(getattr(self, name)) != shape:
+                got = np.shape(getattr(self, name))
+                raise InvalidParameter(f"QP {name} must have shape {shape}, got {got}")
+        for name in ("P", "q", "A", "b", "C"):
+            if not np.all(np.isfinite(getattr(self, name))):
+                got = np.asarray(getattr(self, name)).tolist()
+                raise InvalidParameter(f"QP {name} must be finite, got {got}")
+        for lo_name, hi_name, what in (("lb", "ub", "variable"), ("l", "u", "row")):
+            lo, hi = getattr(self, lo_name), getattr(self, hi_name)
+            bad = np.flatnonzero(~(lo <= hi))  # NaN fails too
+            if len(bad):
+                i = bad[0]
+                raise InvalidParameter(
+                    f"QP {what} bound {i}: lower bound {lo[i]:.6g} is above the upper bound {hi[i]:.6g}; "
+                    f"valid: {lo_name} <= {hi_name}")
+        return self
+
+    def violation(self, x: np.ndarray, with_task: bool) -> float:
+        """Largest constraint residual of x (the task equality only if ``with_task``); +inf
+        for a NaN in x."""
+        parts = [self.lb - x, x - self.ub]
+        if len(self.l):
+            Cx = self.C @ x
+            parts += [self.l - Cx, Cx - self.u]
+        if with_task and len(self.b):
+            parts.append(np.abs(self.A @ x - self.b))
+        v = float(np.concatenate(parts).max())  # the method: np.max's wrapper costs ≈ 1 µs
+        return max(0.0, v) if v == v else math.inf
+
+
+class QPSolution(NamedTuple):
+    """Result of :meth:`TaskRelaxingQP.solve` (a NamedTuple, as :class:`QPProblem`).
+
+    Attributes:
+        x: the solution, or None when both phases failed.
+        relaxed: the task equality was replaced by its slack (phase 2).
+        slack: ‖A x − b‖ [units of b] (0 in phase 1 up to round-off; NaN without x).
+        iterations: solver iterations over the phases tried.
+    """
+
+    x: np.ndarray | None
+    relaxed: bool
+    slack: float
+    iterations: int
+
+
+class QPBackend(ABC):
+    """Solves one QP min ½xᵀPx + qᵀx s.t. Ax = b, lb ≤ x ≤ ub, l ≤ Cx ≤ u (A, C may have
+    0 rows). ``key`` names the problem's role so a backend can keep a warm-started solver
+    per role."""
+
+    @abstractmethod
+    def solve(self, key, P, q, A, b, lb, ub, C, l, u) -> tuple[np.ndarray | None, int]:
+        """(x, iterations), x None if the solver reports no solution."""
+
+
+class ProxsuiteBackend(QPBackend):
+    """ProxQP dense solvers kept between calls (one per key and size), warm-started with
+    the previous solution. When a warm solve fails it is retried once from a cold start,
+    and a solver that failed is dropped, so a bad iterate never seeds the next step
+    (ProxQP then reports a spurious infeasibility). Warm steps use the small proximal
+    parameters of :data:`PROX_RHO`, cold solves ProxQP's defaults. A P, q, lb or ub that
+    is the very read-only array of the key's previous call is taken as unchanged and not
+    sent again (ProxQP keeps the one it has): the resolvers' constant I, their constant
+    linear term 0 when the posture gains are 0, and the joint bounds
+    :func:`~.joint_bounds.acceleration_bounds` returns again while they do not change
+    (≈ 0.3 µs per array per step). Whoever passes a read-only array must not change it
+    through another view."""
+
+    def __init__(self):
+        from proxsuite import proxqp
+
+        self._proxqp = proxqp
+        self._solved = proxqp.QPSolverOutput.PROXQP_SOLVED  # looked up once, not per step
+        # per key: [warm ProxQP solver, view of its x, its info, the (P, q, lb, ub) of its
+        # last init or update]
+        self._solvers: dict = {}
+
+    def _new(self, n, n_eq, n_in):
+        px = self._proxqp
+        qp = px.dense.QP(n, n_eq, n_in, True)
+        qp.settings.eps_abs = EPS_ABS
+        qp.settings.eps_rel = 0.0
+        qp.settings.max_iter = MAX_ITER
+        qp.settings.initial_guess = px.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        return qp
+
+    def solve(self, key, P, q, A, b, lb, ub, C, l, u):
+        n_eq, n_in = len(b), len(l)
+        k = (key, len(q), n_eq, n_in)
+        if not n_eq:
+            A = b = None
+        if not n_in:
+            C = l = u = None
+        warm = self._solvers.get(k)
+        if warm is not None:  # warm: the previous step's solution and preconditioner
+            qp, x_view, info, held = warm
+            # the very P, q, lb, ub of the last update, if read-only (so not changed in place
+            # since), are not sent again (class doc); the flags are read only on identity
+            held_P, held_q, held_lb, held_ub = held
+            P_new = None if P is held_P and not P.flags.writeable else P
+            q_new = None if q is held_q and not q.flags.writeable else q
+            if lb is held_lb and ub is held_ub and not (lb.flags.writeable or ub.flags.writeable):
+                qp.update(P_new, q_new, A, b, C, l, u)  # the overload without the box: ≈ 0.2 µs less
+            else:  # (keywords: the positional box tries the other overload first, ≈ 0.6 µs more)
+                qp.update(P_new, q_new, A, b, C, l, u, l_box=lb, u_box=ub)
+            warm[3] = (P, q, lb, ub)
+            qp.solve()
+            iters = info.iter
+            if info.status == self._solved:
+                return x_view.copy(), iters
+            del self._solvers[k]  # a failed solver never seeds the next step
+        else:
+            iters = 0
+        # cold: a fresh solver (first call, or the warm start failed: a warm start from a
+        # far-away iterate can stall where a cold start converges, measured on the
+        # relaxed problems of qp_acceleration_infeasible)
+        qp = self._new(len(q), n_eq, n_in)
+        qp.init(P, q, A, b, C, l, u, l_box=lb, u_box=ub)  # ProxQP's default proximal parameters
+        qp.solve()
+        iters += qp.results.info.iter
+        if qp.results.info.status != self._solved:
+            return None, iters
+        x = qp.results.x.copy()
+        qp.update(rho=PROX_RHO, mu_eq=PROX_MU_EQ, mu_in=PROX_MU_IN)  # for its warm steps
+        # with views of its results.x and results.info, fetched once: each fetch through the
+        # binding costs ≈ 0.2–0.5 µs per step in the loop. Both stay valid while the solver
+        # lives: info is a plain member, and results.x is sized once, when the solver is
+        # built, and then only written in place (proxsuite's Results never resizes it);
+        # the view is copied before it is returned, so a later solve never changes a
+        # returned x (tests/test_qp.py checks both).
+        self._solvers[k] = [qp, qp.results.x, qp.results.info, (P, q, lb, ub)]
+        return x, iters
+
+
+class QpsolversBackend(QPBackend):
+    """``qpsolvers.solve_problem(..., solver="proxqp")`` warm-started by ``initvals`` (the
+    previous solution of the same key)."""
+
+    def __init__(self):
+        import qpsolvers
+
+        self._qpsolvers = qpsolvers
+        self._last: dict = {}
+
+    def solve(self, key, P, q, A, b, lb, ub, C, l, u):
+        finite_u, finite_l = np.isfinite(u), np.isfinite(l)
+        G = np.vstack([C[finite_u], -C[finite_l]]) if len(l) else None
+        h = np.concatenate([u[finite_u], -l[finite_l]]) if len(l) else None
+        if G is not None and not len(h):
+            G = h = None
+        problem = self._qpsolvers.Problem(P, q, G, h, A if len(b) else None, b if len(b) else None, lb, ub)
+        prev = self._last.get((key, len(q)))
+        sol = self._qpsolvers.solve_problem(problem, solver="proxqp", initvals=prev, eps_abs=EPS_ABS,
+                                            eps_rel=0.0, max_iter=MAX_ITER)
+        iters = int(sol.extras["info"].iter) if "info" in sol.extras else 0
+        if not sol.found or sol.x is None:
+            self._last.pop((key, len(q)), None)
+            return None, iters
+        self._last[(key, len(q))] = sol.x.copy()
+        return sol.x.copy(), iters
+
+
+def make_backend(name: str) -> QPBackend:
+    if name == "proxsuite":
+        return ProxsuiteBackend()
+    if name == "qpsolvers":
+        return QpsolversBackend()
+    raise InvalidParameter(f"unknown QP backend {name!r}; valid: {', '.join(BACKENDS)}")
+
+
+class TaskRelaxingQP:
+    """Solves :class:`QPProblem` s with the task hard, relaxed by a slack when needed
+    (module doc).
+
+    Args:
+        backend: "proxsuite" or "qpsolvers".
+        slack_weight: ρ of the relaxed task's penalty ½ρ‖Ax − b‖² (> 0).
+    """
+
+    def __init__(self, backend: str = "proxsuite", slack_weight: float = SLACK_WEIGHT):
+        try:
+            rho = float(slack_weight)
+        except (TypeError, ValueError):
+            rho = np.nan
+        if not (np.isfinite(rho) and rho > 0):
+            raise InvalidParameter(f"QP slack_weight must be a number > 0, got {slack_weight!r}")
+        self.backend_name = backend
+        self.backend = make_backend(backend)
+        self.slack_weight = rho
+
+    def solve(self, p: QPProblem, key: str = "qp", check: bool = True) -> QPSolution:
+        """Phase 0 (:func:`_equality_minimiser`: P = I and no inequality active), else phase 1
+        (task hard), then phase 2 (task relaxed) if needed; x None if both fail.
+        A phase-1 solution is projected exactly onto the task, x + A⁺(b − Ax) (a
+        correction of the solver's tolerance, ≈ EPS_ABS). ``check``: validate the problem
+        first (:meth:`QPProblem.check`); a crossed bound is refused in any case.
+
+        The acceptance of phase 1 (residual check, projection, slack) takes the float fast
+        path :func:`_accept_on_task_3x2` for 3 variables and 2 task rows (the planar arm),
+        :func:`_accept_on_task` (numpy) for any other size. The fast path also refuses
+        crossed bounds on its own floats, so there the crossing is looked for only once
+        phase 1 failed (≈ 1 µs less per step; a crossed problem still raises, after a
+        wasted solve)."""
+        planar = p.A.shape == (2, 3)
+        if check:
+            p.check()
+        elif not planar and _crossed(p):
+            p.check()  # raises, naming the crossed bound
+        shortcut = _equality_minimiser(p)  # phase 0: no inequality active, no solver needed
+        if shortcut is not None:
+            return QPSolution(shortcut[0], False, shortcut[1], 0)
+        x, it1 = self.backend.solve(key + ":hard", *p)  # P, q, A, b, lb, ub, C, l, u: the fields' order
+        if x is not None:
+            accepted = _accept_on_task_3x2(p, x) if planar else _accept_on_task(p, x)
+            if accepted is not None:
+                x, slack = accepted
+                return QPSolution(x, False, slack, it1)
+        if planar and not check and _crossed(p):
+            p.check()  # raises: a crossed bound is refused, not relaxed
+        # ½xᵀPx + qᵀx + ½ρ‖Ax − b‖², divided by ρ (same minimiser): ProxQP's absolute
+        # dual tolerance then applies to gradients of the task's size, not ρ times it
+        # (unscaled, relaxed steps stalled at the iteration cap).
+        rho = self.slack_weight
+        P2 = p.A.T @ p.A + p.P / rho
+        q2 = p.q / rho - p.A.T @ p.b
+        empty = np.zeros((0, p.n))
+        x, it2 = self.backend.solve(key + ":relaxed", P2, q2, empty, np.zeros(0), p.lb, p.ub, p.C, p.l, p.u)
+        if x is not None and p.violation(x, with_task=False) <= FEAS_TOL:
+            return QPSolution(x, True, _slack(p, x), it1 + it2)
+        return QPSolution(None, True, np.nan, it1 + it2)
+
+
+def _crossed(p: QPProblem) -> bool:
+    """A lower bound above its upper bound (lb > ub or l > u), compared as Python floats
+    (≈ 3× cheaper than the numpy comparisons on 3-vectors)."""
+    return any(map(operator.gt, p.lb.tolist(), p.ub.tolist())) or any(map(operator.gt, p.l.tolist(),
+                                                                             p.u.tolist()))
+
+
+def _accept_on_task(p: QPProblem, x) -> tuple[np.ndarray, float] | None:
+    """Phase 1's acceptance: None if a constraint of x (the task included) is off by more
+    than FEAS_TOL; else (x + A⁺(b − Ax), the slack ‖Ax − b‖ after that exact projection)."""
+    if not p.violation(x, with_task=True) <= FEAS_TOL:
+        return None
+    if len(p.b):  # A⁺(b − Ax) for the full-row-rank task Jacobian
+        x = x + pinv_full_row_rank(p.A) @ (p.b - p.A @ x)
+    return x, _slack(p, x)
+
+
+def _accept_on_task_3x2(p: QPProblem, x) -> tuple[np.ndarray, float] | None:
+    r""":func:`_accept_on_task` for 3 variables and a 2-row task (the planar arm), written
+    out with Python floats (:func:`_onto_task_3x2`): the same checks (every box, row and
+    task residual ≤ FEAS_TOL; NaN fails; also None where a lower bound is above its upper
+    one), projection and slack, equal up to round-off (tests/test_qp.py compares the two).
+    The numpy form cost ≈ 10 µs per step on the shared machine, this one ≈ 2.5 µs. Raises
+    LinAlgError where A is rank-deficient, as :func:`~.linalg.pinv_full_row_rank` does."""
+    xl = x.tolist()
+    if not _meets_inequalities_3(p, xl, FEAS_TOL):
+        return None
+    onto = _onto_task_3x2(p.A.tolist(), p.b.tolist(), xl, FEAS_TOL)
+    return None if onto is None else (np.array(onto[0]), onto[1])
+
+
+def _onto_task_3x2(A: list, b: list, v: list, tol: float) -> tuple[list, float] | None:
+    """(x = v + A⁺(b − A v), ‖A x − b‖) for a 2×3 A (rows, floats), b and v lists; None where
+    the residual b − A v before the projection exceeds ``tol`` (or is NaN). The projection
+    is :func:`~.linalg.min_norm_2x3` of the residual (raises LinAlgError where A is
+    rank-deficient); the step it adds is orthogonal to the null space, so x keeps v's
+    null-space part."""
+    (a0, a1, a2), (c0, c1, c2) = A
+    b0, b1 = b
+    v0, v1, v2 = v
+    r0 = b0 - (a0 * v0 + a1 * v1 + a2 * v2)
+    r1 = b1 - (c0 * v0 + c1 * v1 + c2 * v2)
+    if not (abs(r0) <= tol and abs(r1) <= tol):
+        return None
+    (d0, d1, d2), _, _ = min_norm_2x3(A[0], A[1], (r0, r1))
+    x0, x1, x2 = v0 + d0, v1 + d1, v2 + d2
+    s0 = a0 * x0 + a1 * x1 + a2 * x2 - b0
+    s1 = c0 * x0 + c1 * x1 + c2 * x2 - b1
+    return [x0, x1, x2], math.sqrt(s0 * s0 + s1 * s1)
+
+
+def _meets_inequalities_3(p: QPProblem, x: list, tol: float) -> bool:
+    """Every box and row inequality of a 3-variable problem holds at x (3 floats) within
+    ``tol`` (NaN fails; False too where a lower bound is above its upper one)."""
+    x0, x1, x2 = x
+    (l0, l1, l2), (u0, u1, u2) = p.lb.tolist(), p.ub.tolist()
+    if not (l0 - x0 <= tol and l1 - x1 <= tol and l2 - x2 <= tol and x0 - u0 <= tol and x1 - u1 <= tol
+            and x2 - u2 <= tol and l0 <= u0 and l1 <= u1 and l2 <= u2):
+        return False
+    if len(p.l):  # (no row lists to build for a problem without rows)
+        for (c0, c1, c2), lo, hi in zip(p.C.tolist(), p.l.tolist(), p.u.tolist()):
+            cx = c0 * x0 + c1 * x1 + c2 * x2
+            if not (lo - cx <= tol and cx - hi <= tol and lo <= hi):
+                return False
+    return True
+
+
+_EYE3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+
+
+def _equality_minimiser(p: QPProblem) -> tuple[np.ndarray, float] | None:
+    r"""Phase 0 of :meth:`TaskRelaxingQP.solve`: for P = I, the minimiser of ½‖x‖² + qᵀx on
+    A x = b alone, x* = −q + A⁺(b + A q), when it meets every box and row inequality
+    exactly (tolerance 0). It is then the QP's solution: the KKT conditions hold with all
+    inequality multipliers 0, and the problem is strictly convex. Returns (x*, ‖A x* − b‖),
+    or None (another P, no task rows, an inequality x* breaks, a rank-deficient A), and
+    the solver takes over. 3 variables and 2 task rows (the planar arm) in floats,
+    :func:`_equality_minimiser_3x2`; other sizes with numpy."""
+    return _equality_minimiser_3x2(p) if p.A.shape == (2, 3) else _equality_minimiser_general(p)
+
+
+def _equality_minimiser_general(p: QPProblem) -> tuple[np.ndarray, float] | None:
+    """:func:`_equality_minimiser` for any size, with numpy."""
+    if not len(p.b) or not np.array_equal(p.P, np.eye(len(p.q))):
+        return None
+    try:
+        x = closest_solution(p.A, p.b, -p.q)
+    except np.linalg.LinAlgError:
+        return None
+    return (x, _slack(p, x)) if p.violation(x, with_task=False) <= 0.0 else None
+
+
+def _equality_minimiser_3x2(p: QPProblem) -> tuple[np.ndarray, float] | None:
+    """:func:`_equality_minimiser` for 3 variables and a 2-row task, with Python floats: x*
+    is −q projected onto the task (:func:`_onto_task_3x2`; ≈ 2.5 µs, through
+    :func:`~.linalg.closest_solution` and numpy's slack ≈ 5 µs)."""
+    if p.P.tolist() != _EYE3:
+        return None
+    try:
+        q0, q1, q2 = p.q.tolist()
+        onto = _onto_task_3x2(p.A.tolist(), p.b.tolist(), (-q0, -q1, -q2), math.inf)
+    except np.linalg.LinAlgError:  # a rank-deficient task: the solver decides
+        return None
+    if onto is None or not _meets_inequalities_3(p, onto[0], 0.0):  # (None: a NaN residual)
+        return None
+    return np.array(onto[0]), onto[1]
+
+
+def _slack(p: QPProblem, x) -> float:
+    if not len(p.b):
+        return 0.0
+    r = p.A @ x - p.b
+    return math.sqrt(float(r @ r))  # ‖r‖ without np.linalg.norm's call overhead
