@@ -10,6 +10,7 @@ differences in ``tests/test_criteria.py``.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -29,19 +30,50 @@ CRITERIA: Registry = Registry("criterion")
 register_criterion = CRITERIA.register
 
 
+@dataclass(frozen=True)
+class Derivatives:
+    r"""A criterion h and its derivatives at one state, with respect to its variable
+    (q [rad] or q̇ [rad/s], :attr:`Criterion.variable`).
+
+    Attributes:
+        value: h.
+        gradient: ∇h (n,).
+        hessian: Hess h (n, n), or None where it was not asked for (``order=1``).
+        hessian_rate: d/ds Hess h at s = 0 with the variable moved by s v, (n, n) [Hessian
+            units per unit of v], or None where no direction was given. With v = q̇ it is
+            the rate d/dt Hess h the extended Jacobian needs.
+    """
+
+    value: float
+    gradient: np.ndarray
+    hessian: np.ndarray | None = None
+    hessian_rate: np.ndarray | None = None
+
+
 class Criterion(ABC):
     """h(q, q̇) with ∇h and Hess h with respect to ``variable`` ("q" or "dq")."""
 
     variable: str = "q"
 
-    @abstractmethod
-    def value(self, q: np.ndarray, dq: np.ndarray) -> float: ...
+    def evaluate(self, q: np.ndarray, dq: np.ndarray, order: int = 1,
+                 along: np.ndarray | None = None) -> Derivatives:
+        """h and ∇h at (q, q̇); with ``order=2`` also Hess h; with ``along`` = v (needs
+        order 2) also the Hessian's rate along v. TRANSITIONAL default from the old methods."""
+        h, g = self.value_and_gradient(q, dq)
+        if order < 2:
+            return Derivatives(h, g)
+        H = np.asarray(self.hessian(q, dq), dtype=float)
+        R = None if along is None else np.asarray(self.hessian_rate(q, dq, along), dtype=float)
+        return Derivatives(h, g, H, R)
 
-    @abstractmethod
-    def gradient(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray: ...
+    def value(self, q: np.ndarray, dq: np.ndarray) -> float:
+        return self.evaluate(q, dq).value
 
-    @abstractmethod
-    def hessian(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray: ...
+    def gradient(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        return self.evaluate(q, dq).gradient
+
+    def hessian(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        return self.evaluate(q, dq, order=2).hessian
 
     def value_and_gradient(self, q: np.ndarray, dq: np.ndarray) -> tuple[float, np.ndarray]:
         """(h, ∇h) at one state; criteria that share work between the two override it

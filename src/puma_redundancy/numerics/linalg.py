@@ -1,19 +1,70 @@
-"""Small dense linear algebra used in the hot loop (m ≤ 3 task rows, a few joints).
+"""Dense linear algebra of the resolvers, for any task size m and joint count n.
 
-numpy's ``solve``/``inv``/``svd`` cost 5–15 µs of call overhead each on a 2×2 or 3×3
-matrix, more than the arithmetic; the sizes of the planar task (J 2×3, M 3×3) are written
-out in closed form with Python floats here, and any other size takes the LAPACK path. The
-closed forms agree with LAPACK to round-off on well-conditioned matrices (the callers'
-matrices: J Jᵀ away from singularities, the mass matrix M)."""
+Every function takes a full-row-rank task Jacobian J (m, n) unless it says otherwise and
+avoids forming what it only multiplies by (J⁺, the null-space projector): the Gram
+system J Jᵀ λ = r is solved instead. LinAlgError is raised where J Jᵀ is exactly
+singular, as numpy's solve does.
+"""
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
 
 
+def pinv_full_row_rank(J: np.ndarray) -> np.ndarray:
+    r"""J⁺ = Jᵀ (J Jᵀ)⁻¹ (n, m) for a full-row-rank J (m, n), by a linear solve, not an SVD."""
+    return np.linalg.solve(J @ J.T, J).T
+
+
+def truncated_pinv(J: np.ndarray, sigma_min: float) -> np.ndarray:
+    r"""J⁺ = V Σ⁺ Uᵀ (n, m) with the singular values ≤ ``sigma_min`` treated as zero."""
+    U, s, Vt = np.linalg.svd(J, full_matrices=False)
+    s_inv = np.where(s > sigma_min, 1.0 / np.where(s > 0, s, 1.0), 0.0)
+    return (Vt.T * s_inv) @ U.T
+
+
+def truncated_solve(J: np.ndarray, sigma_min: float, b: np.ndarray) -> np.ndarray:
+    """:func:`truncated_pinv` (J, sigma_min) @ b (n,)."""
+    return truncated_pinv(J, sigma_min) @ b
+
+
+def closest_solution(J: np.ndarray, y: np.ndarray, v: np.ndarray | None = None) -> np.ndarray:
+    r"""v + J⁺(y − J v) = J⁺y + (I − J⁺J) v (n,): the solution of J x = y nearest to v (the
+    minimum-norm one for v = None).
+
+    The law of every gradient-projection resolver (J⁺ẋ + α(I − J⁺J)∇h with v = α∇h) in
+    one Gram solve; the step J⁺(y − J v) is orthogonal to the null space, so x keeps v's
+    null-space part exactly."""
+    if v is None:
+        return J.T @ np.linalg.solve(J @ J.T, y)
+    return v + J.T @ np.linalg.solve(J @ J.T, y - J @ v)
+
+
+def null_component(J: np.ndarray, v: np.ndarray) -> np.ndarray:
+    r"""(I − J⁺J) v (n,), the part of v in the null space of J."""
+    return v - J.T @ np.linalg.solve(J @ J.T, J @ v)
+
+
+def null_component_norm(J: np.ndarray, v: np.ndarray) -> float:
+    """‖(I − J⁺J) v‖, the length of v's null-space part."""
+    return float(np.linalg.norm(null_component(J, v)))
+
+
+def null_projector(J: np.ndarray, J_pinv: np.ndarray) -> np.ndarray:
+    """I − J⁺ J (n, n), the orthogonal projector onto the null space of J."""
+    return np.eye(J.shape[1]) - J_pinv @ J
+
+
+def weighted_min_norm(J: np.ndarray, B: np.ndarray, r: np.ndarray) -> np.ndarray:
+    r"""B Jᵀ (J B Jᵀ)⁻¹ r (n,): the solution of J x = r of least xᵀ B⁻¹ x, for a symmetric
+    positive-definite B (n, n) (the inertia-weighted inverse has B = M⁻¹)."""
+    C = B @ J.T
+    return C @ np.linalg.solve(J @ C, r)
+
+
+# -- TRANSITIONAL: float helpers of the 2×3 paths, deleted once no resolver calls them --
 def small_inverse(A: np.ndarray) -> np.ndarray:
     r"""A⁻¹ of a square matrix; 1×1, 2×2 and 3×3 by the adjugate over the determinant (fast
     path), others by LAPACK. Raises LinAlgError where A is singular (det = 0, or NaN)."""
@@ -73,32 +124,6 @@ def _pinv2(r0: list, r1: list, a: float, b: float, c: float) -> np.ndarray:
     return np.array([[x * i00 + y * i01, x * i01 + y * i11] for x, y in zip(r0, r1)])
 
 
-def pinv_full_row_rank(J: np.ndarray) -> np.ndarray:
-    r"""J⁺ = Jᵀ (J Jᵀ)⁻¹ for a full-row-rank J (m, n), by a linear solve, not an SVD.
-
-    For m = 2 (the planar task) it is written out with Python floats: numpy's solve costs
-    ≈ 20 µs of call overhead per control step for it, small numpy products ≈ 1 µs each.
-    Raises LinAlgError where J Jᵀ is singular, like the general path."""
-    if J.shape[0] == 2:
-        r0, r1 = J.tolist()
-        return _pinv2(r0, r1, *_gram2(r0, r1))
-    return np.linalg.solve(J @ J.T, J).T
-
-
-def truncated_pinv(J: np.ndarray, sigma_min: float) -> np.ndarray:
-    r"""J⁺ = V Σ⁺ Uᵀ with singular values ≤ ``sigma_min`` treated as zero (J of shape (m, n)).
-
-    For m = 2 in closed form (fast path; ``np.linalg.svd`` costs ≈ 15 µs per control
-    step): :func:`singular_2row` and :func:`gain_inverse_2row` with h_i = 1/σ_i² for the
-    kept σ_i, 0 for the others. Other m: LAPACK's SVD."""
-    if J.shape[0] != 2:
-        U, s, Vt = np.linalg.svd(J, full_matrices=False)
-        s_inv = np.where(s > sigma_min, 1.0 / np.where(s > 0, s, 1.0), 0.0)
-        return (Vt.T * s_inv) @ U.T
-    sig, U = singular_2row(J)
-    return gain_inverse_2row(J, U, _truncated_gains(sig, sigma_min))
-
-
 def gain_inverse_2row(J: np.ndarray, U, h) -> np.ndarray:
     r"""Jᵀ (Σ_i h_i u_i u_iᵀ) (n, 2) for a 2-row J, its left singular vectors U = (u₁, u₂) and
     gains h_i: Σ_i v_i (h_i σ_i) u_iᵀ, since v_i = Jᵀ u_i / σ_i. With h_i = 1/σ_i² it is J⁺;
@@ -120,14 +145,6 @@ def gain_solve_2row(J: np.ndarray, U, h, b: np.ndarray) -> np.ndarray:
     k0, k1 = p1 * a0 + p2 * c0, p1 * a1 + p2 * c1
     r0, r1 = J.tolist()
     return np.array([x * k0 + y * k1 for x, y in zip(r0, r1)])
-
-
-def truncated_solve(J: np.ndarray, sigma_min: float, b: np.ndarray) -> np.ndarray:
-    """:func:`truncated_pinv` (J, sigma_min) @ b; for m = 2 without forming the inverse."""
-    if J.shape[0] != 2:
-        return truncated_pinv(J, sigma_min) @ b
-    sig, U = singular_2row(J)
-    return gain_solve_2row(J, U, _truncated_gains(sig, sigma_min), b)
 
 
 def _truncated_gains(sig, sigma_min):
@@ -153,35 +170,6 @@ def singular_2row(J: np.ndarray) -> tuple[tuple[float, float], tuple[tuple, tupl
     norm = math.hypot(*u)
     u0, u1 = (u[0] / norm, u[1] / norm) if norm > 0 else (1.0, 0.0)
     return (math.sqrt(lam1), math.sqrt(lam2)), ((u0, u1), (-u1, u0))
-
-
-@functools.lru_cache(maxsize=None)
-def _identity(n: int) -> np.ndarray:
-    """A read-only I (n, n), built once per size (np.eye costs ≈ 1 µs per control step)."""
-    eye = np.eye(n)
-    eye.flags.writeable = False
-    return eye
-
-
-def closest_solution(J: np.ndarray, y: np.ndarray, v: np.ndarray | None = None) -> np.ndarray:
-    r"""v + J⁺(y − J v) = J⁺y + (I − J⁺J) v: the solution of J x = y nearest to v (the
-    minimum-norm one for v = None), J (m, n) of full row rank.
-
-    The law of every gradient-projection resolver (J⁺ẋ + α(I − J⁺J)∇h with v = α∇h) in
-    one pass: neither J⁺ nor the projector is formed. For J 2×3 in Python floats from the
-    rows' cross product n = r₀ × r₁ (:func:`min_norm_2x3`, :func:`closest_solution_2x3`;
-    ≈ 3 µs against ≈ 6–8 µs for J⁺ by :func:`pinv_full_row_rank` and the projector), whose
-    ‖n‖² = det(J Jᵀ) is free of the Gram determinant's cancellation (ac − b² loses
-    ε cond² relative, the cross product's squares ε cond). Raises LinAlgError where J Jᵀ is
-    singular (a NaN in J gives NaN)."""
-    if J.shape == (2, 3):
-        r0, r1 = J.tolist()
-        if v is None:
-            return np.array(min_norm_2x3(r0, r1, y.tolist())[0])
-        return np.array(closest_solution_2x3(r0, r1, y.tolist(), v.tolist()))
-    JJt = J @ J.T
-    x = J.T @ np.linalg.solve(JJt, y)
-    return x if v is None else x + (v - J.T @ np.linalg.solve(JJt, J @ v))
 
 
 def closest_solution_2x3(r0: list, r1: list, y, v) -> list:
@@ -211,36 +199,6 @@ def min_norm_2x3(r0: list, r1: list, y) -> tuple[list, tuple, float]:
                   y0 * (b2 * nx - b0 * nz) + y1 * (nz * a0 - nx * a2),
                   y0 * (b0 * ny - b1 * nx) + y1 * (nx * a1 - ny * a0))
     return [u0 / nn, u1 / nn, u2 / nn], (nx, ny, nz), nn
-
-
-def null_component(J: np.ndarray, v: np.ndarray) -> np.ndarray:
-    r"""(I − J⁺J) v, the part of v in the null space of a full-row-rank J (m, n).
-
-    For J 2×3 (one degree of redundancy) the null space is spanned by the rows' cross
-    product n = r₀ × r₁, so (I − J⁺J) v = n (n·v)/‖n‖² (≈ 1.5 µs with floats;
-    :func:`closest_solution` ≈ 2.6 µs). Raises LinAlgError where J has rank < 2 (n = 0)."""
-    if J.shape != (2, 3):
-        return v - J.T @ np.linalg.solve(J @ J.T, J @ v)
-    nx, ny, nz = null_vector_2x3(J)
-    nn = nx * nx + ny * ny + nz * nz
-    if not nn > 0:
-        raise np.linalg.LinAlgError("Singular matrix")
-    v0, v1, v2 = v.tolist()
-    s = (nx * v0 + ny * v1 + nz * v2) / nn
-    return np.array([s * nx, s * ny, s * nz])
-
-
-def null_component_norm(J: np.ndarray, v: np.ndarray) -> float:
-    """‖(I − J⁺J) v‖, the length of v's null-space part. For a 2×3 J (one degree of
-    redundancy) |n·v|/‖n‖ with n = r₀ × r₁ in floats (≈ 1 µs); other shapes, or a J that
-    lost rank in floats, by :func:`null_component`."""
-    if J.shape == (2, 3):
-        nx, ny, nz = null_vector_2x3(J)
-        nn = nx * nx + ny * ny + nz * nz
-        if nn > 0.0:
-            v0, v1, v2 = v.tolist()
-            return abs(nx * v0 + ny * v1 + nz * v2) / math.sqrt(nn)
-    return float(np.linalg.norm(null_component(J, v)))
 
 
 def weighted_min_norm_2x3(J: list, C, r) -> tuple[list, tuple[float, float]]:
@@ -274,6 +232,3 @@ def cross3(a, b) -> tuple[float, float, float]:
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-def null_projector(J: np.ndarray, J_pinv: np.ndarray) -> np.ndarray:
-    """I − J⁺ J (n, n), the orthogonal projector onto the null space of J."""
-    return _identity(J.shape[1]) - J_pinv @ J
