@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-r"""Figure of the planar PUMA's singular set (chapter IV, digest §5).
+r"""Figure of the planar PUMA's singular set (the thesis, chapter IV).
 
 Left: joint space. The manipulability √det(JJᵀ) does not depend on q1 (the joint axes
 are parallel), so it is drawn over (q2, q3); the singular set is the four points where

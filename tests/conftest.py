@@ -10,7 +10,7 @@ import pytest
 from puma_redundancy.robot.model import RobotModel
 from puma_redundancy.control.trajectory import TrapezoidalCircle
 
-#: Start configuration of the runs [rad] (/tmp/try1.py, the scenarios' default): elbow
+#: Start configuration of the runs [rad] (the scenarios' default): elbow
 #: bent, tool well inside the workspace, far from singular J and from the joint limits.
 Q0_DEG = (-30.0, 100.0, -30.0)
 
@@ -108,7 +108,7 @@ def q0() -> np.ndarray:
 
 @pytest.fixture
 def circle(puma, q0) -> TrapezoidalCircle:
-    """/tmp/try1.py's circle: R = 0.1 m through the start tool point, 4 s per revolution,
+    """The test circle: R = 0.1 m through the start tool point, 4 s per revolution,
     1 s acceleration."""
     x0 = puma.tool_position(q0)
     R = 0.1

@@ -1,4 +1,4 @@
-"""The thesis's result tables (digest §3–§7), as data for the thesis-vs-ours report.
+"""The thesis's result tables (chapters II–VI), as data for the thesis-vs-ours report.
 
 Each table maps a row label to the thesis's figures: max tracking errors ``e_x``,
 ``e_z`` [mm], max torques ``tau`` [N m] (signed as printed; ``"sat."`` where the thesis
@@ -13,7 +13,7 @@ SAT = "sat."
 
 TABLES: dict[str, dict] = {
     "2.1": {
-        "title": "Chapter II: circle tracking with generalised inverses (digest §3)",
+        "title": "Chapter II: circle tracking with generalised inverses (thesis ch. II)",
         "rows": {
             "pseudo-inverse": {"e_x": 1.84, "e_z": 1.71, "tau": [-72, -46.56, -1.45]},
             "pseudo-inverse + self-motion": {"e_x": 1.83, "e_z": 1.71, "tau": [-71.59, -46.70, -1.31]},
@@ -27,7 +27,7 @@ TABLES: dict[str, dict] = {
         },
     },
     "3.1": {
-        "title": "Chapter III: joint limits and torque limits (digest §4)",
+        "title": "Chapter III: joint limits and torque limits (thesis ch. III)",
         "rows": {
             "quadratic programming": {"e_x": 1.9, "e_z": 1.7, "tau": [23.75, 16.71, 1.73]},
             "h1, gradient projection": {"e_x": 1.9, "e_z": 1.7, "tau": [23.06, 15.18, 0.22]},
@@ -42,7 +42,7 @@ TABLES: dict[str, dict] = {
         },
     },
     "4.1": {
-        "title": "Chapter IV: singularity avoidance (digest §5)",
+        "title": "Chapter IV: singularity avoidance (thesis ch. IV)",
         "rows": {
             "manipulability, gradient projection": {"e_x": 0.97, "e_z": 1.05, "tau": [-82.10, -34.73, -9.22]},
             "manipulability, extended Jacobian": {"e_x": 7.42, "e_z": 14.60, "tau": [SAT, SAT, SAT]},
@@ -53,7 +53,7 @@ TABLES: dict[str, dict] = {
         },
     },
     "5.1": {
-        "title": "Chapter V: obstacle avoidance (digest §6); extra column: min robot-obstacle distance [mm]",
+        "title": "Chapter V: obstacle avoidance (thesis ch. V); extra column: min robot-obstacle distance [mm]",
         "rows": {
             "Euclidean, gradient projection": {"e_x": 2.53, "e_z": 0.57, "tau": [SAT, SAT, SAT], "min_dist_mm": 89.68},
             "Euclidean, extended Jacobian": {"e_x": 142.53, "e_z": 53.41, "tau": [SAT, SAT, SAT],
@@ -69,7 +69,7 @@ TABLES: dict[str, dict] = {
         },
     },
     "6.1": {
-        "title": "Chapter VI: max drift between cycle starts (digest §7; printed units, likely 1e-3 rad)",
+        "title": "Chapter VI: max drift between cycle starts (thesis ch. VI; printed units, likely 1e-3 rad)",
         "rows": {
             "no improvement": {"drift": [7.37, 8.29, -153.47]},
             "improvement at z": {"drift": [-0.062, -0.12, 1.53]},

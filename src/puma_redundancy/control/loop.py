@@ -140,7 +140,7 @@ def run(model: RobotModel, plant: Plant, resolver: Resolver, trajectory, q0, *, 
             contacts[k] = plant.contact_count()
         for name in names:
             diag[name][k] = out.diagnostics.get(name, np.nan)
-        if not np.isfinite(tau).all():  # the method: np.all's wrapper costs ≈ 2 µs per step
+        if not np.isfinite(tau).all():
             status = f"diverged at step {k} (t = {t:.3f} s): non-finite torque command"
             k_done = k
             break

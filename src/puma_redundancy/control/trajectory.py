@@ -1,4 +1,4 @@
-r"""Desired tool paths: the thesis's circle with a trapezoidal velocity law (digest §1).
+r"""Desired tool paths: the thesis's circle with a trapezoidal velocity law (the thesis, annex A).
 
 Per revolution the angle s(t) ∈ [0, 2π] follows a trapezoidal velocity law: constant
 angular acceleration for ``accel_time``, a plateau, and a symmetric deceleration, with

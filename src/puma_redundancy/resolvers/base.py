@@ -23,6 +23,7 @@ acceleration loop as q̈ = (q̇⁺ − q̇) / dt, which the computed-torque law 
 
 from __future__ import annotations
 
+import inspect
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -30,9 +31,9 @@ from typing import Mapping, NamedTuple
 
 import numpy as np
 
-from ..robot.model import Kinematics, RobotModel
-from ..registry import Registry
 from ..errors import InvalidParameter
+from ..registry import Registry
+from ..robot.model import Kinematics, RobotModel
 
 RESOLVERS: Registry = Registry("resolver")
 register_resolver = RESOLVERS.register
@@ -68,14 +69,8 @@ class TaskCommand:
 
     def velocity_command(self, x: np.ndarray) -> np.ndarray:
         """The task velocity a velocity-level resolver realises at t + dt [m/s]:
-        ẋd(t + dt) + kp_velocity (xd(t) − x), x the measured task position at t.
-
-        Computed per entry with Python floats, in numpy's order (the same floats): on the
-        2-D task ≈ 0.8 µs against ≈ 1.1 µs for the three numpy operations (every step of
-        every velocity-level resolver)."""
-        k = self.kp_velocity
-        v, r, x = self.ref_next.dx.tolist(), self.ref.x.tolist(), np.asarray(x, dtype=float).tolist()
-        return np.array([vi + k * (ri - xi) for vi, ri, xi in zip(v, r, x)])
+        ẋd(t + dt) + kp_velocity (xd(t) − x), x the measured task position at t."""
+        return self.ref_next.dx + self.kp_velocity * (self.ref.x - x)
 
     @property
     def kp_velocity(self) -> float:
@@ -92,16 +87,14 @@ NO_DIAGNOSTICS: Mapping[str, float] = MappingProxyType({})
 class ResolverOutput(NamedTuple):
     """q̈ [rad/s²] and diagnostics (name → float) for one step.
 
-    A NamedTuple, built once per resolver call: ≈ 0.3 µs against ≈ 0.9 µs for the frozen
-    dataclass it was. Treat ``diagnostics`` as read-only (the default is a shared empty
-    mapping)."""
+    Treat ``diagnostics`` as read-only (the default is a shared empty mapping)."""
 
     ddq: np.ndarray
     diagnostics: Mapping[str, float] = NO_DIAGNOSTICS
 
 
 class Resolver(ABC):
-    """Base of every redundancy resolver. Subclasses set ``name`` by registering."""
+    """Base of every redundancy resolver; registering its factory sets the factory's ``registered_name``."""
 
     def reset(self, model: RobotModel, q0: np.ndarray) -> None:
         """Called once before a run with the controller's model and the start state."""
@@ -137,19 +130,15 @@ class VelocityResolver(Resolver):
 
 
 def make_resolver(name: str, **params) -> Resolver:
-    """Build the registered resolver ``name`` with its parameters."""
+    """Build the registered resolver ``name`` with its parameters; parameters its factory
+    does not take raise InvalidParameter naming the valid ones (checked against the
+    factory's signature before it is called)."""
     factory = RESOLVERS.get(name)
+    signature = inspect.signature(factory)
     try:
-        return factory(**params)
+        signature.bind(**params)
     except TypeError as exc:
-        raise_invalid_params(name, factory, exc)
-
-
-def raise_invalid_params(name, factory, exc):
-    import inspect
-
-    sig = inspect.signature(factory)
-    valid = [p for p in sig.parameters if p != "self"]
-    raise InvalidParameter(
-        f"bad parameters for resolver {name!r} ({exc}); valid: {', '.join(valid) or 'none'}"
-    ) from None
+        valid = [p for p in signature.parameters if p != "self"]
+        raise InvalidParameter(
+            f"bad parameters for resolver {name!r} ({exc}); valid: {', '.join(valid) or 'none'}") from None
+    return factory(**params)

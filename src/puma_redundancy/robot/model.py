@@ -87,15 +87,6 @@ class RobotModel:
         self.payload_mass = 0.0
         self._zero = np.zeros(model.nv)
         self._lower = np.tril_indices(model.nv, -1)
-        # (i, j) pairs of the strict lower triangle, filled from the upper one per element:
-        # for a few joints cheaper than a fancy-indexed copy (≈ 2 µs per control step).
-        self._lower_pairs = [(int(i), int(j)) for i, j in zip(*self._lower)]
-        # Task rows of 6-vectors: a slice where the axes are evenly spaced ((0, 2): x and
-        # z), cheaper than a fancy index; the index array otherwise.
-        ax = self.task_axes
-        d = ax[1] - ax[0] if len(ax) > 1 else 1
-        evenly = d > 0 and all(b - a == d for a, b in zip(ax, ax[1:]))
-        self._axes_sel = slice(ax[0], ax[-1] + 1, d) if evenly else self._axes_idx
         i, k = np.meshgrid(np.arange(model.nv), np.arange(model.nv), indexing="ij")
         self._hess_lo, self._hess_hi = np.minimum(i, k), np.maximum(i, k)
 
@@ -141,14 +132,13 @@ class RobotModel:
         J6 = pin.getFrameJacobian(model, data, fid, _LWA)
         acc = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear
         M = pin.crba(model, data, q).copy()
-        for i, j in self._lower_pairs:  # CRBA fills the upper triangle
-            M[i, j] = M[j, i]
+        M[self._lower] = M.T[self._lower]  # CRBA fills the upper triangle
         nle = pin.nonLinearEffects(model, data, q, dq)
-        rows = self._axes_sel
+        rows = self._axes_idx
         # J6 and acc are fresh arrays (returned by value); the frame's translation is a view
-        # into data, hence its copy. J is made C-contiguous, as the fancy index made it.
-        return Kinematics(q=q.copy(), dq=dq.copy(), x=data.oMf[fid].translation[rows].copy(),
-                          J=np.ascontiguousarray(J6[rows, :]),
+        # into data, hence its copy.
+        return Kinematics(q=q.copy(), dq=dq.copy(), x=data.oMf[fid].translation[rows],
+                          J=J6[rows, :],
                           dJdq=acc[rows], M=M, nle=nle.copy(), axes=J6[3:, :])
 
     def tool_position(self, q: np.ndarray) -> np.ndarray:

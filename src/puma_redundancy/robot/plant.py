@@ -41,8 +41,7 @@ def _keep_warning(msg: str) -> None:
 mujoco.set_mju_user_warning(_keep_warning)
 _BAD_STATE_WARNINGS = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                                         mujoco.mjtWarning.mjWARN_BADQACC)]
-# The three are consecutive in mjtWarning: :meth:`Plant.unstable` reads them as one slice
-# (a fancy index costs ≈ 1 µs per control step).
+# The three are consecutive in mjtWarning: :meth:`Plant.unstable` reads them as one slice.
 assert _BAD_STATE_WARNINGS == list(range(_BAD_STATE_WARNINGS[0], _BAD_STATE_WARNINGS[0] + 3))
 _BAD_STATE_SLICE = slice(_BAD_STATE_WARNINGS[0], _BAD_STATE_WARNINGS[0] + 3)
 
@@ -112,8 +111,8 @@ class Plant:
     def step(self, tau_cmd: np.ndarray) -> np.ndarray:
         """Apply the commanded torques [N m], clipped at the actuator limits, for one step.
         Returns the applied torques."""
-        # np.minimum/np.maximum: the same values as np.clip (NaN passes through) without
-        # np.clip's Python wrapper, ≈ 1 µs per control step.
+        # np.minimum/np.maximum: np.clip's values, and a NaN command passes through to the
+        # plant's instability check.
         applied = np.minimum(np.maximum(tau_cmd, self.tau_min), self.tau_max)
         self.data.ctrl[:] = applied
         mujoco.mj_step(self.model, self.data)

@@ -2,8 +2,8 @@ r"""Published PUMA 560 parameters and the planar sub-chain built from them.
 
 Source: P. Corke and B. Armstrong-Hélouvry, "A search for consensus among model
 parameters reported for the PUMA 560 robot", ICRA 1994 (standard DH, link masses,
-centres of mass, inertias, motor inertias and gear ratios), as tabulated in
-``shared/reference/puma560.md``. Torque limits are the thesis's (joints 2, 3, 5).
+centres of mass, inertias, motor inertias and gear ratios). Torque limits are the
+thesis's (joints 2, 3, 5).
 
 Convention of this project (the thesis's, annex A): joints 1, 4 and 6 are locked at 0;
 the active joints θ2, θ3, θ5 are renamed ``q = [q1, q2, q3]`` and rotate about the
@@ -79,14 +79,16 @@ Q_MIN = tuple(np.deg2rad((-225.0, -45.0, -100.0)))
 Q_MAX = tuple(np.deg2rad((45.0, 225.0, 100.0)))
 
 #: Joint velocity limits [rad/s]. Not in the consensus table; a round 2 rad/s per joint,
-#: about half the joints' no-load speed, so that a fast circle can exceed it (digest §8.1).
+#: about half the joints' no-load speed, so that a fast circle can exceed it (the joint-limit phenomenon of
+#: the thesis's chapter III).
 QDOT_MAX = (2.0, 2.0, 2.0)
 
 #: Tool length L [m] from the wrist centre to the controlled point, along the last link.
 #: The thesis does not give it. The PUMA flange is 56.25 mm; 0.20 m (a flange plus a
 #: gripper-sized tool) gives the self-motion room (the last link's orientation is the
 #: redundant freedom) and makes the 27 kg payload load the wrist beyond its 20.1 N m
-#: whenever the last link is more than ~22° from the vertical (digest §8.2).
+#: whenever the last link is more than ~22° from the vertical (the payload phenomenon of
+#: the thesis's chapter III).
 TOOL_LENGTH = 0.20
 
 #: Capsule radii of the links [m] (collision and drawing): upper arm, forearm, wrist+tool.

@@ -54,7 +54,7 @@ DEFAULTS: dict = {
     "trajectory": {
         "center": NOMINAL_CENTER,  # [m] (x, z), see NOMINAL_CENTER
         "radius": NOMINAL_RADIUS,  # [m]
-        "period": 4.0,  # [s] per revolution: the thesis's 4 s (digest §1, §7)
+        "period": 4.0,  # [s] per revolution: the thesis's 4 s (annex A, ch. VI)
         "revolutions": 1,  # the thesis's tracking tests are one revolution (4 for cyclicity)
         "accel_time": 1.0,  # [s] not in the thesis: ramps of a quarter period, a plateau of half
         "start_angle_deg": 0.0,  # [deg] start at the circle's +x point

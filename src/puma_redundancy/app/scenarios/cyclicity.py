@@ -1,7 +1,7 @@
 """Chapter VI scenarios: the cyclic resolvers over the drift baseline's four revolutions.
 
 Each runs the drift_pinv baseline's setting (the nominal circle, 4 revolutions of 4 s back
-to back, the nominal seed) with a resolver that makes q a function of x (digest §7);
+to back, the nominal seed) with a resolver that makes q a function of x (thesis ch. VI);
 ``--set trajectory.revolutions=N`` changes the count. ``cycle_drift_rad`` has one row per
 revolution, q(start of k+1) − q(start of k); the first also holds the transient from the
 start configuration, so the acceptance reads the later ones.
@@ -32,7 +32,7 @@ _SETTING = {k: v for k, v in PHENOMENA_PARAMS["drift_pinv"].items() if k != "res
 _EXACTLY_CYCLIC = ("max_cycle_drift_after_first_rad", "<=", 1e-6)
 
 register_scenario(Scenario(
-    "drift_z_h1", "Improvement at the z level: self-motion onto Nᵀ∇h1 = 0, the drift dies out (digest §7)",
+    "drift_z_h1", "Improvement at the z level: self-motion onto Nᵀ∇h1 = 0, the drift dies out (thesis ch. VI)",
     "The drift baseline with the pseudo-inverse's self-motion term chosen to drive the arm onto the "
     "stationarity manifold of Liégeois' h1 (mid-range) on the self-motion fibre, "
     "(I − J⁺J)(−k_h ∇h1 − k_d q̇) with k_h = 28.6, k_d = 4 1/s: critically damped at 2 1/s for the fibre "
@@ -45,7 +45,7 @@ register_scenario(Scenario(
     thesis_row=("6.1", "improvement at z")))
 register_scenario(Scenario(
     "drift_integrable_inverse", "Improvement at the J# level: the integrable inverse of a joint compliance "
-    "(digest §7)",
+    "(thesis ch. VI)",
     "The drift baseline with J# the integrable inverse of Mussa-Ivaldi & Hogan, G = A⁻¹Jᵀ(JA⁻¹Jᵀ)⁻¹, "
     "A = C⁻¹ − Σ f_a ∇²x_a, with the thesis's compliance C = 1e-3 diag(0.5, 0.5, 5) rad/(N m) and the "
     "springs relaxed at the start configuration; the acceleration law keeps q on the springs' quasi-static "
@@ -57,7 +57,7 @@ register_scenario(Scenario(
     {**_SETTING, "resolver": "integrable_inverse"}, _EXACTLY_CYCLIC,
     thesis_row=("6.1", "improvement at J#")))
 register_scenario(Scenario(
-    "drift_extended_jacobian", "The extended Jacobian on Nᵀ∇h1 = 0 as the cyclic reference (digest §7)",
+    "drift_extended_jacobian", "The extended Jacobian on Nᵀ∇h1 = 0 as the cyclic reference (thesis ch. VI)",
     "The drift baseline under the foundation's extended Jacobian (Baillieul; signed-minors null vector) "
     "with h1, the z-level improvement's criterion: the arm behaves as a non-redundant one and holds "
     "exactly the manifold the z-level scheme only converges to. The run starts on it (the seed projected "

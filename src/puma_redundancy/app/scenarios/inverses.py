@@ -1,10 +1,10 @@
-"""Chapter II scenarios: every generalised inverse of digest §3 on the nominal circle."""
+"""Chapter II scenarios: every generalised inverse of the thesis's chapter II on the nominal circle."""
 
 from __future__ import annotations
 
 from .core import Scenario, register_scenario
 
-# Chapter II (digest §3): every generalised inverse on the nominal circle, default
+# Chapter II (thesis ch. II): every generalised inverse on the nominal circle, default
 # parameters. Tracking within 0.1 mm is the phenomenon of an exact inverse (the thesis
 # measured ≈ 1.8 mm with its own model errors); the transpose is not an inverse of J.
 _TRACKS = ("max_err_mm", "<=", 0.1)  # the foundation issue's acceptance: ≤ 0.1 mm

@@ -1,4 +1,4 @@
-"""Chapter III scenarios: joint limits and torque limits (digest §4).
+"""Chapter III scenarios: joint limits and torque limits (thesis ch. III).
 
 Every scenario starts from one of the foundation's baselines and keeps its setting (same
 circle, same seed), only the resolver changes, so each shows the fix of the same
@@ -10,7 +10,7 @@ problem, or honestly its failure:
 
 Figures quoted in the docs were measured on the MuJoCo plant (``python
 scripts/run_scenario.py NAME``). The thesis's own circle, gains and L are not known, so
-its table (digest §4) compares in kind, not digit for digit: its tracking errors
+its table (chapter III) compares in kind, not digit for digit: its tracking errors
 (1.8–1.9 mm) come from its model errors, ours (≈ 0.008 mm at the acceleration level,
 ≈ 0.5 mm for the velocity-level laws, see below) from the zero-order hold and, for the
 velocity-level laws, from the foundation's embedding q̈ = (q̇⁺ − q̇)/Δt with the
@@ -51,7 +51,7 @@ def _payload(name, summary, doc, resolver, key, row=None, revolutions=1):
 _limits(
     "qp_velocity_joint_limits", "Cheng et al.'s velocity-level QP keeps q3 and q̇3 in range (table 3.1, QP)",
     "The joint_limits_pinv circle under Cheng et al.'s QP (qp_velocity): min ½‖q̇⁺ − q̇_ref‖² s.t. "
-    "J q̇⁺ = ẋ⁺ and lb ≤ q̇⁺ ≤ ub with the combined position/velocity/acceleration bounds of digest §4 "
+    "J q̇⁺ = ẋ⁺ and lb ≤ q̇⁺ ≤ ub with the combined position/velocity/acceleration bounds of the thesis's chapter III "
     "(q̈_max = 10 rad/s²), q̇_ref = 2 (q̄ − q) 1/s a posture rate towards mid-range, ProxQP warm-started. "
     "Measured: 0 position and velocity violation, |q̇| ≤ [1.08, 1.15, 1.46] rad/s, τ ≤ [71.1, 9.1, 1.7] N m "
     "(the 71 N m on τ1 at t = 0.001 s, while the posture rate engages at the 10 rad/s² bound; ≤ 49.6 N m "

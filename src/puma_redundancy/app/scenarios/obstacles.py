@@ -1,4 +1,4 @@
-"""Chapter V scenarios: the obstacle_pinv problem solved by each avoidance method (digest §6).
+"""Chapter V scenarios: the obstacle_pinv problem solved by each avoidance method (thesis ch. V).
 
 Every scenario is the ``obstacle_pinv`` baseline, the nominal circle with a cylinder of
 radius 0.08 m at (0.35, −0.10) m that the pseudo-inverse's links hit, with one of the
@@ -45,7 +45,7 @@ def _scenario(name, summary, doc, resolver, resolver_params, thesis_row):
 
 
 _scenario(
-    "obstacle_pseudo", "Pseudo-distance gradient projection avoids the obstacle_pinv cylinder (digest §6)",
+    "obstacle_pseudo", "Pseudo-distance gradient projection avoids the obstacle_pinv cylinder (thesis ch. V)",
     "Gradient projection of h = ½q̇ᵀq̇ + Σ P(Dᵢ) with the pseudo-distance of each link to the cylinder "
     "(the disc as a quadric, critical point λ* clamped to the link) and the bounded external penalty: "
     "q̈ = J⁺(w − J̇q̇) + (I − J⁺J)(−60 ∇ΣP − 40 q̇). The penalty acts in a 40 mm band beyond the 40 mm "

@@ -1,10 +1,10 @@
-"""The five baseline phenomena of digest §8, each under the plain pseudo-inverse."""
+"""The five phenomena the later chapters fix, each under the plain pseudo-inverse."""
 
 from __future__ import annotations
 
 from .core import Scenario, register_scenario
 
-# The five baseline phenomena of digest §8 under the plain pseudo-inverse. Each circle is
+# The five phenomena the later chapters fix under the plain pseudo-inverse. Each circle is
 # built from its seed (centre = x(seed) − R (cos θ0, sin θ0), rounded to 0.1 mm), so the
 # projection moves the seed by at most 0.011°. Each was checked, with a prototype
 # self-motion, to be fixable by the redundancy (later chapters).
@@ -22,7 +22,7 @@ PHENOMENA_PARAMS = {
 }
 
 register_scenario(Scenario(
-    "joint_limits_pinv", "Pseudo-inverse drives the wrist q3 and q̇3 past their limits (digest §8.1)",
+    "joint_limits_pinv", "Pseudo-inverse drives the wrist q3 and q̇3 past their limits",
     "A larger circle (R = 0.22 m, centre (0.7492, −0.1919) m; x ∈ [0.53, 0.97] m, z ∈ [−0.41, 0.03] m) "
     "from q0 = [−5, 130, −45]°. The plain acceleration-level pseudo-inverse ignores the joint ranges and "
     "nothing damps its self-motion: the wrist follows the forearm past its stop (q3 ≈ −112°, 12° over, "
@@ -33,7 +33,7 @@ register_scenario(Scenario(
     "circle (prototype), which chapter III's methods must reproduce.",
     PHENOMENA_PARAMS["joint_limits_pinv"], ("q_limit_violation_per_joint_rad[2]", ">", 0.0)))
 register_scenario(Scenario(
-    "payload_pinv", "A 27 kg payload at t = 2 s saturates the wrist torque τ3 (digest §8.2)",
+    "payload_pinv", "A 27 kg payload at t = 2 s saturates the wrist torque τ3",
     "The thesis's payload test: 27 kg at the tool from t = 2 s, known to the controller from then on. "
     "The 265 N load acts on the wrist through the 0.20 m last link with 53 sin(ψ − 180°) N m (ψ the "
     "last link's angle), above the wrist's 20.1 N m once that link is more than ≈ 22° from the "
@@ -45,7 +45,7 @@ register_scenario(Scenario(
     "towards the vertical by self-motion fixes it (prototype: |τ3| ≤ 10 N m, no saturation).",
     PHENOMENA_PARAMS["payload_pinv"], ("tau_saturated_steps_after_payload[2]", ">", 0)))
 register_scenario(Scenario(
-    "singularity_pinv", "A circle across an avoidable singularity: torques blow up (digest §8.3)",
+    "singularity_pinv", "A circle across an avoidable singularity: torques blow up",
     "The only avoidable singular configuration of this arm is the folded wrist: elbow straight "
     "(q2 = 87.3°) and the last link folded back along the forearm (q3 = 182.7°), with the tool on "
     "the circle r = a2 + |forearm| − L = 0.664 m around the shoulder; its fibre also holds regular "
@@ -60,7 +60,7 @@ register_scenario(Scenario(
     "projection passes the same circle at 0.008 mm (prototype).",
     PHENOMENA_PARAMS["singularity_pinv"], ("tau_saturated_steps", ">", 0)))
 register_scenario(Scenario(
-    "obstacle_pinv", "The links hit a circular obstacle under the plain law (digest §8.4)",
+    "obstacle_pinv", "The links hit a circular obstacle under the plain law",
     "The nominal circle with a cylinder of radius 0.08 m centred at (0.35, −0.10) m, below the elbow "
     "between the upper arm and the circle: 114.5 mm from the tool's path and 284 mm from the base. "
     "In free space the pseudo-inverse's motion would sink the forearm 33 mm into it; on the plant "
@@ -69,7 +69,7 @@ register_scenario(Scenario(
     "≥ 68 mm away while tracking at 0.008 mm (prototype), so the redundancy can avoid it.",
     PHENOMENA_PARAMS["obstacle_pinv"], ("contact_steps", ">", 0)))
 register_scenario(Scenario(
-    "drift_pinv", "Four revolutions with self-motion: the joints drift (digest §8.5)",
+    "drift_pinv", "Four revolutions with self-motion: the joints drift",
     "Four back-to-back revolutions (4 s each, the thesis's cyclicity test) of the nominal circle under "
     "the pseudo-inverse with self-motion damping (α = −2, h = Σq̇²). The tool tracks at ≈ 0.005 mm and "
     "every limit holds, but a generalised-inverse scheme is not repeatable: each revolution starts "
