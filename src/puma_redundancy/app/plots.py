@@ -26,6 +26,9 @@ from ..robot.model import RobotModel
 from ..robot.plant import LINK_GEOMS
 from ..robot.puma560 import LINK_RADIUS
 
+#: Resolution [dpi] of a figure where it differs from 100.
+DPI = {"path.png": 110}
+
 #: Arm poses drawn on the path figure, evenly spaced in time (start and end included).
 N_POSES = 5
 FIGURE_NAMES = ("path.png", "joints.png", "torques.png", "errors.png")
@@ -98,7 +101,7 @@ def _critical_point(ax, model, q, center) -> None:
     ax.plot(*p, "kx", ms=7, label="critical point at the closest approach")
 
 
-def plot_path(record, params, model, path: Path, plt) -> None:
+def figure_path(record, params, model, plt):
     fig, ax = plt.subplots(figsize=(6.5, 6))
     N = record.steps
     steps = np.linspace(0, N, N_POSES).round().astype(int) if N else []
@@ -127,7 +130,7 @@ def plot_path(record, params, model, path: Path, plt) -> None:
     ax.plot(0, 0, "ks", ms=8, label="shoulder (base)")
     ax.set_aspect("equal")
     _finish(ax, "x [m]", "z [m]", f"{params['resolver']}: tool path in the x-z plane")
-    _save(fig, path, plt, dpi=110)
+    return fig
 
 
 def _limit_lines(ax, lo, hi):
@@ -135,7 +138,7 @@ def _limit_lines(ax, lo, hi):
         ax.axhline(v, color="k", ls="--", lw=0.8)
 
 
-def plot_joints(record, params, path: Path, plt) -> None:
+def figure_joints(record, params, plt):
     fig, axes = plt.subplots(3, 2, figsize=(10, 7), sharex=True)
     t = record.t
     for i in range(3):
@@ -154,10 +157,10 @@ def plot_joints(record, params, path: Path, plt) -> None:
     axes[0, 1].set_title("joint velocities (dashed: limits)")
     axes[2, 0].set_xlabel("t [s]")
     axes[2, 1].set_xlabel("t [s]")
-    _save(fig, path, plt, dpi=100)
+    return fig
 
 
-def plot_torques(record, params, path: Path, plt) -> None:
+def figure_torques(record, params, plt):
     fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
     for i, ax in enumerate(axes):
         ax.plot(record.t, record.tau_cmd[:, i], color="tab:gray", lw=1, label="commanded")
@@ -172,10 +175,10 @@ def plot_torques(record, params, path: Path, plt) -> None:
     axes[0].legend(loc="upper right", fontsize=8)
     axes[0].set_title("joint torques (dashed: limits; axes clipped at 1.5 × limit)")
     axes[-1].set_xlabel("t [s]")
-    _save(fig, path, plt, dpi=100)
+    return fig
 
 
-def plot_errors(record, params, path: Path, plt) -> None:
+def figure_errors(record, params, plt):
     fig, axes = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
     e = (record.x - record.xd) * 1e3
     for i, (ax, lab) in enumerate(zip(axes, ("x", "z"))):
@@ -185,7 +188,7 @@ def plot_errors(record, params, path: Path, plt) -> None:
         _events(ax, params)
     axes[0].set_title("tracking error (plant tool site − desired)")
     axes[-1].set_xlabel("t [s]")
-    _save(fig, path, plt, dpi=100)
+    return fig
 
 
 REVOLUTIONS_FIGURE = "revolutions.png"
@@ -194,7 +197,7 @@ REVOLUTIONS_FIGURE = "revolutions.png"
 DRIFT_FLOOR = 1e-14
 
 
-def plot_revolutions(record, params, path: Path, plt) -> None:
+def figure_revolutions(record, params, plt):
     """Joint paths revolution over revolution: left, q_i [deg] against the time within the
     revolution, one line per revolution (on top of each other for a cyclic resolver);
     right, |q_i(t) − q_i(t − T)| [rad] for the revolutions after the first."""
@@ -227,13 +230,13 @@ def plot_revolutions(record, params, path: Path, plt) -> None:
     axes[2, 0].set_xlabel("t within the revolution [s]")
     axes[2, 1].set_xlabel("t within the revolution [s]")
     fig.suptitle(f"{params['resolver']}: {R} revolutions of {T:g} s")
-    _save(fig, path, plt, dpi=100)
+    return fig
 
 
 CLEARANCE_FIGURE = "clearance.png"
 
 
-def plot_clearance(record, params, path: Path, plt) -> None:
+def figure_clearance(record, params, plt):
     """Each link's clearance to the obstacle [mm] over time (MuJoCo), the safety distance
     d_s (dashed, when the resolver has one) and zero (contact), contact steps shaded."""
 
@@ -252,26 +255,31 @@ def plot_clearance(record, params, path: Path, plt) -> None:
         ax.set_ylim(min(-5.0, finite.min() - 5.0), min(finite.max(), 4 * max(finite.min(), 50.0)) + 10.0)
     _finish(ax, "t [s]", "clearance [mm]",
             f"{params['resolver']}: link–obstacle clearance (MuJoCo mj_geomDistance)")
-    _save(fig, path, plt, dpi=100)
+    return fig
+
+
+def figures(record, params: dict, model=None, plt=None) -> dict:
+    """The figures of a run, file name → matplotlib Figure (open; the caller closes them):
+    the four of :data:`FIGURE_NAMES`, :data:`REVOLUTIONS_FIGURE` for more than one
+    revolution and :data:`CLEARANCE_FIGURE` with an obstacle."""
+    plt = _pyplot() if plt is None else plt
+    model = RobotModel.planar_puma() if model is None else model
+    figs = dict(zip(FIGURE_NAMES, (figure_path(record, params, model, plt), figure_joints(record, params, plt),
+                                   figure_torques(record, params, plt), figure_errors(record, params, plt))))
+    if params["trajectory"]["revolutions"] > 1:
+        figs[REVOLUTIONS_FIGURE] = figure_revolutions(record, params, plt)
+    if params.get("obstacle") is not None:
+        figs[CLEARANCE_FIGURE] = figure_clearance(record, params, plt)
+    return figs
 
 
 def plot_run(record, params: dict, out_dir, model=None) -> list[Path]:
-    """Write the figures of a run to ``out_dir`` (which must exist): the four of
-    :data:`FIGURE_NAMES`, :data:`REVOLUTIONS_FIGURE` for more than one revolution and
-    :data:`CLEARANCE_FIGURE` with an obstacle; their paths."""
-
+    """Write the :func:`figures` of a run to ``out_dir`` (which must exist) as PNG files;
+    their paths."""
     plt = _pyplot()
     out = Path(out_dir)
-    model = RobotModel.planar_puma() if model is None else model
-    paths = [out / n for n in FIGURE_NAMES]
-    plot_path(record, params, model, paths[0], plt)
-    plot_joints(record, params, paths[1], plt)
-    plot_torques(record, params, paths[2], plt)
-    plot_errors(record, params, paths[3], plt)
-    if params["trajectory"]["revolutions"] > 1:
-        paths.append(out / REVOLUTIONS_FIGURE)
-        plot_revolutions(record, params, paths[-1], plt)
-    if params.get("obstacle") is not None:
-        paths.append(out / CLEARANCE_FIGURE)
-        plot_clearance(record, params, paths[-1], plt)
+    paths = []
+    for name, fig in figures(record, params, model, plt).items():
+        paths.append(out / name)
+        _save(fig, paths[-1], plt, dpi=DPI.get(name, 100))
     return paths
