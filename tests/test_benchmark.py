@@ -20,20 +20,33 @@ def bench():
     return module
 
 
-def test_markdown_table_has_one_row_per_resolver_with_its_target(bench, tmp_path, capsys):
+def test_markdown_table_has_one_row_per_resolver_with_its_ratios(bench, tmp_path, capsys):
     out = tmp_path / "bench.md"
-    assert bench.main(["transpose", "qp_velocity", "--markdown", str(out)]) == 0
+    assert bench.main(["transpose", "qp_velocity", "--no-panda", "--markdown", str(out)]) == 0
     text = out.read_text(encoding="utf-8")
-    rows = {m.group(1): m for m in re.finditer(r"^\| `(\w+)` \| (\w+) \| ([\d.]+) \| (\d+) \| (yes|no) \|", text, re.M)}
+    floor = float(re.search(r"^\| \(floor: q̈ = 0\) \| pinv \| ([\d.]+) \|", text, re.M).group(1))
+    peer = min(float(m.group(1)) for m in re.finditer(r"^\| (?:mink|pink) \| ([\d.]+) \|$", text, re.M))
+    row = re.compile(r"^\| `(\w+)` \| (\w+) \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \| ([^|]+) \| ([^|]+) \|$",
+                     re.M)
+    rows = {m.group(1): m for m in row.finditer(text)}
     assert set(rows) == {"transpose", "qp_velocity"}
-    assert rows["transpose"].group(4) == "15" and rows["qp_velocity"].group(4) == "25"
-    for m in rows.values():  # "met" says what the figures say
-        assert (m.group(5) == "yes") == (float(m.group(3)) <= float(m.group(4)))
-    assert "(floor: q̈ = 0)" in text and "mink" in text and "pink" in text
+    for m in rows.values():  # the ratios and "met" say what the figures say
+        step, solve = float(m.group(3)), float(m.group(5))
+        assert abs(float(m.group(4)) - step / floor) <= 0.006 and abs(float(m.group(6)) - solve / peer) <= 0.006
+        met = step <= 2 * floor and solve <= peer / 3
+        assert (m.group(7).strip() == "yes") == met, m.group(0)
     # the solver-steps column: a median for the QP (its run has active bounds), none for the transpose
-    solver = {m.group(1): m.group(2) for m in re.finditer(r"^\| `(\w+)` \|.*\| ([^|]+) \|$", text, re.M)}
-    assert solver["transpose"] == "–" and float(solver["qp_velocity"]) > 0
+    assert rows["transpose"].group(8).strip() == "–" and float(rows["qp_velocity"].group(8)) > 0
+    assert "Panda" not in text
     assert "solve" in capsys.readouterr().out
+
+
+def test_panda_rows_time_a_resolver_or_say_why_it_does_not_apply(bench):
+    model = bench.panda_model()
+    rows = bench.panda_rows(["pinv", "extended_jacobian_minors"], model)
+    step, solve = rows["pinv"]
+    assert 0 < solve < step
+    assert "n = m + 1" in rows["extended_jacobian_minors"]
 
 
 @pytest.mark.parametrize("args, message", [(["no_such_resolver"], "no resolver matches no_such_resolver"),
