@@ -196,11 +196,15 @@ def mjcf() -> str:
     return "\n".join(L) + "\n"
 
 
+#: Where the files go: the package's data folder (the top-level ``models/`` links to it).
+MODELS = ROOT / "src" / "puma_redundancy" / "models"
+
+
 def main() -> None:
-    (ROOT / "models").mkdir(exist_ok=True)
-    (ROOT / "models" / "puma560_planar.urdf").write_text(urdf())
-    (ROOT / "models" / "puma560_planar.xml").write_text(mjcf())
-    print("wrote models/puma560_planar.urdf and models/puma560_planar.xml")
+    MODELS.mkdir(exist_ok=True)
+    (MODELS / "puma560_planar.urdf").write_text(urdf())
+    (MODELS / "puma560_planar.xml").write_text(mjcf())
+    print(f"wrote {MODELS.relative_to(ROOT)}/puma560_planar.urdf and .xml")
 
 
 if __name__ == "__main__":

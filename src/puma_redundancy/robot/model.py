@@ -13,6 +13,7 @@ Panda with a 3-D position task).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,9 @@ import pinocchio as pin
 
 from . import puma560 as P
 
-MODELS_DIR = Path(__file__).resolve().parents[3] / "models"
+#: The robot files shipped with the package (package data; the repository's top-level
+#: ``models/`` is a link to this folder, for tools that open the files directly).
+MODELS_DIR = Path(str(resources.files("puma_redundancy") / "models"))
 URDF_PATH = MODELS_DIR / "puma560_planar.urdf"
 MJCF_PATH = MODELS_DIR / "puma560_planar.xml"
 
@@ -93,7 +96,7 @@ class RobotModel:
     # -- construction ---------------------------------------------------------------
     @classmethod
     def planar_puma(cls, urdf_path: str | Path = URDF_PATH) -> "RobotModel":
-        """The planar PUMA 560 of ``models/``, with the reflected motor inertias as
+        """The planar PUMA 560 of :data:`MODELS_DIR`, with the reflected motor inertias as
         ``model.armature`` (the URDF format has no field for them)."""
         model = pin.buildModelFromUrdf(str(urdf_path))
         model.armature = np.array(P.ARMATURE)
