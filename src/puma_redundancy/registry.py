@@ -9,17 +9,31 @@ from .errors import UnknownName
 T = TypeVar("T")
 
 
+def _same_definition(a, b) -> bool:
+    """Two factories from the same definition (a notebook cell or module run again)."""
+    return (getattr(a, "__module__", None), getattr(a, "__qualname__", None)) == \
+        (getattr(b, "__module__", None), getattr(b, "__qualname__", None))
+
+
 class Registry(Generic[T]):
-    """Maps names to factories; ``register`` is a class decorator."""
+    """Maps names to factories; ``register`` is a class or function decorator."""
 
     def __init__(self, kind: str):
         self.kind = kind
         self._items: dict[str, Callable[..., T]] = {}
 
-    def register(self, name: str):
+    def register(self, name: str, replace: bool = False):
+        """Register the decorated factory as ``name`` and set its ``registered_name``.
+
+        A name already taken by another definition raises ValueError unless ``replace``;
+        the same definition registered again (a notebook cell run twice, a module
+        reloaded) replaces the old one."""
+
         def deco(factory):
-            if name in self._items:
-                raise ValueError(f"{self.kind} {name!r} registered twice")
+            old = self._items.get(name)
+            if old is not None and not replace and not _same_definition(old, factory):
+                raise ValueError(f"{self.kind} {name!r} is already registered by "
+                                 f"{old.__module__}.{old.__qualname__}; pass replace=True to replace it")
             self._items[name] = factory
             factory.registered_name = name
             return factory

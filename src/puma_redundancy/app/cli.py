@@ -1,8 +1,13 @@
 r"""Command line: run a named scenario, print a one-screen summary, write JSON and figures.
 
-    puma-scenario NAME [--set KEY=VALUE ...] [--out DIR] [--json FILE] [--no-plots]
+    puma-scenario NAME [--set KEY=VALUE ...] [--out DIR] [--json FILE] [--no-plots] [--plugin MODULE ...]
     puma-scenario --list
     puma-scenario --describe NAME [--set KEY=VALUE ...]
+
+Plugins: a module that registers resolvers, criteria or scenarios when imported
+(``@register_resolver("my_resolver")``) is loaded with ``--plugin MODULE`` (a module name
+on the Python path, or a path to a ``.py`` file), and every entry point of the group
+:data:`PLUGIN_GROUP` of an installed package is loaded at start.
 
 Exit codes: 0 the run finished (status "ok"); 1 the run diverged (what was recorded is
 still written); 2 bad input: one ``error: ...`` line on stderr, nothing simulated, no
@@ -12,14 +17,55 @@ file or folder written.
 from __future__ import annotations
 
 import argparse
+import importlib
+import importlib.util
 import json
 import sys
+from importlib.metadata import entry_points
 from pathlib import Path
 
 from ..errors import InvalidParameter
 from . import scenarios as S
 from ..analysis.metrics import compute_metrics
 from .plots import plot_run
+
+
+#: Entry-point group whose entries an installed package declares to register its resolvers,
+#: criteria or scenarios, e.g. ``[project.entry-points."puma_redundancy.plugins"]
+#: mine = "my_package.resolvers"`` in its pyproject.toml.
+PLUGIN_GROUP = "puma_redundancy.plugins"
+
+
+def load_plugin(spec: str) -> None:
+    """Import the plugin ``spec``: a module name, or the path of a ``.py`` file; one-line
+    InvalidParameter where it cannot be imported."""
+    try:
+        if spec.endswith(".py"):
+            path = Path(spec)
+            if not path.is_file():
+                raise InvalidParameter(f"--plugin {spec}: no such file; valid: a module name or a .py file")
+            module_spec = importlib.util.spec_from_file_location(path.stem, path)
+            module = importlib.util.module_from_spec(module_spec)
+            sys.modules[path.stem] = module
+            module_spec.loader.exec_module(module)
+        else:
+            if str(Path.cwd()) not in sys.path:  # a module beside the user, as `python -m` finds it
+                sys.path.insert(0, str(Path.cwd()))
+            importlib.import_module(spec)
+    except InvalidParameter:
+        raise
+    except Exception as exc:  # the plugin's own error, reported in one line
+        raise InvalidParameter(f"--plugin {spec} failed to import: {type(exc).__name__}: {exc}") from None
+
+
+def load_entry_point_plugins() -> None:
+    """Load every entry point of :data:`PLUGIN_GROUP` (installed packages' plugins)."""
+    for ep in entry_points(group=PLUGIN_GROUP):
+        try:
+            ep.load()
+        except Exception as exc:
+            raise InvalidParameter(f"plugin entry point {ep.name} = {ep.value} failed to load: "
+                                   f"{type(exc).__name__}: {exc}") from None
 
 
 class _Parser(argparse.ArgumentParser):
@@ -35,6 +81,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, help="output folder (default out/NAME)")
     p.add_argument("--json", type=Path, help="also write the JSON to this file")
     p.add_argument("--no-plots", action="store_true", help="do not draw the figures")
+    p.add_argument("--plugin", action="append", default=[], metavar="MODULE",
+                   help="import a module (name or .py path) that registers resolvers, criteria or scenarios")
     p.add_argument("--list", action="store_true", help="list the scenarios and exit")
     p.add_argument("--describe", metavar="NAME", help="print a scenario's documentation and parameters")
     return p
@@ -112,8 +160,10 @@ def main(argv=None) -> int:
 
 
 def _main(argv) -> int:
-
     args = _parser().parse_args(argv)
+    load_entry_point_plugins()
+    for spec in args.plugin:
+        load_plugin(spec)
     if args.list:
         width = max(len(n) for n in S.SCENARIOS.names())
         for n in S.SCENARIOS.names():
@@ -147,7 +197,6 @@ def _main(argv) -> int:
         args.json.write_text(text + "\n")
     figures = 0
     if not args.no_plots:
-
         figures = len(plot_run(record, params, out_dir))
     print(summary(result, shown_text, out_dir, figures))
     return 0 if record.status == "ok" else 1

@@ -294,8 +294,12 @@ class Scenario:
 SCENARIOS: Registry = Registry("scenario")
 
 
-def register_scenario(s: Scenario) -> Scenario:
-    SCENARIOS.register(s.name)(lambda: s)
+def register_scenario(s: Scenario, replace: bool = False) -> Scenario:
+    """Register ``s`` under its name; a name taken by a different scenario raises
+    ValueError unless ``replace`` (the same scenario registered again is accepted)."""
+    if s.name in SCENARIOS and not replace and get_scenario(s.name) != s:
+        raise ValueError(f"scenario {s.name!r} is already registered; pass replace=True to replace it")
+    SCENARIOS.register(s.name, replace=True)(lambda: s)
     return s
 
 
@@ -383,11 +387,17 @@ def _check_start_clear(model, q0, obs) -> None:
 
 def resolve_params(name: str, overrides=()) -> dict:
     """The fully resolved, checked, JSON-able parameter tree of scenario ``name`` with
-    ``overrides``; ``initial.q0_deg`` is the projected start configuration."""
-
+    ``overrides``; ``initial.q0_deg`` is the projected start configuration. An override of
+    ``resolver`` by another resolver drops the scenario's ``resolver_params`` (they are
+    its own resolver's); give the new resolver's as ``resolver_params.NAME`` overrides."""
     scenario = get_scenario(name)
     tree = copy.deepcopy(DEFAULTS)
-    for key, value in [*scenario.params.items(), *parse_overrides(overrides)]:
+    for key, value in scenario.params.items():
+        apply_override(tree, key, value)
+    overrides = parse_overrides(overrides)
+    if any(key == "resolver" and value != tree["resolver"] for key, value in overrides):
+        tree["resolver_params"] = {}  # the scenario's parameters belong to its own resolver
+    for key, value in overrides:
         apply_override(tree, key, value)
     tr, obs, sim = tree["trajectory"], tree["obstacle"], tree["sim"]
     if tr["accel_time"] > tr["period"] / 2:
