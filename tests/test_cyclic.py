@@ -1,4 +1,4 @@
-"""Chapter VI: the cyclic resolvers (resolvers/cyclic.py) and their scenarios.
+"""Chapter VI: the cyclic resolvers (resolvers/integrable_inverse.py) and their scenarios.
 
 Unit checks use a kinematic integration (no plant) to test the laws alone; the
 acceptance reads the full-length plant runs of the session's batch (``batch_docs``)."""
@@ -10,15 +10,13 @@ import pytest
 
 from puma_redundancy.criteria import make_criterion
 from puma_redundancy.errors import InvalidParameter
-from puma_redundancy.numerics.kinematic_derivatives import planar_signs, planar_task_hessian, planar_task_rates
 from puma_redundancy.robot.model import RobotModel
 from puma_redundancy.numerics.nullspace import null_space_minors
 from puma_redundancy.analysis.repeatability import extended_map, weighted_map
 from puma_redundancy.resolvers import TaskCommand, make_resolver
 from puma_redundancy.numerics.linalg import null_component_norm, pinv_full_row_rank
-from puma_redundancy.resolvers import integrable_inverse as cyclic
 from puma_redundancy.resolvers.integrable_inverse import (THESIS_COMPLIANCE, Z_CRITERION, Z_SIGMA, ComplianceEnergy,
-                                              integrable_map)
+                                                          equilibrium_configuration, equilibrium_terms, integrable_map)
 from puma_redundancy.resolvers.extended_jacobian import optimality, project_onto_optimality
 from puma_redundancy.app.scenarios import get_scenario, resolve_params, run_scenario
 from puma_redundancy.control.trajectory import Reference
@@ -35,15 +33,6 @@ CYCLIC = ["drift_z_h1", "drift_integrable_inverse", "drift_extended_jacobian"]
 @pytest.fixture(scope="module")
 def model():
     return RobotModel.planar_puma()
-
-
-def _integrable_velocity(model, k, rest, q, v):
-    """G(q) v (3-list) through the planar float path: the equilibrium's pieces at q, then
-    the map applied to the task vector v (2 floats)."""
-    J = model.jacobian(q).tolist()
-    H = planar_task_hessian(J, planar_signs(model))
-    N, AN, s, _, _, gram = cyclic._equilibrium_planar(k, rest, q, J, H)
-    return cyclic._apply_integrable_map(J, N, AN, s, gram, v)
 
 
 def held_still(model, resolver, q, duration):
@@ -73,17 +62,20 @@ def test_compliance_energy_derivatives(model, rng, sample_state, fd):
     crit = ComplianceEnergy(THESIS_COMPLIANCE, Q_START)
     for _ in range(5):
         q, dq = sample_state(model, rng)
-        grad = fd(lambda v: np.array(crit.value(v, dq)), q, 1e-6)
-        np.testing.assert_allclose(crit.gradient(q, dq), grad, rtol=1e-7, atol=1e-7 * np.abs(grad).max())
-        hess = fd(lambda v: crit.gradient(v, dq), q, 1e-6)
-        np.testing.assert_allclose(crit.hessian(q, dq), hess, atol=1e-7 * np.abs(hess).max())
+        d = crit.evaluate(q, dq, order=2, along=dq)
+        grad = fd(lambda v: np.array(crit.evaluate(v, dq).value), q, 1e-6)
+        np.testing.assert_allclose(d.gradient, grad, rtol=1e-7, atol=1e-7 * np.abs(grad).max())
+        hess = fd(lambda v: crit.evaluate(v, dq).gradient, q, 1e-6)
+        np.testing.assert_allclose(d.hessian, hess, atol=1e-7 * np.abs(hess).max())
+        np.testing.assert_array_equal(d.hessian_rate, np.zeros((3, 3)))  # constant Hessian
+        assert crit.evaluate(q, dq).hessian is None and crit.evaluate(q, dq, order=2).hessian_rate is None
 
 
 def test_compliance_energy_is_the_spring_energy():
     e = ComplianceEnergy(THESIS_COMPLIANCE, Q_START)
-    assert e.value(Q_START, Q_START) == 0.0
+    assert e.evaluate(Q_START, Q_START).value == 0.0
     # 0.01 rad at the wrist against 200 N m/rad: ½ 200 (0.01)² = 0.01 J
-    assert e.value(Q_START + [0.0, 0.0, 0.01], Q_START) == pytest.approx(0.01)
+    assert e.evaluate(Q_START + [0.0, 0.0, 0.01], Q_START).value == pytest.approx(0.01)
 
 
 # -- the integrable inverse ----------------------------------------------------------------
@@ -104,16 +96,19 @@ def test_integrable_map_is_a_right_inverse_and_the_manifold_tangent(model, rng, 
         assert np.abs(G - constant_weight(q)).max() > 1e-3 * np.abs(G).max()
 
 
-def test_integrable_law_on_the_manifold_is_the_derivative_of_G_xdot(model, rng):
+def test_integrable_law_on_the_manifold_is_the_derivative_of_G_xdot(robot, rng, panda_q0):
     """On the manifold with q̇ = G ẋ, q̈ = G ẍ + Ġ ẋ (ẍ = w): the arm stays on q*(x)."""
-    r = make_resolver("integrable_inverse", rest_deg=REST_DEG)
-    rest = np.deg2rad(REST_DEG)
-    q0 = r.start_configuration(model, Q_START)
+    model = robot
+    compliance, rest_deg, seed = _loaded_springs(model, panda_q0)
+    r = make_resolver("integrable_inverse", compliance=compliance, rest_deg=rest_deg)
+    rest, K = np.deg2rad(rest_deg), np.diag(1.0 / np.asarray(compliance))
+    q0 = r.start_configuration(model, seed)
     r.reset(model, q0)
     G = lambda q: integrable_map(model, K, rest, q)  # noqa: E731
-    for q_seed in (Q_START, Q_START + [0.1, -0.2, 0.3]):
+    m = model.m
+    for q_seed in (seed, seed + rng.uniform(-0.3, 0.3, model.nq)):
         q = r.start_configuration(model, q_seed)
-        dx, w = rng.normal(scale=0.3, size=2), rng.normal(size=2)
+        dx, w = rng.normal(scale=0.3, size=m), rng.normal(size=m)
         dq = G(q) @ dx
         kin = model.compute(q, dq)
         ref = Reference(kin.x, dx, w)
@@ -150,9 +145,9 @@ def test_integrable_returns_to_the_equilibrium(model):
 
 
 @pytest.mark.parametrize("params, message", [
-    ({"compliance": [1e-3, 1e-3]}, "compliance must be a list of 3 numbers > 0"),
-    ({"compliance": [1e-3, 0.0, 1e-3]}, "compliance must be a list of 3 numbers > 0"),
-    ({"compliance": "soft"}, "compliance must be a list of 3 numbers > 0"),
+    ({"compliance": [1e-3, 0.0, 1e-3]}, "compliance must be a list of numbers > 0"),
+    ({"compliance": []}, "compliance must be a list of numbers > 0"),
+    ({"compliance": "soft"}, "compliance must be a list of numbers > 0"),
     ({"rest_deg": [0.0, 90.0]}, "rest_deg must be null or a list of 3 numbers"),
     ({"kp": -1.0}, "kp must be a number >= 0 or null"),
     ({"stiffness": 1.0}, "valid: compliance, rest_deg, kp, kv"),
@@ -162,75 +157,92 @@ def test_integrable_bad_parameters(params, message):
         make_resolver("integrable_inverse", **params)
 
 
-def test_planar_integrable_map_is_the_kkt_solution(model, rng, sample_state):
-    """G v = (I − N(AN)ᵀ/s) J⁺ v of the float fast path against the 5×5 KKT solve, and its
-    pieces: f, torque, AN against equilibrium_terms, e = N Nᵀτ/s against the KKT Newton step."""
-    rest = np.deg2rad(REST_DEG)
-    k = np.diag(K).tolist()
-    for _ in range(6):
-        q = sample_state(model, rng)[0]
-        J, H = model.jacobian(q), model.jacobian_hessian(q)
-        N, AN, s, torque, f, gram = cyclic._equilibrium_planar(k, rest.tolist(), q, J.tolist(), H.tolist())
-        ref = integrable_map(model, K, rest, q)
-        G = np.column_stack([cyclic._apply_integrable_map(J.tolist(), N, AN, s, gram, v) for v in np.eye(2)])
-        np.testing.assert_allclose(G, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
-        v = rng.normal(size=2)
-        np.testing.assert_allclose(_integrable_velocity(model, k, rest.tolist(), q, v.tolist()),
-                                   ref @ v, rtol=0, atol=1e-12 * np.abs(ref).max() * np.abs(v).max())
-        f_ref, A, torque_ref = cyclic.equilibrium_terms(model, K, rest, q, J, H)
-        np.testing.assert_allclose(f, f_ref, rtol=1e-12, atol=1e-12 * np.abs(f_ref).max())
-        np.testing.assert_allclose(torque, torque_ref, rtol=1e-14, atol=1e-12)
-        np.testing.assert_allclose(AN, A @ N, rtol=0, atol=1e-12 * np.abs(A @ N).max())
-        rhs = np.concatenate([-(torque_ref - J.T @ f_ref), np.zeros(2)])
-        step = np.linalg.solve(cyclic._kkt(A, J), rhs)[:3]
-        np.testing.assert_allclose(np.array(N) * (np.dot(N, torque) / s), -step, rtol=0,
-                                   atol=1e-12 * np.abs(step).max())
+def test_compliance_needs_one_entry_per_joint(model):
+    r = make_resolver("integrable_inverse", compliance=[1e-3, 1e-3])
+    with pytest.raises(InvalidParameter, match=r"compliance must have one entry per joint \(3\), got 2"):
+        r.reset(model, Q_START)
+    with pytest.raises(InvalidParameter, match=r"one entry per joint \(3\)"):
+        r.start_configuration(model, Q_START)
 
 
-@pytest.mark.parametrize("rest_deg", [None, REST_DEG])
-def test_planar_integrable_solve_matches_general_path(model, rng, sample_state, rest_deg):
-    r = make_resolver("integrable_inverse", rest_deg=rest_deg)
-    r.reset(model, Q_START)
-    for _ in range(6):
-        q, dq = sample_state(model, rng)
-        kin = model.compute(q, dq)
-        ref = Reference(kin.x, rng.normal(size=2), rng.normal(size=2))
-        task = TaskCommand(0.0, DT, ref, ref, rng.normal(size=2), KP, KV)
-        fast = r.solve(kin, task)
-        r._planar = False
-        slow = r.solve(kin, task)
-        r._planar = True
-        # the general path's Ġ is a central difference of step FD_STEP: its truncation error
-        # (≤ 2e-8 relative at these states, up to q̇_max; see the next test) bounds the agreement
-        np.testing.assert_allclose(fast.ddq, slow.ddq, rtol=0, atol=5e-8 * np.abs(slow.ddq).max())
-        for key, value in slow.diagnostics.items():
-            assert fast.diagnostics[key] == pytest.approx(value, rel=1e-10, abs=1e-12)
+def _loaded_springs(model, panda_q0):
+    """(compliance, rest_deg, a seed q) of a loaded-spring test on ``model``: the thesis's
+    on the PUMA; on the Panda the shoulder-and-elbow joints stiff, the wrist soft, and the
+    rest posture 10–15° off the ready pose."""
+    if model.nq == 3:
+        return list(THESIS_COMPLIANCE), REST_DEG, Q_START.copy()
+    rest = np.rad2deg(panda_q0) + [10.0, -10.0, 15.0, 10.0, -10.0, 10.0, 0.0]
+    return [0.5e-3] * 4 + [5e-3] * 3, list(rest), panda_q0.copy()
 
 
-def test_planar_integrable_rate_is_the_derivative_of_G_v(model, rng, sample_state):
-    """The exact d/ds [G(q + s u) v] against central differences of the planar G v: the
-    difference's error falls as h² (≥ 50× from h = 1e-4 to 1e-5) towards the exact value."""
+def test_equilibrium_configuration_on_both_robots(robot, panda_q0):
+    """The Newton start: tool where the seed puts it, no unbalanced spring torque; on the
+    PUMA the point of Nᵀ∇E = 0 the extended Jacobian's projection finds."""
+    compliance, rest_deg, q_seed = _loaded_springs(robot, panda_q0)
+    K, rest = np.diag(1.0 / np.asarray(compliance)), np.deg2rad(rest_deg)
+    q = equilibrium_configuration(robot, K, rest, q_seed)
+    np.testing.assert_allclose(robot.tool_position(q), robot.tool_position(q_seed), atol=1e-12)
+    f, _, torque = equilibrium_terms(robot, K, rest, q)
+    J = robot.jacobian(q)
+    assert np.linalg.norm(torque - J.T @ f) < 1e-9 * np.linalg.norm(torque)
+    assert np.linalg.norm(q - q_seed) > 1e-3  # the seed itself is off the manifold
+    if robot.nq == 3:
+        np.testing.assert_allclose(q, project_onto_optimality(robot, ComplianceEnergy(compliance, rest), "minors",
+                                                              q_seed), atol=1e-10)
 
-    rest, signs = np.deg2rad(REST_DEG).tolist(), planar_signs(model)
-    k = np.diag(K).tolist()
-    for _ in range(6):
-        q, u = sample_state(model, rng)
-        v = rng.normal(size=2).tolist()
-        J = model.jacobian(q).tolist()
-        H = planar_task_hessian(J, signs)
-        dJ, dH = planar_task_rates(J, signs, u.tolist())
-        exact = np.array(cyclic._integrable_velocity_rate(k, J, H, dJ, dH, u.tolist(),
-                                                          cyclic._equilibrium_planar(k, rest, q, J, H), v))
 
-        def error(h):
-            plus = _integrable_velocity(model, k, rest, q + h * u, v)
-            minus = _integrable_velocity(model, k, rest, q - h * u, v)
-            return np.abs((np.array(plus) - np.array(minus)) / (2 * h) - exact).max() / np.abs(exact).max()
+def test_integrable_rate_is_exact_on_both_robots(robot, rng, sample_state, panda_q0):
+    """With kp = kv = 0 and w = J̇q̇ the law is q̈ = P Ġẋ (P = I − GJ): against central
+    differences of G(q) (integrable_map) along q̇, whose error falls as h² (≥ 50× from
+    h = 1e-4 to 1e-5) towards the resolver's exact value, which a Richardson extrapolation
+    meets to 1e-9; off the manifold as on it."""
+    compliance, rest_deg, _ = _loaded_springs(robot, panda_q0)
+    K, rest = np.diag(1.0 / np.asarray(compliance)), np.deg2rad(rest_deg)
+    r = make_resolver("integrable_inverse", compliance=compliance, rest_deg=rest_deg, kp=0.0, kv=0.0)
+    r.reset(robot, rest)
+    m = robot.m
+    for _ in range(4):
+        q, dq = sample_state(robot, rng)
+        kin = robot.compute(q, dq)
+        ref = Reference(kin.x, np.zeros(m), np.zeros(m))
+        ddq = r.solve(kin, TaskCommand(0.0, DT, ref, ref, kin.dJdq.copy(), KP, KV)).ddq
+        G, dx = integrable_map(robot, K, rest, q), kin.J @ dq
+        P = np.eye(robot.nq) - G @ kin.J
 
-        coarse, fine = error(1e-4), error(1e-5)
-        assert fine < 1e-7 and fine < coarse / 50, (coarse, fine)
-    assert cyclic._integrable_velocity_rate(k, J, H, *planar_task_rates(J, signs, [0.0] * 3), [0.0] * 3,
-                                            cyclic._equilibrium_planar(k, rest, q, J, H), v) == [0.0] * 3
+        def rate(h):
+            return P @ (integrable_map(robot, K, rest, q + h * dq) - integrable_map(robot, K, rest, q - h * dq)) @ dx / (2 * h)
+
+        def error(ref):
+            return np.abs(ref - ddq).max() / np.abs(ddq).max()
+
+        coarse, fine = error(rate(1e-4)), error(rate(1e-5))
+        assert fine < coarse / 50, (coarse, fine)
+        assert error((4 * rate(1e-4) - rate(2e-4)) / 3) < 1e-9  # Richardson: truncation ~ h⁴
+
+
+def test_integrable_meets_the_task_rows_on_both_robots(robot, rng, sample_state, panda_q0):
+    """J q̈ = w − J̇q̇ at any state, and the self-motion part of q̈ is the law's
+    P[Ġẋ − kv P q̇ − kp e] (e from the KKT Newton step), so kp and kv act only there."""
+    compliance, rest_deg, _ = _loaded_springs(robot, panda_q0)
+    gains = make_resolver("integrable_inverse", compliance=compliance, rest_deg=rest_deg)
+    free = make_resolver("integrable_inverse", compliance=compliance, rest_deg=rest_deg, kp=0.0, kv=0.0)
+    K, rest = np.diag(1.0 / np.asarray(compliance)), np.deg2rad(rest_deg)
+    for r in (gains, free):
+        r.reset(robot, rest)
+    m, n = robot.m, robot.nq
+    for _ in range(4):
+        q, dq = sample_state(robot, rng)
+        kin = robot.compute(q, dq)
+        ref = Reference(kin.x, rng.normal(size=m), rng.normal(size=m))
+        task = TaskCommand(0.0, DT, ref, ref, rng.normal(size=m), KP, KV)
+        a, b = gains.solve(kin, task).ddq, free.solve(kin, task).ddq
+        np.testing.assert_allclose(kin.J @ a, task.w - kin.dJdq, atol=1e-9 * np.abs(task.w - kin.dJdq).max())
+        f, A, torque = equilibrium_terms(robot, K, rest, q)
+        kkt = np.block([[A, kin.J.T], [kin.J, np.zeros((m, m))]])
+        e = -np.linalg.solve(kkt, np.concatenate([kin.J.T @ f - torque, np.zeros(m)]))[:n]
+        P = np.eye(n) - integrable_map(robot, K, rest, q) @ kin.J
+        expected = P @ (-KV * (P @ dq) - KP * e)
+        np.testing.assert_allclose(a - b, expected, atol=1e-9 * np.abs(expected).max())
 
 
 def test_null_component_is_the_projected_length(model, rng, sample_state):

@@ -1,4 +1,4 @@
-"""The extended Jacobian (Baillieul 1985; digest §3) at the acceleration level.
+"""The extended Jacobian (Baillieul 1985; the thesis, ch. V) at the acceleration level.
 
 Scenario of the closed-loop and integration checks: the PUMA at q0 = (−30°, 100°, −30°)
 is off the manifold g = Nᵀ∇h = 0 of h = Σ qᵢ², so the scenario first projects q0 onto
@@ -13,18 +13,16 @@ import pytest
 
 from puma_redundancy.criteria import make_criterion
 from puma_redundancy.errors import InvalidParameter
-from puma_redundancy.numerics.kinematic_derivatives import planar_signs
-from puma_redundancy.numerics.linalg import adjugate_3x3
 from puma_redundancy.control.loop import run
 from puma_redundancy.robot.model import RobotModel
 from puma_redundancy.robot.plant import Plant
 from puma_redundancy.resolvers import TaskCommand, make_resolver
-from puma_redundancy.resolvers import extended_jacobian as EJ
 from puma_redundancy.resolvers.extended_jacobian import (
     COND_MAX,
     extended_terms,
     optimality,
     project_onto_optimality,
+    solve_or_lstsq,
 )
 from puma_redundancy.control.trajectory import Reference, TrapezoidalCircle
 from puma_redundancy.robot import puma560 as P
@@ -229,123 +227,139 @@ def test_integrated_circle_returns_to_start(puma, crit):
 
 
 
-# -- planar fast paths against the general numpy path ---------------------------------
-PLANAR_CRITERIA = ("joint_position_norm", "joint_limits_h1", "joint_limits_h2", "joint_limits_h3",
-                   "manipulability", "trace_criterion", "minors_product")
+# -- both robots: the exact derivatives against finite differences ---------------------
+#: The 4-joint Panda's active joints: a 3-D position task with one degree of redundancy
+#: (n = m + 1, both bases) whose first three columns (the split's J_a) stay invertible.
+PANDA4_JOINTS = (1, 2, 4, 5)
+PUMA_CRITERIA = ("joint_position_norm", "joint_limits_h1", "joint_limits_h2", "joint_limits_h3",
+                 "manipulability", "trace_criterion", "minors_product")
+PANDA_CRITERIA = ("joint_position_norm", "joint_limits_h1", "joint_limits_h2", "manipulability", "trace_criterion")
+CASES = ([("puma", method, name) for method in METHODS for name in PUMA_CRITERIA]
+         + [("panda4", method, name) for method in METHODS for name in PANDA_CRITERIA]
+         + [("panda_xz", "split", name) for name in ("joint_position_norm", "joint_limits_h1")])
 
 
-def in_range_states(puma, n_states=5, seed=11):
-    """Random states inside the joint ranges (h2 is +∞ outside), q̇ ~ 1 rad/s."""
-    rng = np.random.default_rng(seed)
-    mid, half = (puma.q_min + puma.q_max) / 2, (puma.q_max - puma.q_min) / 2
-    return mid + 0.8 * half * rng.uniform(-1, 1, size=(n_states, 3)), rng.normal(size=(n_states, 3))
+@pytest.fixture(scope="module")
+def panda4(_panda_arm_model, panda_q0):
+    locked = [_panda_arm_model.getJointId(f"panda_joint{i}") for i in range(1, 8) if i not in PANDA4_JOINTS]
+    return RobotModel(pin.buildReducedModel(_panda_arm_model, locked, panda_q0), "panda_hand_tcp", (0, 1, 2))
 
 
-@pytest.mark.parametrize("method", METHODS)
-@pytest.mark.parametrize("name", PLANAR_CRITERIA)
-def test_planar_terms_match_general_path(puma, method, name):
-    """The float fast path gives the numpy path's g, ∂g/∂q and ġ to round-off, and its exact
-    (d/dt ∂g/∂q) q̇ equals the general path's central difference to the difference's
-    accuracy (:data:`FD_STEP`: ≤ 5e-9 relative on random states, 8.8e-9 at the third state
-    here, near a pole of the split's N where the term is ≈ −640; the exact value agrees with
-    a Richardson extrapolation there to 1e-13, see the next test)."""
-    crit = make_criterion(name, puma)
-    signs = planar_signs(puma)
-    for q, dq in zip(*in_range_states(puma)):
-        kin = puma.compute(q, dq)
-        g, G = EJ._optimality_general(puma, crit, method, q, kin.J)
-        h, gf, Gf, dGdq, dg = EJ._planar_terms(crit, method, signs, q, kin.J.tolist(), dq)
-        assert gf == pytest.approx(g[0], rel=1e-12, abs=1e-12 * np.abs(G).max())
-        np.testing.assert_allclose(Gf, G[0], rtol=0, atol=1e-12 * np.abs(G).max())
-        assert dg == pytest.approx(float(G[0] @ dq), rel=1e-12, abs=1e-12 * np.abs(G).max() * np.abs(dq).sum())
-        gp, Gp = optimality(puma, crit, method, q, kin.J)  # the public function takes the fast path
-        assert gp[0] == gf and Gp[0].tolist() == Gf
-        t = EJ._extended_terms_general(puma, crit, method, kin)
-        assert h == pytest.approx(t.h, rel=1e-15)
-        assert dGdq == pytest.approx(t.dJe_dq[2], rel=1e-8, abs=5e-9 * np.abs(t.dJe_dq).max())
+@pytest.fixture(scope="module")
+def panda_xz(_panda_arm_model):
+    """The 7-joint Panda with an x–z task: m = 2, r = 5 (split only)."""
+    return RobotModel(pin.Model(_panda_arm_model), "panda_hand_tcp", (0, 2))
 
 
-@pytest.mark.parametrize("method", METHODS)
-@pytest.mark.parametrize("name", PLANAR_CRITERIA)
-def test_planar_rate_is_the_derivative_of_dg_dq(puma, method, name):
-    """The exact (d/dt ∂g/∂q) q̇ is linear in the direction: at a state at rest it is 0, and
-    the rate along q̇ of the planar ∂g/∂q matches a Richardson-extrapolated central difference
-    of ∂g/∂q itself (the rate's own definition, independent of the numpy path)."""
-    crit = make_criterion(name, puma)
-    signs = planar_signs(puma)
-    for q, dq in zip(*in_range_states(puma, seed=5)):
-        J = puma.jacobian(q).tolist()
-        assert EJ._planar_terms(crit, method, signs, q, J, np.zeros(3))[3] == 0.0
-        exact = EJ._planar_terms(crit, method, signs, q, J, dq)[3]
+@pytest.mark.parametrize("robot_name, method, name", CASES)
+def test_dg_dq_on_both_robots(request, rng, sample_state, robot_name, method, name):
+    """∂g/∂q against central differences of g (step 1e-6: error ~ 1e-10 relative)."""
+    model = request.getfixturevalue(robot_name)
+    crit = make_criterion(name, model)
+    step = 1e-6
+    for _ in range(4):
+        q = sample_state(model, rng)[0]
+        G = optimality(model, crit, method, q)[1]
+        g = lambda qq: optimality(model, crit, method, qq)[0]  # noqa: E731
+        fd = np.stack([(g(q + step * e) - g(q - step * e)) / (2 * step) for e in np.eye(model.nq)], axis=-1)
+        np.testing.assert_allclose(G, fd, atol=1e-7 * np.abs(fd).max())
+
+
+@pytest.mark.parametrize("robot_name, method, name", CASES)
+def test_rate_of_dg_dq_on_both_robots(request, rng, sample_state, robot_name, method, name):
+    """The exact (d/dt ∂g/∂q) q̇ of extended_terms against a Richardson-extrapolated central
+    difference of ∂g/∂q along q̇ (the rate's own definition); ġ = ∂g/∂q q̇; 0 at rest."""
+    model = request.getfixturevalue(robot_name)
+    crit = make_criterion(name, model)
+    m = model.m
+    for _ in range(4):
+        q, dq = sample_state(model, rng)
+        terms = extended_terms(model, crit, method, model.compute(q, dq))
+        rest = extended_terms(model, crit, method, model.compute(q, np.zeros_like(q)))
+        assert np.all(rest.dJe_dq[m:] == 0.0)
 
         def dG(step):
-            Gp = EJ._planar_terms(crit, method, signs, q + step * dq, puma.jacobian(q + step * dq).tolist())[2]
-            Gm = EJ._planar_terms(crit, method, signs, q - step * dq, puma.jacobian(q - step * dq).tolist())[2]
-            return (np.array(Gp) - np.array(Gm)) @ dq / (2 * step)
+            Gp = optimality(model, crit, method, q + step * dq)[1]
+            Gm = optimality(model, crit, method, q - step * dq)[1]
+            return (Gp - Gm) @ dq / (2 * step)
 
         ref = (4 * dG(1e-4) - dG(2e-4)) / 3
-        assert exact == pytest.approx(ref, rel=1e-8, abs=1e-9 * max(1.0, abs(ref)))
+        np.testing.assert_allclose(terms.dJe_dq[m:], ref, rtol=1e-8, atol=1e-9 * max(1.0, np.abs(ref).max()))
+        g, G = optimality(model, crit, method, q)
+        np.testing.assert_allclose(terms.g, g, rtol=1e-13, atol=1e-15 * np.abs(G).max())
+        np.testing.assert_allclose(terms.G, G, rtol=1e-12, atol=1e-13 * np.abs(G).max())
+        np.testing.assert_allclose(terms.Je, np.concatenate([model.jacobian(q), G]), rtol=1e-12,
+                                   atol=1e-13 * np.abs(terms.Je).max())
 
 
 @pytest.mark.parametrize("method", METHODS)
-def test_planar_solve_matches_lapack(puma, crit, method):
-    """Adjugate solve and closed-form cond(J_e) against np.linalg.solve / np.linalg.cond."""
-    rng = np.random.default_rng(2)
-    for q, dq in zip(*random_states(8)):
-        kin = puma.compute(q, dq)
-        ref = Reference(kin.x + rng.normal(scale=0.01, size=2), rng.normal(size=2), rng.normal(size=2))
+def test_resolver_rows_on_the_four_joint_panda(panda4, method):
+    """n = m + 1 with a 3-D task: the resolver meets its task rows and g rows exactly."""
+    resolver = make_resolver(f"extended_jacobian_{method}", criterion="joint_limits_h1")
+    q0 = (panda4.q_min + panda4.q_max) / 2
+    resolver.reset(panda4, q0)
+    rng = np.random.default_rng(4)
+    for _ in range(3):
+        q, dq = q0 + rng.uniform(-0.4, 0.4, 4), rng.normal(scale=0.5, size=4)
+        kin = panda4.compute(q, dq)
+        ref = Reference(kin.x + rng.normal(scale=0.01, size=3), rng.normal(size=3), rng.normal(size=3))
         task = task_command(0.0, ref, ref, kin)
-        terms = EJ._planar_terms(crit, method, planar_signs(puma), q, kin.J.tolist(), dq)
-        fast = EJ._solve_planar(kin, task, KP, KV, kin.J.tolist(), *terms)
-        slow = EJ._solve_general(kin, task, KP, KV, EJ.extended_terms(puma, crit, method, kin))
-        np.testing.assert_allclose(fast.ddq, slow.ddq, rtol=0, atol=1e-12 * np.abs(slow.ddq).max())
-        for key in ("h", "g", "cond_Je", "lstsq"):
-            assert fast.diagnostics[key] == pytest.approx(slow.diagnostics[key], rel=1e-12)
+        out = resolver.solve(kin, task)
+        t = extended_terms(panda4, resolver.criterion, method, kin)
+        assert t.Je.shape == (4, 4) and out.diagnostics["lstsq"] == 0.0
+        np.testing.assert_allclose(kin.J @ out.ddq, task.w - kin.dJdq, atol=1e-9 * np.abs(task.w - kin.dJdq).max())
+        ddg_d = -KV * (t.G @ dq) - KP * t.g
+        np.testing.assert_allclose(t.G @ out.ddq + t.dJe_dq[3:], ddg_d, atol=1e-9 * max(1.0, np.abs(ddg_d).max()))
 
 
-def test_closed_form_condition_number_matches_svd():
-    """cond₂ = σ_max(A) σ_max(adj A)/|det A| against np.linalg.cond on random 3×3 matrices of
-    condition 1 to 1e7 (the band where it is used): relative error ≤ 1e-16 cond², in practice
-    ≤ 1e-13 for cond ≤ 1e3; det = 0 gives inf."""
-    rng = np.random.default_rng(0)
-    for _ in range(300):
-        U, _, Vt = np.linalg.svd(rng.normal(size=(3, 3)))
-        s = np.sort(10.0 ** rng.uniform(-7, 0, size=3))[::-1] / 10.0 ** rng.uniform(-7, 0)
-        s *= 10.0 ** rng.uniform(-3, 3)  # overall scale
-        A = (U * s) @ Vt
-        ref = np.linalg.cond(A)
-        if ref > EJ.COND_MAX * EJ.COND_CHECK_BAND:
-            continue
-        adj, det = adjugate_3x3(A.tolist())
-        np.testing.assert_allclose(np.array(adj) / det, np.linalg.inv(A), rtol=0,
-                                   atol=1e-15 * ref**2 * np.abs(np.linalg.inv(A)).max())
-        assert EJ._cond_3x3(A.tolist(), adj, det) == pytest.approx(ref, rel=max(1e-13, 1e-16 * ref**2))
-    A = [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 1.0, 5.0]]
-    assert EJ._cond_3x3(A, *adjugate_3x3(A)) == np.inf
+# -- the solve -------------------------------------------------------------------------
+def test_solve_matches_lapack():
+    """The SVD solve against np.linalg.solve and np.linalg.cond where cond < COND_MAX, and
+    against np.linalg.lstsq (rcond = 1/COND_MAX) beyond it."""
+    rng = np.random.default_rng(2)
+    for n in (3, 4, 7):
+        for log_cond in (0.0, 3.0, 8.0, 11.0, 14.0):
+            U, _, Vt = np.linalg.svd(rng.normal(size=(n, n)))
+            s = np.logspace(0, -log_cond, n) * 10.0 ** rng.uniform(-2, 2)
+            A, b = (U * s) @ Vt, rng.normal(size=n)
+            ddq, cond, fallback = solve_or_lstsq(A, b)
+            assert cond == pytest.approx(np.linalg.cond(A), rel=1e-9)
+            assert fallback == (log_cond > 10)
+            if fallback:
+                ref = np.linalg.lstsq(A, b, rcond=1.0 / COND_MAX)[0]
+                np.testing.assert_allclose(ddq, ref, rtol=1e-6, atol=1e-6 * np.abs(ref).max())
+                assert np.abs(A @ ddq - b).max() > 1e-6  # the dropped direction is not met
+            else:
+                ref = np.linalg.solve(A, b)
+                np.testing.assert_allclose(ddq, ref, rtol=0, atol=1e-15 * 10**log_cond * np.abs(ref).max() * n)
 
 
-def test_condition_threshold_is_decided_by_lapack_near_cond_max(puma):
-    """Above COND_MAX·COND_CHECK_BAND the closed form hands over to np.linalg.cond, so the
-    least-squares fallback switches where it did: a J_e just below / above COND_MAX."""
-    for target, lstsq in ((0.5 * COND_MAX, 0.0), (2.0 * COND_MAX, 1.0)):
-        J = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-        G = [0.0, 0.0, 1.0 / target]
-        kin = puma.compute(Q0, np.zeros(3))
-        kin = type(kin)(**{**kin.__dict__, "J": J})
-        ref = Reference(kin.x, np.zeros(2), np.zeros(2))
-        out = EJ._solve_planar(kin, task_command(0.0, ref, ref, kin), KP, KV, J.tolist(), 0.0, 0.0, G, 0.0, 0.0)
-        assert out.diagnostics["lstsq"] == lstsq
-        assert out.diagnostics["cond_Je"] == pytest.approx(target, rel=1e-12)  # J_e = diag(1, 1, 1/target)
+def test_condition_threshold_at_cond_max(puma):
+    """A J_e just below / above COND_MAX: the fallback switches there, cond is exact."""
+    for target, lstsq in ((0.5 * COND_MAX, False), (2.0 * COND_MAX, True)):
+        Je = np.diag([1.0, 1.0, 1.0 / target])
+        ddq, cond, fallback = solve_or_lstsq(Je, np.array([1.0, 2.0, 3.0]))
+        assert fallback == lstsq
+        assert cond == pytest.approx(target, rel=1e-12)
+        np.testing.assert_allclose(ddq, [1.0, 2.0, 0.0 if lstsq else 3.0 * target], rtol=1e-12)
 
 
-def test_general_path_on_a_seven_joint_arm(_panda_arm_model, panda_q0):
-    """Away from the planar sizes (Panda, n = 7, with an x–z task: m = 2, r = 5; its 3-D task
-    has no column split, the first three axes meet at the shoulder) the split resolver
-    takes the numpy path and meets its task rows and g rows exactly."""
-    arm = RobotModel(pin.Model(_panda_arm_model), "panda_hand_tcp", (0, 2))
+def test_non_finite_terms_give_nan():
+    Je = np.eye(3)
+    for A, b in ((Je, np.array([1.0, np.nan, 0.0])), (np.diag([1.0, np.inf, 1.0]), np.ones(3))):
+        ddq, cond, fallback = solve_or_lstsq(A, b)
+        assert np.all(np.isnan(ddq)) and cond == np.inf and not fallback
+    ddq, cond, fallback = solve_or_lstsq(np.zeros((3, 3)), np.ones(3))
+    assert cond == np.inf and fallback and np.all(ddq == 0.0)
+
+
+def test_general_path_on_a_seven_joint_arm(panda_xz, panda_q0):
+    """The Panda (n = 7) with an x–z task: m = 2, r = 5 (its 3-D task has no column split,
+    the first three axes meet at the shoulder); the split resolver meets its task rows and
+    g rows exactly."""
+    arm = panda_xz
     resolver = make_resolver("extended_jacobian_split")
     resolver.reset(arm, panda_q0)
-    assert planar_signs(arm) is None  # no planar fast path
     rng = np.random.default_rng(8)
     q, dq = panda_q0 + np.array([0.3, 0.6, -0.4, 0.2, 0.3, -0.2, 0.1]), rng.normal(scale=0.5, size=7)
     kin = arm.compute(q, dq)

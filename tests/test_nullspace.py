@@ -1,34 +1,50 @@
-"""Null-space bases (column split, signed minors) and their derivatives (digest §3)."""
+"""Null-space bases (column split, signed minors) and their derivatives (Baillieul 1985):
+∂N/∂q, Ṅ and N̈ along a joint direction against finite differences of N itself, on the
+PUMA, on a 4-joint Panda (n = m + 1 with a 3-D task), on the 7-joint Panda (split) and
+on affine test Jacobians of other sizes."""
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from puma_redundancy.errors import InvalidParameter
-from puma_redundancy.robot.model import RobotModel
+from puma_redundancy.numerics.kinematic_derivatives import jacobian_derivatives
 from puma_redundancy.numerics.nullspace import (
     NULL_SPACE_METHODS,
-    PLANAR_NULL_SPACE_METHODS,
-    PLANAR_NULL_SPACE_RATES,
+    manipulability,
     null_space_minors,
     null_space_minors_derivative,
     null_space_split,
-    split_planar,
+    null_space_split_derivative,
+    signed_minors,
+    split_null_space,
 )
+from puma_redundancy.robot.model import RobotModel
 
 RNG_SEED = 7
 #: Central-difference step [rad] for ∂N/∂q: error ~ step² (1e-12) + ε_mach/step (1e-10).
 FD = 1e-6
+#: The 4-joint Panda's active joints: a 3-D position task with one degree of redundancy
+#: whose first three columns (the split's J_a) stay invertible (the shoulder's three
+#: axes 1–3 meet at a point, so joints 1, 2, 3 would make J_a singular everywhere).
+PANDA4_JOINTS = (1, 2, 4, 5)
 
 
-@pytest.fixture(scope="module")
-def puma():
-    return RobotModel.planar_puma()
+def panda4_model(panda_arm_model, panda_q0) -> RobotModel:
+    """The Panda arm with only PANDA4_JOINTS free (the others locked at ``panda_q0``)."""
+    locked = [panda_arm_model.getJointId(f"panda_joint{i}") for i in range(1, 8) if i not in PANDA4_JOINTS]
+    return RobotModel(pin.buildReducedModel(panda_arm_model, locked, panda_q0), "panda_hand_tcp", (0, 1, 2))
 
 
-def puma_states(n_states=5):
-    """Random configurations in the PUMA's working region (q0 = (−30°, 100°, −30°) ± 45°)."""
-    rng = np.random.default_rng(RNG_SEED)
-    return np.deg2rad([-30, 100, -30]) + rng.uniform(-np.pi / 4, np.pi / 4, size=(n_states, 3))
+@pytest.fixture
+def panda4(_panda_arm_model, panda_q0):
+    return panda4_model(_panda_arm_model, panda_q0)
+
+
+@pytest.fixture
+def panda_xz(_panda_arm_model):
+    """The 7-joint Panda with an x–z task (m = 2, r = 5): the split's J_a = first two columns."""
+    return RobotModel(pin.Model(_panda_arm_model), "panda_hand_tcp", (0, 2))
 
 
 class AffineJacobian:
@@ -58,51 +74,131 @@ def assert_null(J, N):
     assert np.abs(J @ N).max() <= 1e-12 * np.linalg.norm(J) * np.linalg.norm(N)
 
 
-@pytest.mark.parametrize("method", sorted(NULL_SPACE_METHODS))
-def test_puma_null_space_and_derivative(puma, method):
-    basis, dbasis = NULL_SPACE_METHODS[method]
-    for q in puma_states():
-        J = puma.jacobian(q)
-        N = basis(J)
-        assert_null(J, N)
-        dN = dbasis(J, puma.jacobian_hessian(q))
-        fd = fd_derivative(basis, puma, q)
-        assert dN.shape == (3, 1, 3)
-        np.testing.assert_allclose(dN, fd, atol=1e-7 * np.abs(fd).max())
+def _basis(method):
+    return lambda J: NULL_SPACE_METHODS[method](J).N
+
+
+ROBOT_CASES = [("puma", "split"), ("puma", "minors"), ("panda4", "split"), ("panda4", "minors"),
+               ("panda_xz", "split")]
+
+
+@pytest.mark.parametrize("robot_name, method", ROBOT_CASES)
+def test_null_space_and_derivatives_on_the_robots(request, rng, sample_state, robot_name, method):
+    """N is a basis of the null space; ∂N/∂q, Ṅ and N̈ along a joint direction u (from
+    H and T of jacobian_derivatives) match central differences of N(J(q)): ∂N/∂q and Ṅ
+    at step 1e-6 (error ~ 1e-10 relative), N̈ by a second difference, Richardson-extrapolated
+    from steps 1e-3 and 2e-3 (error ~ 1e-9)."""
+    model = request.getfixturevalue(robot_name)
+    method_fn = NULL_SPACE_METHODS[method]
+    basis = _basis(method)
+
+    def N_along(t, q, u):
+        return basis(model.jacobian(q + t * u))
+
+    for _ in range(5):
+        q, u = sample_state(model, rng)
+        kd = jacobian_derivatives(model, q)
+        ns = method_fn(kd.J, kd.H, kd.H @ u, kd.T @ u @ u)
+        assert_null(kd.J, ns.N)
+        fd = fd_derivative(basis, model, q)
+        np.testing.assert_allclose(ns.dN, fd, atol=1e-7 * np.abs(fd).max())
+        d1 = (N_along(FD, q, u) - N_along(-FD, q, u)) / (2 * FD)
+        np.testing.assert_allclose(ns.N_dot, d1, atol=1e-7 * np.abs(d1).max())
+
+        def second(h):
+            return (N_along(h, q, u) - 2 * N_along(0.0, q, u) + N_along(-h, q, u)) / h**2
+
+        d2 = (4 * second(1e-3) - second(2e-3)) / 3
+        np.testing.assert_allclose(ns.N_ddot, d2, atol=1e-6 * np.abs(d2).max())
 
 
 @pytest.mark.parametrize("method, shape, seed", [
     ("split", (2, 3), 1), ("split", (3, 5), 1), ("split", (2, 6), 1),
-    ("minors", (2, 3), 2), ("minors", (3, 4), 2), ("minors", (5, 6), 2)])
+    ("minors", (1, 2), 2), ("minors", (2, 3), 2), ("minors", (3, 4), 2), ("minors", (5, 6), 2)])
 def test_null_spaces_on_random_matrices(method, shape, seed):
     """Both bases and their derivatives on affine test arms of other sizes (the minors need
-    n = m + 1)."""
-    basis, dbasis = NULL_SPACE_METHODS[method]
+    n = m + 1); J affine in q, so J̈ = 0 and N̈ = N″[J̇, J̇] alone."""
     m, n = shape
     arm = AffineJacobian(m, n, seed=m * 10 + n)
-    q = np.random.default_rng(seed).normal(size=n)
-    J = arm.jacobian(q)
-    assert_null(J, basis(J))
-    dN = dbasis(J, arm.jacobian_hessian(q))
+    basis = _basis(method)
+    rng = np.random.default_rng(seed)
+    q, u = rng.normal(size=n), rng.normal(size=n)
+    J, H = arm.jacobian(q), arm.jacobian_hessian(q)
+    ns = NULL_SPACE_METHODS[method](J, H, H @ u, np.zeros((m, n)))
+    assert_null(J, ns.N)
     fd = fd_derivative(basis, arm, q)
-    np.testing.assert_allclose(dN, fd, atol=1e-7 * np.abs(fd).max())
+    np.testing.assert_allclose(ns.dN, fd, atol=1e-7 * np.abs(fd).max())
+    np.testing.assert_allclose(ns.N_dot, np.einsum("irk,k->ir", fd, u), atol=1e-7 * np.abs(fd).max() * np.abs(u).sum())
+    h = 1e-3
+    d2 = (basis(arm.jacobian(q + h * u)) - 2 * ns.N + basis(arm.jacobian(q - h * u))) / h**2
+    d2h = (basis(arm.jacobian(q + 2 * h * u)) - 2 * ns.N + basis(arm.jacobian(q - 2 * h * u))) / (2 * h) ** 2
+    ref = (4 * d2 - d2h) / 3  # round-off ~ ε|N|/h² ≈ 2e-10 |N|
+    np.testing.assert_allclose(ns.N_ddot, ref, atol=1e-6 * np.abs(ref).max() + 1e-9 * np.abs(ns.N).max())
+
+
+def test_minors_rates_are_polynomial_in_a_path_of_J():
+    """For m = 2 the minors are bilinear in the rows: along J(s) = J + s X + s² Y/2 the
+    vector N(s) is a polynomial of degree 4 in s, whose first two Taylor coefficients are
+    N′[X] and (N′[Y] + N″[X, X])/2; fitted exactly from five samples."""
+    rng = np.random.default_rng(3)
+    J, X, Y = rng.normal(size=(3, 2, 3))
+    ns = NULL_SPACE_METHODS["minors"](J, None, X, Y)
+    s = np.array([-1.0, -0.5, 0.0, 0.5, 1.0])
+    samples = np.array([null_space_minors(J + t * X + 0.5 * t * t * Y)[:, 0] for t in s])
+    coef = np.linalg.solve(np.vander(s, 5, increasing=True), samples)
+    np.testing.assert_allclose(ns.N_dot[:, 0], coef[1], rtol=1e-12, atol=1e-13)
+    np.testing.assert_allclose(ns.N_ddot[:, 0], 2 * coef[2], rtol=1e-12, atol=1e-13)
+
+
+def test_old_names_are_the_basis_and_its_derivative(puma, rng, sample_state):
+    q = sample_state(puma, rng)[0]
+    J, H = puma.jacobian(q), puma.jacobian_hessian(q)
+    for method, basis, derivative in (("split", null_space_split, null_space_split_derivative),
+                                      ("minors", null_space_minors, null_space_minors_derivative)):
+        ns = NULL_SPACE_METHODS[method](J, H)
+        np.testing.assert_array_equal(basis(J), ns.N)
+        np.testing.assert_array_equal(derivative(J, H), ns.dN)
+        assert ns.N_dot is None and ns.N_ddot is None
 
 
 def test_minors_formula_for_m_2():
-    """The explicit m = 2 cofactors Mn1, Mn2, Mn3 of the digest."""
+    """The explicit m = 2 cofactors Mn1, Mn2, Mn3 (the rows' cross product)."""
     J = np.random.default_rng(3).normal(size=(2, 3))
     (J11, J12, J13), (J21, J22, J23) = J
     expected = [J12 * J23 - J13 * J22, J13 * J21 - J11 * J23, J11 * J22 - J12 * J21]
     np.testing.assert_allclose(null_space_minors(J)[:, 0], expected, rtol=1e-13)
+    np.testing.assert_allclose(signed_minors(J), np.cross(J[0], J[1]), rtol=1e-13)
+
+
+def test_split_times_det_is_the_minors_vector():
+    """For n = m + 1, (−1)^m det(J_a) [−J_a⁻¹J_b ; 1] = the signed minors."""
+    rng = np.random.default_rng(12)
+    for m in (1, 2, 3, 4):
+        J = rng.normal(size=(m, m + 1))
+        np.testing.assert_allclose((-1) ** m * np.linalg.det(J[:, :m]) * null_space_split(J), null_space_minors(J),
+                                   rtol=1e-12, atol=1e-13)
 
 
 @pytest.mark.parametrize("shape", [(2, 3), (3, 4)])
-def test_split_and_minors_are_parallel(puma, shape):
+def test_split_and_minors_are_parallel(puma, rng, sample_state, shape):
     arm = AffineJacobian(*shape, seed=11)
-    for J in [puma.jacobian(q) for q in puma_states()] + [arm.jacobian(np.ones(shape[1]))]:
+    for J in [puma.jacobian(sample_state(puma, rng)[0]) for _ in range(5)] + [arm.jacobian(np.ones(shape[1]))]:
         a, b = null_space_split(J)[:, 0], null_space_minors(J)[:, 0]
         cos = abs(a @ b) / (np.linalg.norm(a) * np.linalg.norm(b))
         assert cos == pytest.approx(1.0, abs=1e-12)
+
+
+def test_manipulability_is_the_root_of_det_JJt(robot, rng, sample_state):
+    """w = √det(JJᵀ), = ‖signed minors‖ where n = m + 1 (Cauchy–Binet); at the PUMA's
+    stretched-out singularity w is at round-off level, not the 1e-8 floor of √det."""
+    for _ in range(5):
+        J = robot.jacobian(sample_state(robot, rng)[0])
+        w = manipulability(J)
+        assert w == pytest.approx(np.sqrt(np.linalg.det(J @ J.T)), rel=1e-12)
+        if J.shape[1] == J.shape[0] + 1:
+            assert w == pytest.approx(np.linalg.norm(signed_minors(J)), rel=1e-12)
+    J = np.array([[1.0, 2.0, 3.0], [2.0, 4.0, 6.0]])
+    assert manipulability(J) < 1e-14
 
 
 @pytest.mark.parametrize("shape", [(2, 4), (3, 5), (1, 3)])
@@ -119,48 +215,11 @@ def test_no_null_space_for_square_matrix():
         null_space_split(np.eye(3))
 
 
-@pytest.mark.parametrize("method", sorted(PLANAR_NULL_SPACE_METHODS))
-def test_planar_fast_path_matches_general(puma, method):
-    """The float N and vᵀ∂N/∂q for a 2×3 J equal the general numpy functions (N, and dN
-    contracted with v) to round-off, on the PUMA and on random affine Jacobians."""
-    basis, dbasis = NULL_SPACE_METHODS[method]
-    arm = AffineJacobian(2, 3, seed=5)
-    rng = np.random.default_rng(4)
-    cases = [(puma.jacobian(q), puma.jacobian_hessian(q)) for q in puma_states()]
-    cases += [(arm.jacobian(q), arm.jacobian_hessian(q)) for q in rng.normal(size=(5, 3))]
-    for J, H in cases:
-        v = rng.normal(size=3)
-        N, vdN = PLANAR_NULL_SPACE_METHODS[method](J.tolist(), H.tolist(), v.tolist())
-        np.testing.assert_allclose(N, basis(J)[:, 0], rtol=1e-12, atol=1e-14 * np.abs(N).max())
-        ref = v @ dbasis(J, H)[:, 0, :]
-        scale = np.abs(v).max() * np.abs(dbasis(J, H)).max()
-        np.testing.assert_allclose(vdN, ref, rtol=0, atol=1e-12 * scale)
+def test_second_rate_needs_the_first():
+    with pytest.raises(InvalidParameter, match="needs J̇"):
+        split_null_space(np.ones((2, 3)), None, None, np.zeros((2, 3)))
 
 
-@pytest.mark.parametrize("method", sorted(PLANAR_NULL_SPACE_RATES))
-def test_planar_rates_are_derivatives_of_the_planar_outputs(method):
-    """(N, vᵀ∂N, dN, d(vᵀ∂N)) of the rate functions: the first two are the planar function's,
-    the rates match a central difference of them along a path J(s), H(s), v(s) on random
-    affine Jacobians (J linear in q, H its constant derivative plus a linear term)."""
-    rng = np.random.default_rng(9)
-    for _ in range(8):
-        J0, dJ = rng.normal(size=(2, 3)), rng.normal(size=(2, 3))
-        H0, dH = rng.normal(size=(2, 3, 3)), rng.normal(size=(2, 3, 3))
-        v0, dv = rng.normal(size=3), rng.normal(size=3)
-
-        def at(s):
-            return PLANAR_NULL_SPACE_METHODS[method]((J0 + s * dJ).tolist(), (H0 + s * dH).tolist(),
-                                                     (v0 + s * dv).tolist())
-
-        N, vdN, dN, dvdN = PLANAR_NULL_SPACE_RATES[method](J0.tolist(), H0.tolist(), dJ.tolist(), dH.tolist(),
-                                                            v0.tolist(), dv.tolist())
-        assert (N, vdN) == at(0.0)
-        (Np, vp), (Nm, vm) = at(FD), at(-FD)
-        for rate, plus, minus in ((dN, Np, Nm), (dvdN, vp, vm)):
-            numeric = (np.array(plus) - np.array(minus)) / (2 * FD)
-            np.testing.assert_allclose(rate, numeric, rtol=0, atol=1e-7 * max(1.0, np.abs(numeric).max()))
-
-
-def test_planar_split_raises_where_the_first_columns_are_singular():
+def test_split_raises_where_the_first_columns_are_singular():
     with pytest.raises(np.linalg.LinAlgError):
-        split_planar([[1.0, 2.0, 0.5], [2.0, 4.0, 1.0]], np.zeros((2, 3, 3)).tolist(), [1.0, 0.0, 0.0])
+        null_space_split(np.array([[1.0, 2.0, 0.5], [2.0, 4.0, 1.0]]))

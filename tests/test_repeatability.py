@@ -13,7 +13,8 @@ from puma_redundancy.app.scenarios import resolve_params
 from puma_redundancy.criteria import make_criterion
 from puma_redundancy.errors import InvalidParameter
 from puma_redundancy.robot.model import RobotModel
-from puma_redundancy.resolvers.integrable_inverse import THESIS_COMPLIANCE, Z_CRITERION, ComplianceEnergy, integrable_map
+from puma_redundancy.criteria.compliance_energy import ComplianceEnergy
+from puma_redundancy.resolvers.integrable_inverse import THESIS_COMPLIANCE, Z_CRITERION, integrable_map
 
 #: Configurations sampled per map.
 N_CONFIGS = 12
@@ -105,7 +106,7 @@ def test_cyclic_resolvers_are_repeatable(model, samples):
     on = R.on_manifold(model, energy, samples)
     integrable = R.repeatability_test("integrable", lambda q: integrable_map(model, K, REST, q), on)
     # the integrable inverse is tangent to the level sets of N̂ᵀK(q − q_r): off its
-    # equilibrium manifold as well (resolvers/cyclic.py)
+    # equilibrium manifold as well (resolvers/integrable_inverse.py)
     off = R.repeatability_test("integrable, off", lambda q: integrable_map(model, K, REST, q), samples)
     for report in (z_level, integrable, off):
         assert len(report.residuals) >= N_CONFIGS // 2  # most samples reach the manifold

@@ -1,4 +1,4 @@
-r"""The Lie-bracket repeatability test (Shamir & Yomdin 1988; digest §7).
+r"""The Lie-bracket repeatability test (Shamir & Yomdin 1988; the thesis, ch. VI).
 
 A resolver written as q̇ = G(q) ẋ, G (n, m) with columns g_1..g_m (vector fields on joint
 space), is repeatable on every closed tool path in a region iff the distribution spanned
@@ -19,7 +19,7 @@ when every residual is below :data:`REPEATABLE_TOL`.
 :func:`standard_maps` gives the velocity maps of the project's resolvers: Jᵀ, J⁺, the
 weighted inverses W⁻¹Jᵀ(JW⁻¹Jᵀ)⁻¹ (W = M(q), and the constant kinematic weight W = C⁻¹
 of the thesis's joint compliance), the extended Jacobian G = J_e⁻¹[I ; 0] (Baillieul),
-and the two cyclic resolvers of :mod:`.resolvers.cyclic` (the integrable inverse, and
+and the two cyclic resolvers of :mod:`..resolvers.integrable_inverse` (the integrable inverse, and
 the z-level improvement's limit map, the tangent map of its manifold Nᵀ∇h1 = 0). The
 cyclic maps are tested at configurations projected onto their manifolds, where their
 runs live; they pass off them as well, being tangent to the level sets of a function of
@@ -38,9 +38,10 @@ import numpy as np
 from ..errors import InvalidParameter
 from ..robot.model import RobotModel
 from ..numerics.linalg import pinv_full_row_rank
-from ..resolvers.extended_jacobian import optimality, project_onto_optimality
 from ..criteria import make_criterion
-from ..resolvers.integrable_inverse import THESIS_COMPLIANCE, Z_CRITERION, ComplianceEnergy, integrable_map
+from ..criteria.compliance_energy import ComplianceEnergy
+from ..resolvers.extended_jacobian import optimality, project_onto_optimality
+from ..resolvers.integrable_inverse import THESIS_COMPLIANCE, Z_CRITERION, integrable_map
 
 VelocityMap = Callable[[np.ndarray], np.ndarray]
 
@@ -55,7 +56,7 @@ BRACKET_STEP = 1e-5
 REPEATABLE_TOL = 1e-6
 
 #: Sampling: the central 80 % of each joint range, σ_min(J) ≥ 0.05 m/rad (away from
-#: singular J, where every inverse degrades) — as tests/conftest.py.
+#: singular J, where every inverse degrades).
 RANGE_FRACTION, SIGMA_MIN = 0.8, 0.05
 
 

@@ -1,10 +1,10 @@
-r"""The extended Jacobian at the acceleration level (Baillieul 1985; digest §3).
+r"""The extended Jacobian at the acceleration level (Baillieul 1985; the thesis, ch. V).
 
 The optimality condition of a criterion h(q) on the self-motion manifold,
 
-    g(q) = N(q)ᵀ ∇h(q) = 0   (r,),   N a null-space basis of J (:mod:`..nullspace`),
+    g(q) = N(q)ᵀ ∇h(q) = 0   (r,),   N a null-space basis of J (:mod:`..numerics.nullspace`),
 
-is appended to the task as r extra rows, which makes the Jacobian square:
+is appended to the task as r = n − m extra rows, which makes the Jacobian square:
 
     ∂g/∂q = Nᵀ Hess h + ∇hᵀ ∂N/∂q   (r, n),      J_e = [ J ; ∂g/∂q ]   (n, n),
     J̇_e q̇ = [ J̇q̇ ; (d/dt ∂g/∂q) q̇ ].
@@ -17,48 +17,41 @@ so the task rows give J q̈ = w − J̇q̇ (the computed-torque task law) and th
 g obey g̈ + kv_g ġ + kp_g g = 0: a start off the manifold g = 0 converges to it, and on
 it the arm behaves like a non-redundant one, q a function of x (hence repeatable).
 
-(d/dt ∂g/∂q) q̇ is the directional derivative of the analytic ∂g/∂q along q̇. For a planar
-arm (n = 3, m = 2, joint axes parallel, task in their plane) it is exact
-(:func:`_planar_terms`): the kinematics' derivatives of every order are closed forms of J
-(:func:`..kinematic_derivatives.planar_task_rates`), the null-space bases' rates are
-:data:`..nullspace.PLANAR_NULL_SPACE_RATES`, and the criterion's is
-:meth:`Criterion.hessian_rate`. Elsewhere (the general numpy path, any arm) it is a central
-difference (see :data:`..criteria.base.FD_STEP`), the reference the exact form is tested against.
+(d/dt ∂g/∂q) q̇ is d²/dt² g(q + t q̇) at t = 0, exact by the chain rule: with Ṅ, N̈ the
+first and second derivatives of N along q̇ (from J̇ = H q̇ and J̈ = T[q̇, q̇], H and T the
+first and second derivatives of J, :func:`..numerics.kinematic_derivatives.jacobian_derivatives`),
 
-The planar step runs in Python floats (:func:`_planar_terms`, :func:`_solve_planar`):
-numpy's per-call overheads on 2×3 and 3×3 arrays made the step ≈ 220 µs (split) / ≈ 420 µs
-(minors); the float form of the central difference (three evaluations of the criterion
-and of Pinocchio's frame Jacobian) ≈ 40 µs; the exact rate needs one evaluation, from
-kin.J alone.
+    (d/dt ∂g/∂q) q̇ = 2 Ṅᵀ (Hess h q̇) + Nᵀ (d/dt Hess h) q̇ + N̈ᵀ ∇h,
+
+and the criterion's Hessian and its rate along q̇ come from one
+``criterion.evaluate(q, q̇, order=2, along=q̇)``.
 
 Near a singular J_e (J singular, or the g rows in the row space of J, i.e. h degenerate
-along the self-motion) the method breaks down, as the thesis finds (digest §5). Here it
-does not crash: when cond(J_e) exceeds :data:`COND_MAX` q̈ is the
-minimum-norm least-squares solution with singular values below ‖J_e‖/COND_MAX dropped;
-the task is then no longer met exactly and the diagnostics say so ("lstsq" = 1). Where
-no basis exists at all (the split's J_a exactly singular) or a term is not finite, q̈ is
-NaN and the loop stops with a "non-finite torque command" status instead of an exception.
+along the self-motion) the method breaks down, as the thesis finds. Here it does not
+crash: J_e is solved through its SVD, and where cond(J_e) reaches :data:`COND_MAX` the
+singular values below ‖J_e‖/COND_MAX are dropped (the minimum-norm least-squares
+solution); the task is then no longer met exactly and the diagnostics say so
+("lstsq" = 1). Where no basis exists at all (the split's J_a exactly singular) or a term
+is not finite, q̈ is NaN and the loop stops with a "non-finite torque command" status;
+the solve itself never raises.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..criteria import CRITERIA, make_criterion
-from ..criteria.base import FD_STEP
 from ..checks import number
+from ..criteria import CRITERIA, make_criterion
 from ..errors import InvalidParameter
-from ..numerics.linalg import adjugate_3x3
-from ..numerics.kinematic_derivatives import planar_signs, planar_task_hessian, planar_task_rates
-from ..numerics.nullspace import NULL_SPACE_METHODS, PLANAR_NULL_SPACE_METHODS, PLANAR_NULL_SPACE_RATES, null_space_minors
+from ..numerics.kinematic_derivatives import jacobian_derivatives
+from ..numerics.linalg import closest_solution
+from ..numerics.nullspace import NULL_SPACE_METHODS, null_space_minors
 from .base import Resolver, ResolverOutput, register_resolver
 
-
-#: Condition number of J_e above which the solve falls back to least squares: beyond it
-#: a 1e-16-accurate solve loses more than 6 significant digits, and the q̈ it gives
+#: Condition number of J_e from which the solve drops the smallest singular values: beyond
+#: it a 1e-16-accurate solve loses more than 6 significant digits, and the q̈ it gives
 #: would ask torques far outside the PUMA's limits anyway.
 COND_MAX = 1e10
 
@@ -79,97 +72,48 @@ class ExtendedTerms:
     dJe_dq: np.ndarray
 
 
+def _dg_dq(ns, derivatives) -> np.ndarray:
+    """∂g/∂q = Nᵀ Hess h + ∇hᵀ ∂N/∂q (r, n) from a NullSpace with dN and a criterion's
+    Derivatives with the Hessian."""
+    n, r = ns.N.shape
+    return ns.N.T @ derivatives.hessian + (derivatives.gradient @ ns.dN.reshape(n, r * n)).reshape(r, n)
+
+
 def optimality(model, criterion, method: str, q: np.ndarray, J: np.ndarray | None = None):
-    """g(q) = Nᵀ∇h (r,) and ∂g/∂q (r, n) for a criterion of variable "q" (arrays); the
-    planar float path (:func:`_planar_terms`) where it applies, else numpy."""
-    signs = planar_signs(model)
-    if signs is None:
-        return _optimality_general(model, criterion, method, q, J)
+    """g(q) = Nᵀ∇h (r,) and ∂g/∂q (r, n) for a criterion of variable "q"; ``method`` names
+    the null-space basis (:data:`..numerics.nullspace.NULL_SPACE_METHODS`)."""
     J = model.jacobian(q) if J is None else J
-    g, G = _planar_terms(criterion, method, signs, q, J.tolist())[1:3]
-    return np.array([g]), np.array([G])
-
-
-def _optimality_general(model, criterion, method, q, J=None):
-    """:func:`optimality` for any m, n, with numpy."""
-    basis, dbasis = NULL_SPACE_METHODS[method]
-    J = model.jacobian(q) if J is None else J
-    zero = np.zeros_like(q)
-    grad, hess = criterion.gradient(q, zero), criterion.hessian(q, zero)
-    N = basis(J)
-    dN = dbasis(J, model.jacobian_hessian(q))
-    return N.T @ grad, N.T @ hess + np.einsum("i,irk->rk", grad, dN)
-
-
-_ZERO3 = np.zeros(3)
-_ZERO3.flags.writeable = False
-
-
-def _planar_terms(criterion, method, signs, q, J, dq=None):
-    """h, g (float), ∂g/∂q (3-list) and, with dq (a 3-array [rad/s]), the exact
-    (d/dt ∂g/∂q) q̇ and ġ = ∂g/∂q q̇ (floats; else None, None) for the planar arm of axis
-    signs ``signs``, with
-    J = J(q) a nested 2×3 list. ∂g/∂q_k = Σ_i N_i Hess h_ik + ∇hᵀ∂N/∂q_k; its rate along q̇
-    differentiates every factor: ∂N q̇ and ∂(∇hᵀ∂N) q̇ (:data:`PLANAR_NULL_SPACE_RATES`, from
-    ∂J q̇ and ∂H q̇: :func:`planar_task_rates`), Hess h q̇ and :meth:`Criterion.hessian_rate`.
-    Measured with h1: ≈ 6.5 µs per control step against ≈ 26 µs for the three evaluations of
-    the central difference it replaces (≈ 8.5 µs each); ġ is formed here because q̇ is
-    already at hand as floats (one tolist fewer in :func:`_solve_planar`)."""
-    u = _ZERO3 if dq is None else dq
-    h, grad, hess, (e0, e1, e2) = criterion.float_derivatives(q, _ZERO3, u)
-    H = planar_task_hessian(J, signs)
-    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = hess
-    if dq is None:
-        (n0, n1, n2), gdN = PLANAR_NULL_SPACE_METHODS[method](J, H, grad)
-    else:
-        u0, u1, u2 = u = dq.tolist()
-        d0, d1, d2 = dgrad = (a0 * u0 + a1 * u1 + a2 * u2, b0 * u0 + b1 * u1 + b2 * u2,
-                              c0 * u0 + c1 * u1 + c2 * u2)  # Hess h q̇
-        dJ, dH = planar_task_rates(J, signs, u)
-        (n0, n1, n2), gdN, (m0, m1, m2), dgdN = PLANAR_NULL_SPACE_RATES[method](J, H, dJ, dH, grad, dgrad)
-    g0, g1, g2 = grad
-    k0, k1, k2 = gdN
-    G0, G1, G2 = G = [n0 * a0 + n1 * b0 + n2 * c0 + k0, n0 * a1 + n1 * b1 + n2 * c1 + k1,
-                      n0 * a2 + n1 * b2 + n2 * c2 + k2]
-    g = n0 * g0 + n1 * g1 + n2 * g2
-    if dq is None:
-        return h, g, G, None, None
-    # (d/dt ∂g/∂q) q̇ = Σ_k (∂N q̇ · Hess_k + N · (Hess rate)_k + ∂(∇hᵀ∂N_k) q̇) q̇_k, where
-    # Σ_ik (∂N q̇)_i Hess_ik q̇_k = (∂N q̇)·dgrad and Σ_ik N_i rate_ik q̇_k = N·(rate q̇)
-    (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = e0, e1, e2
-    r0 = p00 * u0 + p01 * u1 + p02 * u2
-    r1 = p10 * u0 + p11 * u1 + p12 * u2
-    r2 = p20 * u0 + p21 * u1 + p22 * u2
-    t0, t1, t2 = dgdN
-    return h, g, G, (m0 * d0 + m1 * d1 + m2 * d2 + n0 * r0 + n1 * r1 + n2 * r2
-                     + t0 * u0 + t1 * u1 + t2 * u2), G0 * u0 + G1 * u1 + G2 * u2
+    ns = NULL_SPACE_METHODS[method](J, model.jacobian_hessian(q))
+    d = criterion.evaluate(q, np.zeros_like(q), order=2)
+    return ns.N.T @ d.gradient, _dg_dq(ns, d)
 
 
 def extended_terms(model, criterion, method: str, kin) -> ExtendedTerms:
-    """g, ∂g/∂q, J_e and J̇_e q̇ at the state of ``kin`` (a :class:`Kinematics`)."""
-    signs = planar_signs(model)
-    if signs is not None:
-        h, g, G, dGdq, _ = _planar_terms(criterion, method, signs, kin.q, kin.J.tolist(), kin.dq)
-        return ExtendedTerms(h, np.array([g]), np.array([G]), np.vstack([kin.J, [G]]),
-                             np.concatenate([kin.dJdq, [dGdq]]))
-    return _extended_terms_general(model, criterion, method, kin)
+    """h, g, ∂g/∂q, J_e and J̇_e q̇ at the state of ``kin`` (a :class:`Kinematics`), exact
+    (module doc). Raises LinAlgError where the split's J_a is exactly singular."""
+    q, dq, J = kin.q, kin.dq, kin.J
+    kd = jacobian_derivatives(model, q)
+    J_dot = kd.H @ dq
+    ns = NULL_SPACE_METHODS[method](J, kd.H, J_dot, kd.T @ dq @ dq)
+    d = criterion.evaluate(q, dq, order=2, along=dq)
+    G = _dg_dq(ns, d)
+    dGdq = 2.0 * ns.N_dot.T @ (d.hessian @ dq) + ns.N.T @ (d.hessian_rate @ dq) + ns.N_ddot.T @ d.gradient
+    return ExtendedTerms(d.value, ns.N.T @ d.gradient, G, np.concatenate([J, G]),
+                         np.concatenate([kin.dJdq, dGdq]))
 
 
-def _extended_terms_general(model, criterion, method, kin) -> ExtendedTerms:
-    """:func:`extended_terms` for any m, n with numpy, (d/dt ∂g/∂q) q̇ by the central
-    difference of :data:`FD_STEP`."""
-    q, dq = kin.q, kin.dq
-    g, G = _optimality_general(model, criterion, method, q, kin.J)
-    speed = np.linalg.norm(dq)
-    if speed > 0:
-        u = dq / speed
-        Gp = _optimality_general(model, criterion, method, q + FD_STEP * u)[1]
-        Gm = _optimality_general(model, criterion, method, q - FD_STEP * u)[1]
-        dGdq = (Gp - Gm) @ dq * (speed / (2 * FD_STEP))
-    else:
-        dGdq = np.zeros(len(g))
-    h = criterion.value(q, np.zeros_like(q))
-    return ExtendedTerms(h, g, G, np.vstack([kin.J, G]), np.concatenate([kin.dJdq, dGdq]))
+def solve_or_lstsq(Je: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, float, bool]:
+    """(q̈, cond(J_e), fallback): J_e⁻¹ rhs through the SVD J_e = U Σ Vᵀ, with the singular
+    values σ ≤ σ_max/COND_MAX dropped where there are any (``fallback``: the minimum-norm
+    least-squares solution, as np.linalg.lstsq with rcond = 1/COND_MAX); q̈ NaN and cond
+    inf where J_e or rhs is not finite."""
+    if not (np.isfinite(Je).all() and np.isfinite(rhs).all()):
+        return np.full(len(rhs), np.nan), np.inf, False
+    U, s, Vt = np.linalg.svd(Je)
+    keep = s * COND_MAX > s[0]
+    cond = s[0] / s[-1] if s[-1] > 0 else np.inf
+    inv = np.divide(1.0, s, out=np.zeros_like(s), where=keep)
+    return Vt.T @ (inv * (U.T @ rhs)), cond, not keep.all()
 
 
 def _newton(model, criterion, method, q, x_target, tol, max_iter):
@@ -205,15 +149,15 @@ def _walk_to_sign_change(model, criterion, q, x_target, step=0.01, max_arc=2 * n
         for k in range(int(max_arc / step)):
             N = null_space_minors(model.jacobian(p))[:, 0]
             N = N / np.linalg.norm(N)
-            value = float(N @ criterion.gradient(p, zero))
+            value = float(N @ criterion.evaluate(p, zero).gradient)
             if prev is not None and np.sign(value) != np.sign(prev):
                 if best is None or k < best[0]:
                     best = (k, p.copy())
                 break
             prev = value
             p = p + direction * step * N
-            for _ in range(3):
-                p = p + np.linalg.pinv(model.jacobian(p)) @ (x_target - model.tool_position(p))
+            for _ in range(3):  # minimum-norm correction back onto x_target
+                p = p + closest_solution(model.jacobian(p), x_target - model.tool_position(p))
     return None if best is None else best[1]
 
 
@@ -254,11 +198,13 @@ class ExtendedJacobian(Resolver):
     """q̈ = J_e⁻¹([w ; g̈_d] − J̇_e q̇) (module doc).
 
     Args:
-        method: null-space basis, "split" or "minors".
+        method: null-space basis, "split" (any redundancy) or "minors" (n = m + 1).
         criterion: a registered criterion of variable "q" (default h = Σ qᵢ², the thesis's).
         kp_g, kv_g: gains of the g rows [1/s², 1/s]; ``None`` takes the task's kp, kv,
             so the self-motion settles onto g = 0 like the task error (with the project's
             kp = 400, kv = 40: critically damped, time constant 0.05 s).
+
+    Subclasses choose the criterion of a run by overriding :meth:`_criterion`.
     """
 
     def __init__(self, method: str, criterion: str = "joint_position_norm", kp_g=None, kv_g=None):
@@ -285,7 +231,6 @@ class ExtendedJacobian(Resolver):
 
     def reset(self, model, q0):
         super().reset(model, q0)
-        self._signs = planar_signs(model)  # once per run: the cache's weak lookup ≈ 0.25 µs a step
         self.criterion = self._criterion(model, np.asarray(q0, dtype=float))
 
     def start_configuration(self, model, q):
@@ -299,116 +244,15 @@ class ExtendedJacobian(Resolver):
     def solve(self, kin, task):
         kp = task.kp if self.kp_g is None else self.kp_g
         kv = task.kv if self.kv_g is None else self.kv_g
-        signs = self._signs
-        planar = signs is not None
         try:
-            if planar:
-                J = kin.J.tolist()
-                terms = _planar_terms(self.criterion, self.method, signs, kin.q, J, kin.dq)
-            else:
-                t = _extended_terms_general(self.model, self.criterion, self.method, kin)
+            t = extended_terms(self.model, self.criterion, self.method, kin)
         except np.linalg.LinAlgError:  # no basis: the split's J_a exactly singular
             nan = np.full(len(kin.q), np.nan)
             return ResolverOutput(nan, {"h": np.nan, "g": np.nan, "cond_Je": np.inf, "lstsq": 0.0})
-        if planar:
-            return _solve_planar(kin, task, kp, kv, J, *terms)
-        return _solve_general(kin, task, kp, kv, t)
-
-
-def _solve_general(kin, task, kp, kv, t: ExtendedTerms) -> ResolverOutput:
-    """q̈ = J_e⁻¹([w ; g̈_d] − J̇_e q̇) with numpy (any n), from the terms ``t``."""
-    ddg = -kv * (t.G @ kin.dq) - kp * t.g
-    rhs = np.concatenate([task.w, ddg]) - t.dJe_dq
-    finite = bool(np.all(np.isfinite(t.Je)) and np.all(np.isfinite(rhs)))
-    cond = float(np.linalg.cond(t.Je)) if finite else np.inf
-    ddq, fallback = _solve_or_lstsq(t.Je, rhs, cond, finite)
-    return ResolverOutput(ddq, {"h": t.h, "g": float(np.linalg.norm(t.g)), "cond_Je": cond,
-                                "lstsq": float(fallback)})
-
-
-def _solve_or_lstsq(Je, rhs, cond, finite):
-    """(q̈, fallback): J_e⁻¹ rhs, least squares where cond ≥ COND_MAX, NaN where not finite."""
-    fallback = finite and not cond < COND_MAX
-    if not finite:  # NaN q̈: the loop stops with a "non-finite torque command" status
-        return np.full(len(rhs), np.nan), fallback
-    if fallback:
-        return np.linalg.lstsq(Je, rhs, rcond=1.0 / COND_MAX)[0], fallback
-    return np.linalg.solve(Je, rhs), fallback
-
-
-def _solve_planar(kin, task, kp, kv, J, h, g, G, dGdq, dg):
-    """:meth:`ExtendedJacobian.solve` for n = 3, m = 2, J = kin.J as a nested list and the
-    terms of :func:`_planar_terms`: the 3×3 J_e solved by its adjugate,
-    cond(J_e) in closed form (:func:`_cond_3x3`); the least-squares fallback and the NaN
-    case as the general path (non-finite entries are caught through their sum, which is
-    NaN or ±inf when any is). Measured: the general tail (np.linalg.cond, solve,
-    concatenations) costs ≈ 24 µs per control step, this one ≈ 4.4 µs (cond ≈ 1.8 of it;
-    J is passed in rather than converted a second time)."""
-    (w0, w1), (a0, a1) = task.w.tolist(), kin.dJdq.tolist()
-    G0, G1, G2 = G
-    r0, r1, r2 = w0 - a0, w1 - a1, -kv * dg - kp * g - dGdq
-    Je = [J[0], J[1], G]
-    (a, b, c), (d, e, f) = J
-    if not math.isfinite(a + b + c + d + e + f + G0 + G1 + G2 + r0 + r1 + r2):
-        # NaN q̈: the loop stops with a "non-finite torque command" status
-        return ResolverOutput(np.full(3, np.nan), {"h": h, "g": abs(g), "cond_Je": np.inf, "lstsq": 0.0})
-    adj, det = adjugate_3x3(Je)
-    cond = _cond_3x3(Je, adj, det)
-    if not cond < COND_MAX * COND_CHECK_BAND:  # near or past the threshold: LAPACK's SVD decides
-        cond = float(np.linalg.cond(np.array(Je)))
-    if not cond < COND_MAX:
-        return ResolverOutput(np.linalg.lstsq(np.array(Je), np.array([r0, r1, r2]), rcond=1.0 / COND_MAX)[0],
-                              {"h": h, "g": abs(g), "cond_Je": cond, "lstsq": 1.0})
-    (c00, c01, c02), (c10, c11, c12), (c20, c21, c22) = adj
-    return ResolverOutput(np.array([(c00 * r0 + c01 * r1 + c02 * r2) / det, (c10 * r0 + c11 * r1 + c12 * r2) / det,
-                                    (c20 * r0 + c21 * r1 + c22 * r2) / det]),
-                          {"h": h, "g": abs(g), "cond_Je": cond, "lstsq": 0.0})
-
-
-#: Below COND_MAX × this band (1e7) the closed-form cond(J_e) is used as it is; above it
-#: cond and the decision against COND_MAX are LAPACK's SVD (np.linalg.cond), as before, so
-#: the least-squares fallback switches exactly where it did. Below 1e7 the closed form is
-#: within 1e-16·cond² ≤ 1 % of the SVD's value, so it cannot be on the wrong side of 1e10.
-COND_CHECK_BAND = 1e-3
-
-
-def _cond_3x3(A, adj, det):
-    """2-norm condition number σ_max(A) σ_max(A⁻¹) = σ_max(A) σ_max(adj A)/|det A| of a 3×3
-    nested list, each σ_max² the largest eigenvalue of a Gram matrix (:func:`_largest_eig_sym3`);
-    inf where det A = 0. Against np.linalg.cond (tested): ≤ 1e-13 relative for cond ≤ 1e3,
-    ≤ 1e-16 cond² in general (the cofactors and det carry the rounding); it is only trusted
-    below COND_MAX·COND_CHECK_BAND."""
-    if not det != 0.0:
-        return math.inf
-    (a, b, c), (d, e, f), (g, h, i) = A  # the two Gram matrices' upper triangles
-    (j, k, l), (m, n, o), (p, r, s) = adj
-    return math.sqrt(_largest_eig_sym3(a * a + b * b + c * c, a * d + b * e + c * f, a * g + b * h + c * i,
-                                       d * d + e * e + f * f, d * g + e * h + f * i, g * g + h * h + i * i)
-                     * _largest_eig_sym3(j * j + k * k + l * l, j * m + k * n + l * o, j * p + k * r + l * s,
-                                         m * m + n * n + o * o, m * p + n * r + o * s, p * p + r * r + s * s)
-                     ) / abs(det)
-
-
-def _largest_eig_sym3(b00, b01, b02, b11, b12, b22):
-    """Largest eigenvalue of a symmetric positive semi-definite 3×3 matrix given by its upper
-    triangle (b00, b01, b02, b11, b12, b22): the trigonometric solution of the characteristic
-    cubic, λ_max = m + 2p cos(acos(r)/3) (Smith 1961), a sum of non-negative terms. The clamp
-    of r to [−1, 1] is written as comparisons: max/min calls cost ≈ 0.2 µs of its ≈ 0.8."""
-    off = b01 * b01 + b02 * b02 + b12 * b12
-    if off == 0.0:
-        return max(b00, b11, b22)
-    m = (b00 + b11 + b22) / 3
-    c00, c11, c22 = b00 - m, b11 - m, b22 - m
-    p2 = (c00 * c00 + c11 * c11 + c22 * c22 + 2 * off) / 6
-    p = math.sqrt(p2)
-    det = (c00 * (c11 * c22 - b12 * b12) - b01 * (b01 * c22 - b12 * b02)
-           + b02 * (b01 * b12 - c11 * b02))
-    p3 = p2 * p
-    if not p3 > 0.0:  # off-diagonal underflow: LAPACK
-        return float(np.linalg.eigvalsh(np.array([[b00, b01, b02], [b01, b11, b12], [b02, b12, b22]]))[-1])
-    r = det / (2 * p3)
-    r = 1.0 if r > 1.0 else (-1.0 if r < -1.0 else r)  # round-off can put |r| past 1
-    return m + 2 * p * math.cos(math.acos(r) / 3)
+        ddg = -kv * (t.G @ kin.dq) - kp * t.g
+        ddq, cond, fallback = solve_or_lstsq(t.Je, np.concatenate([task.w, ddg]) - t.dJe_dq)
+        return ResolverOutput(ddq, {"h": t.h, "g": float(np.linalg.norm(t.g)), "cond_Je": cond,
+                                    "lstsq": float(fallback)})
 
 
 @register_resolver("extended_jacobian_split")
