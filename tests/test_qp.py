@@ -1,6 +1,7 @@
 """Chapter III optimisation: joint bounds, the task-relaxing QP, the two QP resolvers,
 the constraint-provider extension point, and the acceleration-level QP's acceptance on
-the plant."""
+the plant. The bounds and the resolvers are checked on both robots (the planar PUMA and
+the Panda), the QP layer at both robots' sizes."""
 
 from __future__ import annotations
 
@@ -9,11 +10,10 @@ import pytest
 import qpsolvers
 
 from puma_redundancy.errors import InvalidParameter
-from puma_redundancy.numerics.joint_bounds import (POSITION_MARGIN, VELOCITY_MARGIN, JointLimits, _far_room,
-                                          _near_limit_bounds, _uncross, acceleration_bounds, velocity_step_bounds)
-from puma_redundancy.robot.model import RobotModel
-from puma_redundancy.numerics.qp_backend import (FEAS_TOL, ProxsuiteBackend, QPProblem, TaskRelaxingQP, _accept_on_task,
-                                       _accept_on_task_3x2, _equality_minimiser_3x2, _equality_minimiser_general)
+from puma_redundancy.numerics.joint_bounds import (POSITION_MARGIN, VELOCITY_MARGIN, JointLimits,
+                                                   acceleration_bounds, velocity_step_bounds)
+from puma_redundancy.numerics.qp_backend import (FEAS_TOL, ProxsuiteBackend, QPProblem, TaskRelaxingQP,
+                                                 _accept_on_task, _equality_minimiser)
 from puma_redundancy.resolvers import TaskCommand, make_resolver
 from puma_redundancy.resolvers.qp import TORQUE_MARGIN, AccelerationQP, ConstraintProvider
 from puma_redundancy.app.scenarios import run_scenario
@@ -25,14 +25,9 @@ KP, KV = 400.0, 40.0
 N_CASES = 30
 
 
-@pytest.fixture(scope="module")
-def model():
-    return RobotModel.planar_puma()
-
-
-@pytest.fixture(scope="module")
-def limits(model):
-    return JointLimits.of(model, 10.0)
+@pytest.fixture
+def limits(robot):
+    return JointLimits.of(robot, 10.0)
 
 
 def _task(rng, m, w_scale=5.0):
@@ -58,9 +53,10 @@ def test_acceleration_bounds_keep_the_state_viable(limits, rng):
     """From viable states, pushing at either bound step after step never leaves the limits:
     the joints brake in time (the viability property, not just a one-step bound)."""
     lim = limits
+    n = len(lim.q_min)
     for _ in range(N_CASES):
         q = rng.uniform(lim.q_min + 0.05, lim.q_max - 0.05)
-        dq = rng.uniform(-1.5, 1.5, 3)
+        dq = rng.uniform(-1.5, 1.5, n)
         if not _viable(lim, q, dq):
             continue
         for side in (0, 1):  # always the most aggressive acceleration towards a limit
@@ -78,79 +74,90 @@ def test_acceleration_bounds_keep_the_state_viable(limits, rng):
 def test_acceleration_bounds_brake_when_not_viable(limits):
     """Past a limit, or too fast to stop, both bounds are full braking away from it."""
     lim = limits
+    n = len(lim.q_min)
     q = (lim.q_min + lim.q_max) / 2
     q_past = q.copy()
-    q_past[2] = lim.q_max[2] + 0.01
-    lb, ub = acceleration_bounds(lim, q_past, np.zeros(3), DT)
-    assert lb[2] == ub[2] == -lim.ddq_max[2]
-    fast = np.array([0.0, 0.0, -2.5])  # beyond the 2 rad/s velocity limit
+    q_past[-1] = lim.q_max[-1] + 0.01
+    lb, ub = acceleration_bounds(lim, q_past, np.zeros(n), DT)
+    assert lb[-1] == ub[-1] == -lim.ddq_max[-1]
+    fast = np.zeros(n)
+    fast[-1] = -1.25 * lim.qdot_max[-1]  # beyond the velocity limit
     lb, ub = acceleration_bounds(lim, q, fast, DT)
-    assert lb[2] == ub[2] == lim.ddq_max[2]
-    assert lb[0] < ub[0] and lb[1] < ub[1]  # the other joints keep their room
+    assert lb[-1] == ub[-1] == lim.ddq_max[-1]
+    assert np.all(lb[:-1] < ub[:-1])  # the other joints keep their room
 
 
-def _full_acceleration_bounds(lim, q, dq, dt):
-    """acceleration_bounds with every joint through the full formulas (no far shortcut)."""
-    lb, ub = [], []
-    for a, qdot_max, q_max, q_min, qi, dqi in zip(lim.ddq_max, lim.qdot_max, lim.q_max, lim.q_min, q, dq):
-        hi, lo = _near_limit_bounds(float(a), float(qdot_max) - VELOCITY_MARGIN,
-                                    float(q_max) - POSITION_MARGIN - float(qi),
-                                    float(qi) - float(q_min) - POSITION_MARGIN, float(dqi), dt)
-        lb.append(lo)
-        ub.append(hi)
-    return _uncross(np.array(lb), np.array(ub), -lim.ddq_max, lim.ddq_max)
+def _largest_viable_step(a, v, upper, q, dq, dt):
+    """The largest q̈ in [−a, a] after which the joint (limit ``upper``, speed limit ``v``)
+    is within its limits and, if it moves towards ``upper``, can stop before it braking
+    at a: bisection on the condition itself (none of the bound's algebra)."""
+
+    def ok(ddq):
+        dq_next, q_next = dq + dt * ddq, q + dt * dq + 0.5 * dt**2 * ddq
+        return dq_next <= v and q_next <= upper and (dq_next <= 0 or dq_next**2 <= 2 * a * (upper - q_next))
+
+    if ok(a):
+        return a
+    lo, hi = -a, a
+    assert ok(lo)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo
 
 
 @pytest.mark.parametrize("dt", [DT, 0.01])
-def test_far_from_limits_shortcut_is_exact(limits, rng, dt):
-    """The shortcut of acceleration_bounds (position and viability terms skipped beyond
-    _far_room) gives the same floats as the full formulas, anywhere in and around the
-    range, at any speed, and just beyond the threshold where it starts."""
+def test_acceleration_bounds_are_the_largest_viable_step(limits, rng, dt):
+    """At viable states near either limit (down to 1e-7 rad from it, at any speed towards
+    or away from it), ub is the largest q̈ that keeps the joint viable after the step and
+    lb the mirror image, to round-off: the module doc's root against a bisection on the
+    stopping condition."""
     lim = limits
-    for _ in range(2000):
-        q = rng.uniform(lim.q_min - 0.05, lim.q_max + 0.05)
-        dq = rng.uniform(-1.2, 1.2, 3) * lim.qdot_max
-        for got, want in zip(acceleration_bounds(lim, q, dq, dt), _full_acceleration_bounds(lim, q, dq, dt)):
-            np.testing.assert_array_equal(got, want)
-    for _ in range(500):  # at the threshold, at the velocity limit towards the limit
-        far = np.array([_far_room(a, v, dt) for a, v in zip(lim.ddq_max, lim.qdot_max)])
-        q = lim.q_max - POSITION_MARGIN - far * (1 + rng.uniform(1e-12, 1e-6, 3))
-        dq = lim.qdot_max * rng.choice([-1.0, 1.0], 3)
-        for got, want in zip(acceleration_bounds(lim, q, dq, dt), _full_acceleration_bounds(lim, q, dq, dt)):
-            np.testing.assert_array_equal(got, want)
+    n = len(lim.q_min)
+    for _ in range(200):
+        room = 10.0 ** rng.uniform(-7, -0.5, n)
+        near_upper = rng.random(n) < 0.5
+        q = np.where(near_upper, lim.upper - room, lim.lower + room)
+        dq = rng.uniform(-1, 1, n) * lim.speed
+        towards = np.where(near_upper, dq, -dq)
+        if np.any((towards > 0) & (towards**2 > 2 * lim.ddq_max * room)):
+            continue  # not viable: the braking case (test above)
+        lb, ub = acceleration_bounds(lim, q, dq, dt)
+        for i in range(n):
+            a, v = lim.ddq_max[i], lim.speed[i]
+            want_ub = _largest_viable_step(a, v, lim.upper[i], q[i], dq[i], dt)
+            want_lb = -_largest_viable_step(a, v, -lim.lower[i], -q[i], -dq[i], dt)  # mirrored
+            assert ub[i] == pytest.approx(want_ub, rel=1e-9, abs=1e-9), (i, q[i], dq[i])
+            assert lb[i] == pytest.approx(want_lb, rel=1e-9, abs=1e-9), (i, q[i], dq[i])
 
 
 def test_velocity_step_bounds_are_chengs(limits):
     lim = limits
-    q = np.array([0.0, 1.0, lim.q_max[2] - POSITION_MARGIN - 5e-6])  # wrist 5 µrad inside its bound
-    dq = np.array([0.5, -0.2, 0.0])
+    q = (lim.q_min + lim.q_max) / 2
+    q[-1] = lim.q_max[-1] - POSITION_MARGIN - 5e-6  # the last joint 5 µrad inside its bound
+    dq = np.linspace(0.5, -0.2, len(q))
+    dq[-1] = 0.0
     lb, ub = velocity_step_bounds(lim, q, dq, DT)
     step = lim.ddq_max * DT
-    np.testing.assert_allclose(ub[:2], dq[:2] + step[:2])  # far from limits: the acceleration term
-    np.testing.assert_allclose(lb[:2], dq[:2] - step[:2])
-    assert ub[2] == pytest.approx((lim.q_max[2] - POSITION_MARGIN - q[2]) / DT)  # one-step position term
+    np.testing.assert_allclose(ub[:-1], dq[:-1] + step[:-1])  # far from limits: the acceleration term
+    np.testing.assert_allclose(lb[:-1], dq[:-1] - step[:-1])
+    assert ub[-1] == pytest.approx((lim.q_max[-1] - POSITION_MARGIN - q[-1]) / DT)  # one-step position term
 
 
-def test_velocity_step_bounds_are_the_numpy_formulas(limits, rng):
-    """The float loop with the per-dt constants gives the very floats of Cheng's formulas
-    written on arrays (module doc), wherever the bounds do not cross."""
+def test_velocity_step_bounds_brake_when_crossed(limits):
+    """Past the upper limit both bounds are the fastest way back the acceleration limit
+    allows, q̇ − q̈_max Δt."""
     lim = limits
-    for dt in (DT, 0.01):
-        for _ in range(500):
-            q = rng.uniform(lim.q_min - 0.01, lim.q_max + 0.01)
-            dq = rng.uniform(-1.2, 1.2, 3) * lim.qdot_max
-            v, step = lim.qdot_max - VELOCITY_MARGIN, lim.ddq_max * dt
-            lo = np.maximum(np.maximum((lim.q_min + POSITION_MARGIN - q) / dt, -v), dq - step)
-            hi = np.minimum(np.minimum((lim.q_max - POSITION_MARGIN - q) / dt, v), dq + step)
-            if np.any(lo > hi):
-                continue
-            got_lo, got_hi = velocity_step_bounds(lim, q, dq, dt)
-            np.testing.assert_array_equal(got_lo, lo)
-            np.testing.assert_array_equal(got_hi, hi)
+    q = (lim.q_min + lim.q_max) / 2
+    q[-1] = lim.q_max[-1] + 0.01
+    dq = np.zeros(len(q))
+    lb, ub = velocity_step_bounds(lim, q, dq, DT)
+    assert lb[-1] == ub[-1] == pytest.approx(-lim.ddq_max[-1] * DT)
+    assert np.all(lb[:-1] < ub[:-1])
 
 
 def test_velocity_command_is_the_numpy_formula(rng):
-    """TaskCommand.velocity_command in floats: the same floats as ẋd⁺ + k (xd − x) on arrays."""
+    """TaskCommand.velocity_command: the same floats as ẋd⁺ + k (xd − x) on arrays."""
     for m in (2, 3):
         for _ in range(50):
             task = _task(rng, m)
@@ -159,11 +166,11 @@ def test_velocity_command_is_the_numpy_formula(rng):
             np.testing.assert_array_equal(task.velocity_command(x), want)
 
 
-def test_joint_limits_refuse_crossed_or_bad_limits(model):
+def test_joint_limits_refuse_crossed_or_bad_limits(puma):
     with pytest.raises(InvalidParameter, match="joint 2: lower position limit .* not below the upper"):
         JointLimits(np.zeros(3), np.array([1.0, -1.0, 1.0]), np.ones(3), np.ones(3))
     with pytest.raises(InvalidParameter, match="ddq_max = -1 must be > 0"):
-        JointLimits.of(model, -1.0)
+        JointLimits.of(puma, -1.0)
 
 
 # -- the QP layer --------------------------------------------------------------------------
@@ -184,14 +191,15 @@ def _random_problem(rng, n=3, m=2, k=3, feasible=True):
 def _reference(p: QPProblem, relaxed: bool, rho: float):
     """The same problem through qpsolvers' DAQP (an independent active-set solver)."""
     G, h = np.vstack([p.C, -p.C]), np.concatenate([p.u, -p.l])
+    P = np.eye(p.n) if p.P is None else p.P
     if relaxed:
-        return qpsolvers.solve_qp(p.P + rho * p.A.T @ p.A, p.q - rho * p.A.T @ p.b, G, h, lb=p.lb, ub=p.ub,
+        return qpsolvers.solve_qp(P + rho * p.A.T @ p.A, p.q - rho * p.A.T @ p.b, G, h, lb=p.lb, ub=p.ub,
                                   solver="daqp")
-    return qpsolvers.solve_qp(p.P, p.q, G, h, p.A, p.b, p.lb, p.ub, solver="daqp")
+    return qpsolvers.solve_qp(P, p.q, G, h, p.A, p.b, p.lb, p.ub, solver="daqp")
 
 
 @pytest.mark.parametrize("backend", ["proxsuite", "qpsolvers"])
-@pytest.mark.parametrize("n, m, k", [(3, 2, 3), (7, 3, 7)])  # the planar fast path; the general one
+@pytest.mark.parametrize("n, m, k", [(3, 2, 3), (7, 3, 7)])  # the PUMA's size; the Panda's
 def test_qp_solution_satisfies_its_constraints_and_is_optimal(backend, rng, n, m, k):
     qp = TaskRelaxingQP(backend)
     for _ in range(N_CASES):
@@ -217,31 +225,37 @@ def test_infeasible_task_is_relaxed_not_failed(rng):
         assert sol.slack == pytest.approx(np.linalg.norm(p.A @ ref - p.b), rel=1e-6)
 
 
-@pytest.mark.parametrize("k", [0, 3])
-def test_planar_acceptance_matches_the_general_one(rng, k):
-    """_accept_on_task_3x2 (floats, n = 3, m = 2) accepts and rejects exactly where the
-    numpy path does (violation ≤ FEAS_TOL), with the same projection and slack up to
-    round-off: feasible points, points off one constraint by 0.5 or 2 × FEAS_TOL, NaN."""
-    for _ in range(300):
-        p = _random_problem(rng, k=k)
-        x = TaskRelaxingQP("qpsolvers").solve(p).x
-        off = rng.choice([0.0, 0.5, 2.0]) * FEAS_TOL * rng.choice([-1.0, 1.0], 3) * (rng.random(3) < 0.5)
-        for y in (x, x + off, np.where(rng.random(3) < 0.2, np.nan, x)):
-            fast, general = _accept_on_task_3x2(p, y), _accept_on_task(p, y)
-            assert (fast is None) == (general is None), (y, p.violation(y, with_task=True))
-            if fast is not None:
-                np.testing.assert_allclose(fast[0], general[0], rtol=0, atol=1e-14)
-                assert fast[1] == pytest.approx(general[1], abs=1e-14)
-                np.testing.assert_allclose(p.A @ fast[0], p.b, rtol=0, atol=1e-13)
+@pytest.mark.parametrize("n, m, k", [(3, 2, 0), (3, 2, 3), (7, 3, 7)])
+def test_acceptance_projects_onto_the_task(rng, n, m, k):
+    """_accept_on_task accepts a point exactly where every residual is ≤ FEAS_TOL (not a
+    NaN), and returns it projected onto the task (an lstsq projection) with its slack."""
+    for _ in range(100):
+        p = _random_problem(rng, n, m, k)
+        x = _reference(p, False, 0.0)
+        off = rng.choice([0.0, 0.5, 2.0]) * FEAS_TOL * rng.choice([-1.0, 1.0], n) * (rng.random(n) < 0.5)
+        for y in (x, x + off, np.where(rng.random(n) < 0.2, np.nan, x)):
+            got = _accept_on_task(p, y)
+            assert (got is None) == (not p.violation(y, with_task=True) <= FEAS_TOL)
+            if got is not None:
+                want = y + np.linalg.lstsq(p.A, p.b - p.A @ y, rcond=None)[0]
+                np.testing.assert_allclose(got[0], want, rtol=0, atol=1e-13)
+                np.testing.assert_allclose(p.A @ got[0], p.b, rtol=0, atol=1e-13)
+                assert got[1] == pytest.approx(np.linalg.norm(p.A @ got[0] - p.b), abs=1e-15)
 
 
-def test_planar_acceptance_refuses_a_singular_task(rng):
-    p = _random_problem(rng, k=0)
+def _singular_task(p: QPProblem, x):
+    """p with a rank-deficient task through x: its last row 0, so A Aᵀ has an exactly zero
+    row and column (exactly singular in floats)."""
+    A = p.A.copy()
+    A[-1] = 0.0
+    return p._replace(A=A, b=A @ x)
+
+
+@pytest.mark.parametrize("n, m", [(3, 2), (7, 3)])
+def test_acceptance_refuses_a_singular_task(rng, n, m):
+    p = _random_problem(rng, n, m, k=0)
     x = (p.lb + p.ub) / 2  # inside the box, on the task: only the projection can fail
-    A = np.vstack([p.A[0], 2 * p.A[0]])  # rank 1: A Aᵀ exactly singular
-    p = p._replace(A=A, b=A @ x)
-    with pytest.raises(np.linalg.LinAlgError):
-        _accept_on_task_3x2(p, x)
+    p = _singular_task(p, x)
     with pytest.raises(np.linalg.LinAlgError):
         _accept_on_task(p, x)
 
@@ -254,12 +268,15 @@ def test_inconsistent_inequalities_return_no_solution(rng):
     assert sol.x is None and sol.relaxed and np.isnan(sol.slack)
 
 
+@pytest.mark.parametrize("identity", [False, True])
 @pytest.mark.parametrize("field, message", [
     ("lb", "QP variable bound 1: lower bound 2 is above the upper bound 1; valid: lb <= ub"),
     ("l", "QP row bound 0: lower bound 5 is above the upper bound -5; valid: l <= u"),
 ])
-def test_crossed_bounds_are_invalid(field, message, rng):
+def test_crossed_bounds_are_invalid(field, message, rng, identity):
     p = _random_problem(rng)
+    if identity:  # (phase 0 first)
+        p = p._replace(P=None)
     kw = dict(P=p.P, q=p.q, A=p.A, b=p.b, lb=p.lb, ub=p.ub, C=p.C, l=p.l, u=p.u)
     if field == "lb":
         kw["lb"], kw["ub"] = np.array([0.0, 2.0, 0.0]), np.array([1.0, 1.0, 1.0])
@@ -272,14 +289,16 @@ def test_crossed_bounds_are_invalid(field, message, rng):
         assert str(exc.value) == message
 
 
-def test_slightly_crossed_bounds_are_invalid_too(rng):
-    """Crossed by less than FEAS_TOL (a point can meet both within the tolerance, and the
-    planar path only looks for the crossing after its acceptance): still refused."""
+@pytest.mark.parametrize("identity", [False, True])
+def test_slightly_crossed_bounds_are_invalid_too(rng, identity):
+    """Crossed by less than FEAS_TOL (a point can meet both within the tolerance of the
+    acceptance): still refused, with P = I too (phase 0, whose inequalities must hold
+    exactly, leaves the crossing to the check that follows it)."""
     p = _random_problem(rng)
     x0 = (p.lb + p.ub) / 2
     lb, ub = p.lb.copy(), p.ub.copy()
     lb[1], ub[1] = x0[1] + 1e-9, x0[1]
-    bad = p._replace(lb=lb, ub=ub, b=p.A @ x0)
+    bad = p._replace(lb=lb, ub=ub, b=p.A @ x0, P=None if identity else p.P, q=-x0 if identity else p.q)
     with pytest.raises(InvalidParameter, match="QP variable bound 1: lower bound"):
         TaskRelaxingQP().solve(bad, check=False)
 
@@ -308,10 +327,11 @@ def test_bad_qp_parameters_are_invalid(name, params, message):
         make_resolver(name, **params)
 
 
-def test_ddq_max_of_the_wrong_length_is_invalid(model):
-    r = make_resolver("qp_acceleration", ddq_max=[10.0, 10.0])
-    with pytest.raises(InvalidParameter, match="ddq_max must have 1 or 3 entries"):
-        r.reset(model, np.zeros(3))
+@pytest.mark.parametrize("name", ["qp_acceleration", "qp_velocity"])
+def test_ddq_max_of_the_wrong_length_is_invalid(robot, name):
+    r = make_resolver(name, ddq_max=[10.0, 10.0])
+    with pytest.raises(InvalidParameter, match=f"ddq_max must have 1 or {robot.nq} entries"):
+        r.reset(robot, np.zeros(robot.nq))
 
 
 def test_proxsuite_backend_reuses_its_warm_solver(rng):
@@ -359,47 +379,58 @@ def test_proxsuite_backend_sends_a_changed_array(field, rng):
     np.testing.assert_allclose(x, _reference(other._replace(**{field: frozen.copy()}), False, 0.0), atol=1e-6)
 
 
-# -- the resolvers -------------------------------------------------------------------------
+# -- the resolvers (on both robots) ---------------------------------------------------------
 
 
 def _states(model, rng, sample_state, n=N_CASES):
     for _ in range(n):
         q, dq = sample_state(model, rng)
-        yield q, 0.5 * dq  # |q̇| ≤ 1 rad/s: inside the velocity limits with room to spare
+        yield q, 0.5 * dq  # |q̇| ≤ ½ q̇_max: inside the velocity limits with room to spare
 
 
-def test_acceleration_qp_output_satisfies_every_constraint(model, rng, sample_state):
+def _hold_task(kin, w):
+    """A command at rest at the measured task position, with task acceleration w."""
+    m = len(kin.x)
+    return TaskCommand(0.0, DT, Reference(kin.x, np.zeros(m), np.zeros(m)),
+                       Reference(kin.x, np.zeros(m), np.zeros(m)), np.asarray(w, dtype=float), KP, KV)
+
+
+def test_acceleration_qp_output_satisfies_every_constraint(robot, rng, sample_state):
     r = make_resolver("qp_acceleration")
     relaxed = 0
-    for q, dq in _states(model, rng, sample_state):
-        r.reset(model, q)
-        kin = model.compute(q, dq)
-        task = _task(rng, model.m)
+    for q, dq in _states(robot, rng, sample_state):
+        r.reset(robot, q)
+        kin = robot.compute(q, dq)
+        task = _task(rng, robot.m)
         out = r.solve(kin, task)
         p = r.problem(kin, task)
         assert out.diagnostics["qp_failed"] == 0.0
         assert np.all(out.ddq >= p.lb - FEAS_TOL) and np.all(out.ddq <= p.ub + FEAS_TOL)
         tau = kin.M @ out.ddq + kin.nle
-        assert np.all(np.abs(tau) <= model.tau_max - TORQUE_MARGIN + 1e-6), tau
+        assert np.all(np.abs(tau) <= robot.tau_max - TORQUE_MARGIN + 1e-6), tau
         if out.diagnostics["relaxed"]:
             relaxed += 1
         else:
             np.testing.assert_allclose(kin.J @ out.ddq, task.w - kin.dJdq, atol=1e-10)
+            # the QP's own optimum (DAQP on the same problem) where the task holds
+            np.testing.assert_allclose(out.ddq, _reference(p, False, 0.0), atol=1e-6)
     assert relaxed < N_CASES  # most random commands are feasible
 
 
-def test_velocity_qp_output_satisfies_chengs_bounds(model, rng, sample_state):
+def test_velocity_qp_output_satisfies_chengs_bounds(robot, rng, sample_state):
     r = make_resolver("qp_velocity")
-    for q, dq in _states(model, rng, sample_state):
-        r.reset(model, q)
-        kin = model.compute(q, dq)
-        task = _task(rng, model.m)
+    for q, dq in _states(robot, rng, sample_state):
+        r.reset(robot, q)
+        kin = robot.compute(q, dq)
+        task = _task(rng, robot.m)
         dq_cmd = task.velocity_command(kin.x)
         dq_next, diag = r.solve_velocity(kin, task, dq_cmd)
         lb, ub = velocity_step_bounds(r.limits, q, dq, DT)
         assert np.all(dq_next >= lb - FEAS_TOL) and np.all(dq_next <= ub + FEAS_TOL)
         if not diag["relaxed"]:
             np.testing.assert_allclose(kin.J @ dq_next, dq_cmd, atol=1e-10)
+            want = _reference(r.problem(kin, task, dq_cmd), False, 0.0)  # DAQP on the same problem
+            np.testing.assert_allclose(dq_next, want, atol=1e-6)
 
 
 class _JointCap:
@@ -422,72 +453,56 @@ class _Inactive:
         return np.zeros((0, len(kin.q))), np.zeros(0)
 
 
-def test_constraint_providers_add_rows(model, q0):
-    kin = model.compute(q0, np.zeros(3))
-    task = TaskCommand(0.0, DT, Reference(kin.x, np.zeros(2), np.zeros(2)),
-                       Reference(kin.x, np.zeros(2), np.zeros(2)), np.array([0.5, -0.3]), KP, KV)
+def test_constraint_providers_add_rows(robot, rng, sample_state):
+    q, _ = sample_state(robot, rng)
+    kin = robot.compute(q, np.zeros(robot.nq))
+    task = _hold_task(kin, np.linspace(0.5, -0.3, robot.m))
     free = AccelerationQP()
-    free.reset(model, q0)
+    free.reset(robot, q)
     a = free.solve(kin, task)
     cap = _JointCap(2, a.ddq[2] - 0.05)  # 0.05 rad/s² below the free solution: the cap binds
     capped = AccelerationQP(extra_constraints=[cap, _Inactive()])
     assert isinstance(cap, ConstraintProvider) and isinstance(_Inactive(), ConstraintProvider)
-    capped.reset(model, q0)
+    capped.reset(robot, q)
     assert cap.resets == 1
     b = capped.solve(kin, task)
     assert b.ddq[2] <= cap.cap + FEAS_TOL and b.diagnostics["relaxed"] == 0.0
     np.testing.assert_allclose(kin.J @ b.ddq, task.w - kin.dJdq, atol=1e-10)  # task kept, via self-motion
+    np.testing.assert_allclose(b.ddq, _reference(capped.problem(kin, task), False, 0.0), atol=1e-6)
 
 
-def test_providers_without_rows_leave_the_problem_as_it_is(model, rng, sample_state):
+def test_providers_without_rows_leave_the_problem_as_it_is(robot, rng, sample_state):
     """An inactive provider adds nothing: the torque rows' own C (kin.M, not a copy), the
     same l, u and the same step as without providers; an active one stacks its rows below
     the torque rows with l = −∞."""
-    for q, dq in _states(model, rng, sample_state, n=5):
-        kin = model.compute(q, dq)
-        task = _task(rng, model.m)
+    n = robot.nq
+    for q, dq in _states(robot, rng, sample_state, n=5):
+        kin = robot.compute(q, dq)
+        task = _task(rng, robot.m)
         plain, idle, capped = AccelerationQP(), AccelerationQP(extra_constraints=[_Inactive()]), \
             AccelerationQP(extra_constraints=[_Inactive(), _JointCap(1, 0.5), _JointCap(2, 0.25)])
         for r in (plain, idle, capped):
-            r.reset(model, q)
+            r.reset(robot, q)
         p, p_idle, p_cap = plain.problem(kin, task), idle.problem(kin, task), capped.problem(kin, task)
         assert p_idle.C is p.C is kin.M
         np.testing.assert_array_equal(p_idle.l, p.l)
         np.testing.assert_array_equal(p_idle.u, p.u)
         np.testing.assert_array_equal(idle.solve(kin, task).ddq, plain.solve(kin, task).ddq)
-        np.testing.assert_array_equal(p_cap.C, np.vstack([p.C, np.eye(3)[1:]]))
+        np.testing.assert_array_equal(p_cap.C, np.vstack([p.C, np.eye(n)[1:3]]))
         np.testing.assert_array_equal(p_cap.l, np.concatenate([p.l, [-np.inf, -np.inf]]))
         np.testing.assert_array_equal(p_cap.u, np.concatenate([p.u, [0.5, 0.25]]))
 
 
-def test_acceleration_bounds_return_the_same_arrays_while_they_hold(limits, rng):
-    """Equal bounds come back as the very read-only arrays of the previous call (the QP
-    backend then does not send them again); other bounds as new arrays of their floats."""
-    lim = limits
-    q = (lim.q_min + lim.q_max) / 2
-    lb, ub = acceleration_bounds(lim, q, np.zeros(3), DT)
-    assert not lb.flags.writeable and not ub.flags.writeable
-    lb2, ub2 = acceleration_bounds(lim, q + 0.01, 0.1 * np.ones(3), DT)  # far: ±q̈_max again
-    assert lb2 is lb and ub2 is ub
-    np.testing.assert_array_equal(ub2, lim.ddq_max)
-    near = lim.q_max - 0.01  # near the upper limits: other bounds
-    lb3, ub3 = acceleration_bounds(lim, near, np.ones(3), DT)
-    assert ub3 is not ub
-    want = _full_acceleration_bounds(lim, near, np.ones(3), DT)
-    np.testing.assert_array_equal(lb3, want[0])
-    np.testing.assert_array_equal(ub3, want[1])
-
-
 @pytest.mark.parametrize("kind", ["qp_acceleration", "qp_velocity"])
-def test_qp_linear_term_without_posture_is_the_constant_zero(kind, model, rng, sample_state):
+def test_qp_linear_term_without_posture_is_the_constant_zero(kind, robot, rng, sample_state):
     """With the posture gains 0 the cost's linear term is one read-only zero vector (not
     sent to ProxQP again), the value of the formula."""
     params = {"posture_stiffness": 0.0, "damping": 0.0} if kind == "qp_acceleration" else {"posture_rate": 0.0}
     r = make_resolver(kind, **params)
-    r.reset(model, model.q_min / 2 + model.q_max / 2)
+    r.reset(robot, robot.q_min / 2 + robot.q_max / 2)
     gs = []
-    for q, dq in _states(model, rng, sample_state, n=3):
-        kin, task = model.compute(q, dq), _task(rng, model.m)
+    for q, dq in _states(robot, rng, sample_state, n=3):
+        kin, task = robot.compute(q, dq), _task(rng, robot.m)
         g = r.problem(kin, task).q if kind == "qp_acceleration" else r.problem(kin, task, kin.dx).q
         np.testing.assert_array_equal(g, 0.0 * dq + 0.0 * (q - r.q_mid))
         assert not g.flags.writeable
@@ -495,24 +510,28 @@ def test_qp_linear_term_without_posture_is_the_constant_zero(kind, model, rng, s
     assert gs[0] is gs[1] is gs[2]
 
 
-def test_acceleration_qp_linear_term_is_the_numpy_formula(model, rng, sample_state):
-    """The cost's linear term in floats: the floats of k_d q̇ + k_p (q − q̄) on arrays."""
-    r = AccelerationQP(posture_stiffness=3.7, damping=6.1)
-    r.reset(model, model.q_min / 2 + model.q_max / 2)
-    for q, dq in _states(model, rng, sample_state, n=10):
-        kin = model.compute(q, dq)
-        g = r.problem(kin, _task(rng, model.m)).q
-        np.testing.assert_array_equal(g, np.full(3, 6.1) * dq + np.full(3, 3.7) * (q - r.q_mid))
+def test_qp_linear_terms_are_the_posture_tasks(robot, rng, sample_state):
+    """The costs' linear terms are −q̈_ref = k_d q̇ + k_p (q − q̄) (acceleration QP) and
+    −q̇_ref = k_p (q − q̄) (velocity QP), q̄ the middle of the joint ranges."""
+    acc = AccelerationQP(posture_stiffness=3.7, damping=6.1)
+    vel = make_resolver("qp_velocity", posture_rate=1.3)
+    mid = (robot.q_min + robot.q_max) / 2
+    for r in (acc, vel):
+        r.reset(robot, mid)
+    for q, dq in _states(robot, rng, sample_state, n=10):
+        kin, task = robot.compute(q, dq), _task(rng, robot.m)
+        np.testing.assert_array_equal(acc.problem(kin, task).q, 6.1 * dq + 3.7 * (q - mid))
+        np.testing.assert_array_equal(vel.problem(kin, task, kin.dx).q, 1.3 * (q - mid))
 
 
-def test_conflicting_provider_triggers_the_documented_fallback(model, q0):
+def test_conflicting_provider_triggers_the_documented_fallback(robot, rng, sample_state):
     """A provider row no q̈ inside the joint bounds can meet: the QP is counted as failed
     and falls back to the joint bounds alone (level 2); the run goes on."""
+    q, _ = sample_state(robot, rng)
     r = AccelerationQP(extra_constraints=[_JointCap(0, -1e3)])  # q̈1 ≤ −1000, the box is ±10
-    r.reset(model, q0)
-    kin = model.compute(q0, np.zeros(3))
-    task = TaskCommand(0.0, DT, Reference(kin.x, np.zeros(2), np.zeros(2)),
-                       Reference(kin.x, np.zeros(2), np.zeros(2)), np.zeros(2), KP, KV)
+    r.reset(robot, q)
+    kin = robot.compute(q, np.zeros(robot.nq))
+    task = _hold_task(kin, np.zeros(robot.m))
     out = r.solve(kin, task)
     assert out.diagnostics["qp_failed"] == 1.0 and out.diagnostics["fallback"] == 2.0
     p = r.problem(kin, task)
@@ -562,12 +581,12 @@ def _identity_cost_problem(rng, n, m, k, spread):
     p = _random_problem(rng, n, m, k)
     x0 = (p.lb + p.ub) / 2
     p = p._replace(b=p.A @ x0, l=np.minimum(p.l, p.C @ x0 - 0.1), u=np.maximum(p.u, p.C @ x0 + 0.1))
-    return p._replace(P=np.eye(n), q=-(x0 + rng.normal(scale=spread, size=n)))
+    return p._replace(P=None, q=-(x0 + rng.normal(scale=spread, size=n)))
 
 
 @pytest.mark.parametrize("n, m, k", [(3, 2, 3), (3, 2, 0), (7, 3, 7)])
 def test_phase_zero_is_the_qp_solution(rng, n, m, k):
-    """With P = I the solver is skipped exactly when the equality-constrained minimiser
+    """With P = I (None) the solver is skipped exactly when the equality-constrained minimiser
     x* = −q + A⁺(b + Aq) meets every inequality (0 iterations, x = x*), which is then the
     QP's solution (DAQP); otherwise x* breaks an inequality and the solver decides."""
     qp = TaskRelaxingQP("proxsuite")
@@ -588,19 +607,24 @@ def test_phase_zero_is_the_qp_solution(rng, n, m, k):
     assert used and skipped  # both branches were exercised
 
 
-@pytest.mark.parametrize("k", [0, 3])
-def test_planar_phase_zero_matches_the_general_one(rng, k):
-    """_equality_minimiser_3x2 (floats) accepts and rejects where the numpy path does, with
-    the same x* and slack; another P, and a singular A, are left to the solver."""
-    for spread in (0.01, 0.3, 1.0):
-        for _ in range(100):
-            p = _identity_cost_problem(rng, 3, 2, k, spread)
-            fast, general = _equality_minimiser_3x2(p), _equality_minimiser_general(p)
-            assert (fast is None) == (general is None)
-            if fast is not None:  # (the two sum the terms in other orders: round-off of cond(A A ᵀ))
-                np.testing.assert_allclose(fast[0], general[0], rtol=0, atol=1e-12)
-                assert fast[1] == pytest.approx(general[1], abs=1e-12)
-    p = _identity_cost_problem(rng, 3, 2, k, 0.01)
-    assert _equality_minimiser_3x2(p) is not None
-    for other in (p._replace(P=2 * np.eye(3)), p._replace(A=np.vstack([p.A[0], 2 * p.A[0]]))):
-        assert _equality_minimiser_3x2(other) is None and _equality_minimiser_general(other) is None
+@pytest.mark.parametrize("n, m, k", [(3, 2, 3), (7, 3, 7)])
+def test_phase_zero_leaves_other_problems_to_the_solver(rng, n, m, k):
+    """Phase 0 applies to P = I (None) with task rows only: a given P (even I itself) and
+    no task rows go to the solver, which solves them (DAQP); so does an exactly singular
+    A Aᵀ, whose solution the acceptance then refuses (LinAlgError)."""
+    p = _identity_cost_problem(rng, n, m, k, 0.01)
+    assert _equality_minimiser(p) is not None
+    qp = TaskRelaxingQP("proxsuite")
+    for other in (p._replace(P=np.eye(n)), p._replace(P=2 * np.eye(n))):
+        assert _equality_minimiser(other) is None
+        sol = qp.solve(other)
+        assert sol.iterations > 0 and not sol.relaxed
+        np.testing.assert_allclose(sol.x, _reference(other, False, 0.0), atol=1e-6)
+    free = p._replace(A=np.zeros((0, n)), b=np.zeros(0))
+    assert _equality_minimiser(free) is None
+    sol = qp.solve(free)
+    assert sol.iterations > 0 and sol.slack == 0.0 and free.violation(sol.x, with_task=False) <= FEAS_TOL
+    singular = _singular_task(p, (p.lb + p.ub) / 2)
+    assert _equality_minimiser(singular) is None
+    with pytest.raises(np.linalg.LinAlgError):  # the solver's x, refused by the acceptance
+        qp.solve(singular)

@@ -3,13 +3,14 @@ relaxed, not dropped, when the constraints cannot all hold.
 
 A :class:`QPProblem` is
 
-    min ½ xᵀPx + qᵀx   s.t.   A x = b  (the task),   lb ≤ x ≤ ub,   l ≤ C x ≤ u.
+    min ½ xᵀPx + qᵀx   s.t.   A x = b  (the task),   lb ≤ x ≤ ub,   l ≤ C x ≤ u,
 
+P = I when its field is None (the resolvers' cost ½‖x − x_ref‖², q = −x_ref).
 :class:`TaskRelaxingQP` solves it in up to three phases:
 
-0. for P = I (the resolvers' cost ½‖x − x_ref‖²), the minimiser on the task equality
-   alone, in closed form; when it meets every inequality it is the QP's solution and no
-   solver runs (most control steps: no bound is active; 0 iterations);
+0. for P = I, the minimiser on the task equality alone, in closed form; when it meets
+   every inequality it is the QP's solution and no solver runs (the control steps on
+   which no bound is active; 0 iterations);
 1. the task as a hard equality (the normal case: the task is met to round-off);
 2. if phase 1 fails (infeasible, or the solver gives up), the equality becomes a slack
    of high weight, the penalty ½ ρ ‖A x − b‖² added to the cost (the slack
@@ -21,25 +22,24 @@ fails), :meth:`TaskRelaxingQP.solve` returns ``x = None`` and the caller applies
 documented fallback. A solution is only accepted after its constraint residuals are
 checked here (:data:`FEAS_TOL`), whatever status the solver reports.
 
-Backends (``backend``): ``"proxsuite"`` keeps one ProxQP dense solver per problem size
-and warm-starts it from the previous step's solution (the default; ≈ 10 µs for the
-3-variable problems here, with the proximal parameters of :data:`PROX_RHO`); ``"qpsolvers"``
-goes through ``qpsolvers.solve_problem`` with ``solver="proxqp"``, warm-started by
-``initvals`` (a new solver each call, ProxQP's default proximal parameters: slower, the
-reference implementation). Both use the same tolerances.
+Backends (``backend``): ``"proxsuite"`` keeps one ProxQP dense solver per problem role
+and size and warm-starts it from the previous step's solution (the default, with the
+proximal parameters of :data:`PROX_RHO`); ``"qpsolvers"`` goes through
+``qpsolvers.solve_problem`` with ``solver="proxqp"``, warm-started by ``initvals`` (a new
+solver each call with ProxQP's default proximal parameters: slower, the reference
+implementation). Both use the same tolerances.
 """
 
 from __future__ import annotations
 
 import math
-import operator
 from abc import ABC, abstractmethod
 from typing import NamedTuple
 
 import numpy as np
 
 from ..errors import InvalidParameter
-from .linalg import closest_solution, min_norm_2x3, pinv_full_row_rank
+from .linalg import closest_solution
 
 #: ProxQP absolute tolerance (primal and dual residuals, ∞-norm), relative tolerance 0:
 #: far below the loop's 1e-5 m tracking error and the constraints' safety margins.
@@ -59,13 +59,10 @@ SLACK_WEIGHT = 1e6
 #: outer iteration, down to 1e-9 and 1e-8). Its defaults (1e-6, 1e-3, 1e-1) suit a cold
 #: start from far away, and the cold solves keep them: with these small values from a far
 #: iterate ProxQP often stops on a spurious infeasibility (random problems of
-#: tests/test_qp.py). From the previous step's solution, these small, well-scaled problems
-#: then take ≈ 1 outer iteration instead of 2–3: measured 12.4 → 8.5 µs (velocity QP) and
-#: 17.5 → 9.7 µs (acceleration QP, torque rows) per update + solve. The solutions meet the
-#: same tolerances; along the chapter's runs both settings agree with DAQP's to ≈ 1e-8
-#: (worst step) after the task projection. A failed warm step is retried cold, as before.
-#: (None, None, None) keeps ProxQP's own values: the previous results to round-off, but
-#: ≈ 7–10 µs more per step (2–3 iterations).
+#: tests/test_qp.py). From the previous step's solution these small, well-scaled problems
+#: take ≈ 1 outer iteration with them, 2–3 with the defaults; the solutions meet the same
+#: tolerances, and along the chapter's runs both settings agree with DAQP's to ≈ 1e-8
+#: (worst step) after the task projection. A failed warm step is retried cold.
 PROX_RHO, PROX_MU_EQ, PROX_MU_IN = 1e-9, 1e-7, 1e-6
 
 BACKENDS = ("proxsuite", "qpsolvers")
@@ -74,15 +71,13 @@ BACKENDS = ("proxsuite", "qpsolvers")
 class QPProblem(NamedTuple):
     """min ½ xᵀPx + qᵀx s.t. A x = b, lb ≤ x ≤ ub, l ≤ C x ≤ u (module doc).
 
-    Shapes: P (n, n), q (n,), A (m, n), b (m,), lb, ub (n,), C (k, n), l, u (k,); k may be 0.
-    Infinite entries of lb, ub, l, u mean "no bound". :meth:`check` raises
-    InvalidParameter on a malformed problem (e.g. a lower bound above its upper bound).
-
-    An immutable record built every control step: a NamedTuple, whose construction costs
-    ≈ 0.3 µs against ≈ 1.5 µs for the frozen dataclass it was.
+    Shapes: P (n, n) or None (the identity), q (n,), A (m, n), b (m,), lb, ub (n,),
+    C (k, n), l, u (k,); m and k may be 0. Infinite entries of lb, ub, l, u mean "no
+    bound". :meth:`check` raises InvalidParameter on a malformed problem (e.g. a lower
+    bound above its upper bound).
     """
 
-    P: np.ndarray
+    P: np.ndarray | None
     q: np.ndarray
     A: np.ndarray
     b: np.ndarray
@@ -101,14 +96,16 @@ class QPProblem(NamedTuple):
         n = self.n
         shapes = {"P": (n, n), "A": (len(self.b), n), "lb": (n,), "ub": (n,), "C": (len(self.l), n),
                   "u": (len(self.l),)}
+        if self.P is None:
+            del shapes["P"]
         for name, shape in shapes.items():
-            if np.shape(getattr(self, name)) != shape:
-                got = np.shape(getattr(self, name))
+            got = np.shape(getattr(self, name))
+            if got != shape:
                 raise InvalidParameter(f"QP {name} must have shape {shape}, got {got}")
         for name in ("P", "q", "A", "b", "C"):
-            if not np.all(np.isfinite(getattr(self, name))):
-                got = np.asarray(getattr(self, name)).tolist()
-                raise InvalidParameter(f"QP {name} must be finite, got {got}")
+            value = getattr(self, name)
+            if value is not None and not np.all(np.isfinite(value)):
+                raise InvalidParameter(f"QP {name} must be finite, got {np.asarray(value).tolist()}")
         for lo_name, hi_name, what in (("lb", "ub", "variable"), ("l", "u", "row")):
             lo, hi = getattr(self, lo_name), getattr(self, hi_name)
             bad = np.flatnonzero(~(lo <= hi))  # NaN fails too
@@ -124,20 +121,20 @@ class QPProblem(NamedTuple):
         for a NaN in x."""
         parts = [self.lb - x, x - self.ub]
         if len(self.l):
-            Cx = self.C @ x
+            Cx = self.C.dot(x)
             parts += [self.l - Cx, Cx - self.u]
         if with_task and len(self.b):
-            parts.append(np.abs(self.A @ x - self.b))
-        v = float(np.concatenate(parts).max())  # the method: np.max's wrapper costs ≈ 1 µs
+            parts.append(np.abs(self.A.dot(x) - self.b))
+        v = float(np.concatenate(parts).max())
         return max(0.0, v) if v == v else math.inf
 
 
 class QPSolution(NamedTuple):
-    """Result of :meth:`TaskRelaxingQP.solve` (a NamedTuple, as :class:`QPProblem`).
+    """Result of :meth:`TaskRelaxingQP.solve`.
 
     Attributes:
         x: the solution, or None when both phases failed.
-        relaxed: the task equality was replaced by its slack (phase 2).
+        relaxed: the task equality is replaced by its slack (phase 2).
         slack: ‖A x − b‖ [units of b] (0 in phase 1 up to round-off; NaN without x).
         iterations: solver iterations over the phases tried.
     """
@@ -149,9 +146,9 @@ class QPSolution(NamedTuple):
 
 
 class QPBackend(ABC):
-    """Solves one QP min ½xᵀPx + qᵀx s.t. Ax = b, lb ≤ x ≤ ub, l ≤ Cx ≤ u (A, C may have
-    0 rows). ``key`` names the problem's role so a backend can keep a warm-started solver
-    per role."""
+    """Solves one QP min ½xᵀPx + qᵀx s.t. Ax = b, lb ≤ x ≤ ub, l ≤ Cx ≤ u (P a matrix; A,
+    C may have 0 rows). ``key`` names the problem's role so a backend can keep a
+    warm-started solver per role."""
 
     @abstractmethod
     def solve(self, key, P, q, A, b, lb, ub, C, l, u) -> tuple[np.ndarray | None, int]:
@@ -163,19 +160,18 @@ class ProxsuiteBackend(QPBackend):
     the previous solution. When a warm solve fails it is retried once from a cold start,
     and a solver that failed is dropped, so a bad iterate never seeds the next step
     (ProxQP then reports a spurious infeasibility). Warm steps use the small proximal
-    parameters of :data:`PROX_RHO`, cold solves ProxQP's defaults. A P, q, lb or ub that
-    is the very read-only array of the key's previous call is taken as unchanged and not
-    sent again (ProxQP keeps the one it has): the resolvers' constant I, their constant
-    linear term 0 when the posture gains are 0, and the joint bounds
-    :func:`~.joint_bounds.acceleration_bounds` returns again while they do not change
-    (≈ 0.3 µs per array per step). Whoever passes a read-only array must not change it
-    through another view."""
+    parameters of :data:`PROX_RHO`, cold solves ProxQP's defaults.
+
+    A P, q, lb or ub that is the very read-only array of the key's previous call is taken
+    as unchanged and not sent again (ProxQP keeps the one it has), e.g. a constant cost
+    Hessian or linear term built once per run. Whoever passes a read-only array must not
+    change it through another view."""
 
     def __init__(self):
         from proxsuite import proxqp
 
         self._proxqp = proxqp
-        self._solved = proxqp.QPSolverOutput.PROXQP_SOLVED  # looked up once, not per step
+        self._solved = proxqp.QPSolverOutput.PROXQP_SOLVED
         # per key: [warm ProxQP solver, view of its x, its info, the (P, q, lb, ub) of its
         # last init or update]
         self._solvers: dict = {}
@@ -199,14 +195,12 @@ class ProxsuiteBackend(QPBackend):
         warm = self._solvers.get(k)
         if warm is not None:  # warm: the previous step's solution and preconditioner
             qp, x_view, info, held = warm
-            # the very P, q, lb, ub of the last update, if read-only (so not changed in place
-            # since), are not sent again (class doc); the flags are read only on identity
             held_P, held_q, held_lb, held_ub = held
             P_new = None if P is held_P and not P.flags.writeable else P
             q_new = None if q is held_q and not q.flags.writeable else q
             if lb is held_lb and ub is held_ub and not (lb.flags.writeable or ub.flags.writeable):
-                qp.update(P_new, q_new, A, b, C, l, u)  # the overload without the box: ≈ 0.2 µs less
-            else:  # (keywords: the positional box tries the other overload first, ≈ 0.6 µs more)
+                qp.update(P_new, q_new, A, b, C, l, u)
+            else:  # (the box by keyword: the positional form selects another overload)
                 qp.update(P_new, q_new, A, b, C, l, u, l_box=lb, u_box=ub)
             warm[3] = (P, q, lb, ub)
             qp.solve()
@@ -217,8 +211,8 @@ class ProxsuiteBackend(QPBackend):
         else:
             iters = 0
         # cold: a fresh solver (first call, or the warm start failed: a warm start from a
-        # far-away iterate can stall where a cold start converges, measured on the
-        # relaxed problems of qp_acceleration_infeasible)
+        # far-away iterate can stall where a cold start converges, e.g. on the relaxed
+        # problems of qp_acceleration_infeasible)
         qp = self._new(len(q), n_eq, n_in)
         qp.init(P, q, A, b, C, l, u, l_box=lb, u_box=ub)  # ProxQP's default proximal parameters
         qp.solve()
@@ -227,12 +221,11 @@ class ProxsuiteBackend(QPBackend):
             return None, iters
         x = qp.results.x.copy()
         qp.update(rho=PROX_RHO, mu_eq=PROX_MU_EQ, mu_in=PROX_MU_IN)  # for its warm steps
-        # with views of its results.x and results.info, fetched once: each fetch through the
-        # binding costs ≈ 0.2–0.5 µs per step in the loop. Both stay valid while the solver
-        # lives: info is a plain member, and results.x is sized once, when the solver is
-        # built, and then only written in place (proxsuite's Results never resizes it);
-        # the view is copied before it is returned, so a later solve never changes a
-        # returned x (tests/test_qp.py checks both).
+        # views of its results.x and results.info, valid while the solver lives: info is a
+        # plain member, and results.x is sized when the solver is built and then only
+        # written in place (proxsuite's Results never resizes it); the view is copied
+        # before it is returned, so a later solve never changes a returned x
+        # (tests/test_qp.py checks both).
         self._solvers[k] = [qp, qp.results.x, qp.results.info, (P, q, lb, ub)]
         return x, iters
 
@@ -275,7 +268,7 @@ def make_backend(name: str) -> QPBackend:
 
 class TaskRelaxingQP:
     """Solves :class:`QPProblem` s with the task hard, relaxed by a slack when needed
-    (module doc).
+    (module doc). One object per run: its backend holds the warm starts.
 
     Args:
         backend: "proxsuite" or "qpsolvers".
@@ -292,159 +285,91 @@ class TaskRelaxingQP:
         self.backend_name = backend
         self.backend = make_backend(backend)
         self.slack_weight = rho
+        self._identity: dict[int, np.ndarray] = {}  # n -> read-only I (n, n), the P of P = None
+
+    def _hessian(self, p: QPProblem) -> np.ndarray:
+        """P as a matrix: the read-only identity of this size for P = None, built once (so
+        the backend need not send it again)."""
+        if p.P is not None:
+            return p.P
+        eye = self._identity.get(p.n)
+        if eye is None:
+            eye = self._identity[p.n] = np.eye(p.n)
+            eye.flags.writeable = False
+        return eye
 
     def solve(self, p: QPProblem, key: str = "qp", check: bool = True) -> QPSolution:
-        """Phase 0 (:func:`_equality_minimiser`: P = I and no inequality active), else phase 1
-        (task hard), then phase 2 (task relaxed) if needed; x None if both fail.
-        A phase-1 solution is projected exactly onto the task, x + A⁺(b − Ax) (a
-        correction of the solver's tolerance, ≈ EPS_ABS). ``check``: validate the problem
-        first (:meth:`QPProblem.check`); a crossed bound is refused in any case.
-
-        The acceptance of phase 1 (residual check, projection, slack) takes the float fast
-        path :func:`_accept_on_task_3x2` for 3 variables and 2 task rows (the planar arm),
-        :func:`_accept_on_task` (numpy) for any other size. The fast path also refuses
-        crossed bounds on its own floats, so there the crossing is looked for only once
-        phase 1 failed (≈ 1 µs less per step; a crossed problem still raises, after a
-        wasted solve)."""
-        planar = p.A.shape == (2, 3)
+        """Phase 0 (:func:`_equality_minimiser`), else phase 1 (task hard), then phase 2
+        (task relaxed) if needed; x None if both fail. A phase-1 solution is accepted by
+        :func:`_accept_on_task` (projected exactly onto the task). ``check``: validate the
+        problem first (:meth:`QPProblem.check`); a crossed bound is refused in any case
+        (phase 0 never accepts one: its inequalities hold exactly, so lb ≤ x ≤ ub)."""
         if check:
             p.check()
-        elif not planar and _crossed(p):
-            p.check()  # raises, naming the crossed bound
-        shortcut = _equality_minimiser(p)  # phase 0: no inequality active, no solver needed
+        shortcut = _equality_minimiser(p)
         if shortcut is not None:
             return QPSolution(shortcut[0], False, shortcut[1], 0)
-        x, it1 = self.backend.solve(key + ":hard", *p)  # P, q, A, b, lb, ub, C, l, u: the fields' order
+        if not check and _crossed(p):
+            p.check()  # raises, naming the crossed bound
+        P = self._hessian(p)
+        x, it1 = self.backend.solve(key + ":hard", P, p.q, p.A, p.b, p.lb, p.ub, p.C, p.l, p.u)
         if x is not None:
-            accepted = _accept_on_task_3x2(p, x) if planar else _accept_on_task(p, x)
+            accepted = _accept_on_task(p, x)
             if accepted is not None:
-                x, slack = accepted
-                return QPSolution(x, False, slack, it1)
-        if planar and not check and _crossed(p):
-            p.check()  # raises: a crossed bound is refused, not relaxed
+                return QPSolution(accepted[0], False, accepted[1], it1)
         # ½xᵀPx + qᵀx + ½ρ‖Ax − b‖², divided by ρ (same minimiser): ProxQP's absolute
         # dual tolerance then applies to gradients of the task's size, not ρ times it
-        # (unscaled, relaxed steps stalled at the iteration cap).
+        # (unscaled, relaxed steps stall at the iteration cap).
         rho = self.slack_weight
-        P2 = p.A.T @ p.A + p.P / rho
+        P2 = p.A.T @ p.A + P / rho
         q2 = p.q / rho - p.A.T @ p.b
-        empty = np.zeros((0, p.n))
-        x, it2 = self.backend.solve(key + ":relaxed", P2, q2, empty, np.zeros(0), p.lb, p.ub, p.C, p.l, p.u)
+        x, it2 = self.backend.solve(key + ":relaxed", P2, q2, np.zeros((0, p.n)), np.zeros(0), p.lb, p.ub,
+                                    p.C, p.l, p.u)
         if x is not None and p.violation(x, with_task=False) <= FEAS_TOL:
             return QPSolution(x, True, _slack(p, x), it1 + it2)
         return QPSolution(None, True, np.nan, it1 + it2)
 
 
 def _crossed(p: QPProblem) -> bool:
-    """A lower bound above its upper bound (lb > ub or l > u), compared as Python floats
-    (≈ 3× cheaper than the numpy comparisons on 3-vectors)."""
-    return any(map(operator.gt, p.lb.tolist(), p.ub.tolist())) or any(map(operator.gt, p.l.tolist(),
-                                                                             p.u.tolist()))
-
-
-def _accept_on_task(p: QPProblem, x) -> tuple[np.ndarray, float] | None:
-    """Phase 1's acceptance: None if a constraint of x (the task included) is off by more
-    than FEAS_TOL; else (x + A⁺(b − Ax), the slack ‖Ax − b‖ after that exact projection)."""
-    if not p.violation(x, with_task=True) <= FEAS_TOL:
-        return None
-    if len(p.b):  # A⁺(b − Ax) for the full-row-rank task Jacobian
-        x = x + pinv_full_row_rank(p.A) @ (p.b - p.A @ x)
-    return x, _slack(p, x)
-
-
-def _accept_on_task_3x2(p: QPProblem, x) -> tuple[np.ndarray, float] | None:
-    r""":func:`_accept_on_task` for 3 variables and a 2-row task (the planar arm), written
-    out with Python floats (:func:`_onto_task_3x2`): the same checks (every box, row and
-    task residual ≤ FEAS_TOL; NaN fails; also None where a lower bound is above its upper
-    one), projection and slack, equal up to round-off (tests/test_qp.py compares the two).
-    The numpy form cost ≈ 10 µs per step on the shared machine, this one ≈ 2.5 µs. Raises
-    LinAlgError where A is rank-deficient, as :func:`~.linalg.pinv_full_row_rank` does."""
-    xl = x.tolist()
-    if not _meets_inequalities_3(p, xl, FEAS_TOL):
-        return None
-    onto = _onto_task_3x2(p.A.tolist(), p.b.tolist(), xl, FEAS_TOL)
-    return None if onto is None else (np.array(onto[0]), onto[1])
-
-
-def _onto_task_3x2(A: list, b: list, v: list, tol: float) -> tuple[list, float] | None:
-    """(x = v + A⁺(b − A v), ‖A x − b‖) for a 2×3 A (rows, floats), b and v lists; None where
-    the residual b − A v before the projection exceeds ``tol`` (or is NaN). The projection
-    is :func:`~.linalg.min_norm_2x3` of the residual (raises LinAlgError where A is
-    rank-deficient); the step it adds is orthogonal to the null space, so x keeps v's
-    null-space part."""
-    (a0, a1, a2), (c0, c1, c2) = A
-    b0, b1 = b
-    v0, v1, v2 = v
-    r0 = b0 - (a0 * v0 + a1 * v1 + a2 * v2)
-    r1 = b1 - (c0 * v0 + c1 * v1 + c2 * v2)
-    if not (abs(r0) <= tol and abs(r1) <= tol):
-        return None
-    (d0, d1, d2), _, _ = min_norm_2x3(A[0], A[1], (r0, r1))
-    x0, x1, x2 = v0 + d0, v1 + d1, v2 + d2
-    s0 = a0 * x0 + a1 * x1 + a2 * x2 - b0
-    s1 = c0 * x0 + c1 * x1 + c2 * x2 - b1
-    return [x0, x1, x2], math.sqrt(s0 * s0 + s1 * s1)
-
-
-def _meets_inequalities_3(p: QPProblem, x: list, tol: float) -> bool:
-    """Every box and row inequality of a 3-variable problem holds at x (3 floats) within
-    ``tol`` (NaN fails; False too where a lower bound is above its upper one)."""
-    x0, x1, x2 = x
-    (l0, l1, l2), (u0, u1, u2) = p.lb.tolist(), p.ub.tolist()
-    if not (l0 - x0 <= tol and l1 - x1 <= tol and l2 - x2 <= tol and x0 - u0 <= tol and x1 - u1 <= tol
-            and x2 - u2 <= tol and l0 <= u0 and l1 <= u1 and l2 <= u2):
-        return False
-    if len(p.l):  # (no row lists to build for a problem without rows)
-        for (c0, c1, c2), lo, hi in zip(p.C.tolist(), p.l.tolist(), p.u.tolist()):
-            cx = c0 * x0 + c1 * x1 + c2 * x2
-            if not (lo - cx <= tol and cx - hi <= tol and lo <= hi):
-                return False
-    return True
-
-
-_EYE3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    """A lower bound above its upper bound (lb > ub or l > u)."""
+    return bool((p.lb > p.ub).any() or (p.l > p.u).any())
 
 
 def _equality_minimiser(p: QPProblem) -> tuple[np.ndarray, float] | None:
-    r"""Phase 0 of :meth:`TaskRelaxingQP.solve`: for P = I, the minimiser of ½‖x‖² + qᵀx on
-    A x = b alone, x* = −q + A⁺(b + A q), when it meets every box and row inequality
-    exactly (tolerance 0). It is then the QP's solution: the KKT conditions hold with all
-    inequality multipliers 0, and the problem is strictly convex. Returns (x*, ‖A x* − b‖),
-    or None (another P, no task rows, an inequality x* breaks, a rank-deficient A), and
-    the solver takes over. 3 variables and 2 task rows (the planar arm) in floats,
-    :func:`_equality_minimiser_3x2`; other sizes with numpy."""
-    return _equality_minimiser_3x2(p) if p.A.shape == (2, 3) else _equality_minimiser_general(p)
-
-
-def _equality_minimiser_general(p: QPProblem) -> tuple[np.ndarray, float] | None:
-    """:func:`_equality_minimiser` for any size, with numpy."""
-    if not len(p.b) or not np.array_equal(p.P, np.eye(len(p.q))):
+    r"""Phase 0 of :meth:`TaskRelaxingQP.solve`: for P = I (``P`` None), the minimiser of
+    ½‖x‖² + qᵀx on A x = b alone, x* = −q + A⁺(b + A q) (the point of the task nearest
+    to −q), when it meets every box and row inequality exactly (tolerance 0) and the task
+    to :data:`FEAS_TOL`. It is then the QP's solution: the KKT conditions hold with all
+    inequality multipliers 0, and the problem is strictly convex. Returns
+    (x*, ‖A x* − b‖), or None (another P, no task rows, an inequality x* breaks, a
+    rank-deficient A), and the solver takes over."""
+    if p.P is not None or not len(p.b):
         return None
     try:
         x = closest_solution(p.A, p.b, -p.q)
-    except np.linalg.LinAlgError:
-        return None
-    return (x, _slack(p, x)) if p.violation(x, with_task=False) <= 0.0 else None
-
-
-def _equality_minimiser_3x2(p: QPProblem) -> tuple[np.ndarray, float] | None:
-    """:func:`_equality_minimiser` for 3 variables and a 2-row task, with Python floats: x*
-    is −q projected onto the task (:func:`_onto_task_3x2`; ≈ 2.5 µs, through
-    :func:`~.linalg.closest_solution` and numpy's slack ≈ 5 µs)."""
-    if p.P.tolist() != _EYE3:
-        return None
-    try:
-        q0, q1, q2 = p.q.tolist()
-        onto = _onto_task_3x2(p.A.tolist(), p.b.tolist(), (-q0, -q1, -q2), math.inf)
     except np.linalg.LinAlgError:  # a rank-deficient task: the solver decides
         return None
-    if onto is None or not _meets_inequalities_3(p, onto[0], 0.0):  # (None: a NaN residual)
+    if not p.violation(x, with_task=False) <= 0.0:
         return None
-    return np.array(onto[0]), onto[1]
+    slack = _slack(p, x)
+    return (x, slack) if slack <= FEAS_TOL else None  # (a larger slack: A Aᵀ numerically singular)
+
+
+def _accept_on_task(p: QPProblem, x) -> tuple[np.ndarray, float] | None:
+    """Phase 1's acceptance of a solver's x: None if a constraint of x (the task included)
+    is off by more than FEAS_TOL (or x has a NaN); else (x + A⁺(b − Ax), the slack
+    ‖Ax − b‖ after that exact projection, which corrects the solver's tolerance and keeps
+    x's null-space part). Raises LinAlgError where A Aᵀ is exactly singular."""
+    if not p.violation(x, with_task=True) <= FEAS_TOL:
+        return None
+    if len(p.b):
+        x = closest_solution(p.A, p.b, x)
+    return x, _slack(p, x)
 
 
 def _slack(p: QPProblem, x) -> float:
+    """‖A x − b‖ (0 without task rows)."""
     if not len(p.b):
         return 0.0
-    r = p.A @ x - p.b
-    return math.sqrt(float(r @ r))  # ‖r‖ without np.linalg.norm's call overhead
+    r = p.A.dot(x) - p.b
+    return math.sqrt(float(r.dot(r)))

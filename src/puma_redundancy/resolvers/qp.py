@@ -1,8 +1,8 @@
 r"""Chapter III by optimisation: the task as an equality of a small QP under joint limits.
 
 * :class:`VelocityQP`, the thesis's method (Cheng, Chen & Sun, "Resolving manipulator
-  redundancy under inequality constraints", IEEE Trans. Robotics and Automation 1994;
-  digest §4): at each step
+  redundancy under inequality constraints", IEEE Trans. Robotics and Automation 1994):
+  at each step
 
       min ½ ‖q̇⁺ − q̇_ref‖²   s.t.   J q̇⁺ = ẋ⁺,   lb ≤ q̇⁺ ≤ ub,
 
@@ -25,10 +25,10 @@ In both, the cost's reference is a low-gain posture task towards q̄, the middle
 joint ranges: q̇_ref = k_p (q̄ − q) (velocity QP) and q̈_ref = k_p (q̄ − q) − k_d q̇
 (acceleration QP, whose k_d also damps the internal motion). Only its null-space part
 matters while the task holds: it chooses the self-motion the constraints leave free.
+Both costs have the Hessian I (``QPProblem.P`` None).
 
-**Steps with no active inequality** (most of them: 87–100 % of the steps of this
-chapter's runs, 90 % of the damper QP's) are solved in closed form, the minimiser on the
-task equality alone, which is then the QP's solution (phase 0 of
+**Steps with no active inequality** (most of them) are solved in closed form, the
+minimiser on the task equality alone, which is then the QP's solution (phase 0 of
 :class:`~puma_redundancy.numerics.qp_backend.TaskRelaxingQP`; diagnostic ``qp_iterations`` = 0).
 **Infeasible steps** (:class:`~puma_redundancy.numerics.qp_backend.TaskRelaxingQP`): the task is
 first a hard equality; when no q̈ meets it within the constraints, it becomes a slack of
@@ -37,9 +37,9 @@ no solution (its inequalities contradict each other, e.g. braking a joint in tim
 a torque beyond its limit, or the solver fails), ``qp_failed`` = 1 and the documented
 fallback applies, in this order, each with the task relaxed: (1) drop the torque rows
 (the plant then clips the torque), (2) keep only the joint bounds, (3) the
-pseudo-inverse solution clipped into the joint bounds. ``fallback`` records the level
-used (0: none). The velocity QP has one fallback, the pseudo-inverse velocity clipped into
-Cheng's bounds (``fallback`` = 3). A run never stops on a QP.
+minimum-norm solution of the task clipped into the joint bounds. ``fallback`` records
+the level used (0: none). The velocity QP has one fallback, the minimum-norm velocity
+clipped into Cheng's bounds (``fallback`` = 3). A run never stops on a QP.
 
 **Extension point** (chapter V adds an obstacle velocity damper this way): an
 :class:`AccelerationQP` takes ``extra_constraints``, objects following
@@ -60,9 +60,9 @@ import numpy as np
 from ..checks import number
 from ..errors import InvalidParameter
 from ..numerics.joint_bounds import JointLimits, acceleration_bounds, velocity_step_bounds
-from ..numerics.linalg import pinv_full_row_rank
-from ..robot.model import Kinematics
+from ..numerics.linalg import closest_solution
 from ..numerics.qp_backend import BACKENDS, SLACK_WEIGHT, QPProblem, TaskRelaxingQP
+from ..robot.model import Kinematics
 from .base import Resolver, ResolverOutput, TaskCommand, VelocityResolver, register_resolver
 
 
@@ -136,12 +136,6 @@ def _accel_limits(ddq_min, ddq_max):
     return hi.copy()
 
 
-#: The lower bounds −∞ of provider rows (read-only; sliced, then copied by the stacking:
-#: ≈ 0.5 µs less than np.full per step with rows).
-_NO_LOWER = np.full(16, -np.inf)
-_NO_LOWER.flags.writeable = False
-
-
 class _QPResolver:
     """Shared set-up of both QP resolvers.
 
@@ -158,27 +152,36 @@ class _QPResolver:
         self.qp = TaskRelaxingQP(backend, slack_weight)
         self.backend = backend
 
-    def _limits(self, model):
+    def _reset_common(self, model):
+        """Per-run state of both QPs: the limits, q̄, a fresh TaskRelaxingQP (fresh warm
+        starts) and the problem's constant parts, built once and read-only (so the backend
+        need not send them again): the empty row blocks and the linear term 0 of a cost
+        whose posture gains are all 0."""
         n = model.nq
         a = self.ddq_max_param
         if a.size not in (1, n):
             raise InvalidParameter(f"QP ddq_max must have 1 or {n} entries for this robot, got {a.tolist()}")
-        return JointLimits.of(model, np.broadcast_to(a, (n,)))
+        self.limits = JointLimits.of(model, np.broadcast_to(a, (n,)))
+        self.q_mid = (model.q_min + model.q_max) / 2
+        self.qp = TaskRelaxingQP(self.backend, self.qp.slack_weight)
+        self._no_rows, self._no_bounds, self._zero_cost = np.zeros((0, n)), np.zeros(0), np.zeros(n)
+        for v in (self._no_rows, self._no_bounds, self._zero_cost):
+            v.flags.writeable = False
 
     def diagnostic_names(self):
         return ("relaxed", "qp_failed", "fallback", "task_slack", "qp_iterations")
 
-    def _constant_rows(self, n):
-        """The problem's constant parts, built once per run (read-only: shared by every
-        step's QPProblem, and not sent to ProxQP again): the cost's Hessian I, the empty
-        row blocks and the linear term 0 of a cost without posture task (its gains 0: the
-        term's products would all be ±0.0; ≈ 1.3 µs less per step than building and
-        sending them)."""
-        self._eye = np.eye(n)
-        self._no_rows, self._no_bounds, self._zero_cost = np.zeros((0, n)), np.zeros(0), np.zeros(n)
-        for a in (self._eye, self._no_rows, self._no_bounds, self._zero_cost):
-            a.flags.writeable = False
+    @staticmethod
+    def _diag(relaxed, level, slack, iters):
+        return {"relaxed": float(relaxed), "qp_failed": float(level > 0), "fallback": float(level),
+                "task_slack": slack, "qp_iterations": float(iters)}
 
+    @staticmethod
+    def _clipped_min_norm(p: QPProblem):
+        """The last fallback: the minimum-norm solution of the task clipped into the box,
+        and its task residual ‖A x − b‖."""
+        x = np.clip(closest_solution(p.A, p.b), p.lb, p.ub)
+        return x, float(np.linalg.norm(p.A @ x - p.b))
 
 
 #: Fallback levels of :meth:`AccelerationQP.solve`: (torque rows, provider rows) kept, and
@@ -219,14 +222,10 @@ class AccelerationQP(_QPResolver, Resolver):
 
     def reset(self, model, q0):
         super().reset(model, q0)
-        self.limits = self._limits(model)
-        self.q_mid = (model.q_min + model.q_max) / 2
+        self._reset_common(model)
         self.tau_max = np.asarray(model.tau_max, dtype=float)
         room = self.tau_max - TORQUE_MARGIN
         self._tau_lo, self._tau_hi = -room, room  # τ bounds of the torque rows, before − nle
-        self.qp = TaskRelaxingQP(self.backend, self.qp.slack_weight)  # fresh warm starts per run
-        self._constant_rows(model.nq)
-        self._q_mid = self.q_mid.tolist()
         for c in self.extra_constraints:
             if hasattr(c, "reset"):
                 c.reset(model, q0)
@@ -235,39 +234,30 @@ class AccelerationQP(_QPResolver, Resolver):
                 extra: bool = True) -> QPProblem:
         """The QP of one step (rows of the torque limits and providers as asked)."""
         lb, ub = acceleration_bounds(self.limits, kin.q, kin.dq, task.dt)
-        # the cost's linear term −q̈_ref = k_d q̇ + k_p (q − q̄), written without the negation,
-        # per joint in Python floats in numpy's order (the same floats): ≈ 0.9 µs against
-        # ≈ 1.6 µs for the four numpy operations
-        kd, kp = self.kd_posture, self.kp_posture
-        if kd == 0.0 and kp == 0.0:
+        if self.kd_posture == 0.0 and self.kp_posture == 0.0:
             g = self._zero_cost
-        else:
-            g = np.array([kd * dqi + kp * (qi - mi) for dqi, qi, mi in zip(kin.dq.tolist(), kin.q.tolist(),
-                                                                              self._q_mid)])
+        else:  # the cost's linear term −q̈_ref = k_d q̇ + k_p (q − q̄)
+            g = self.kd_posture * kin.dq + self.kp_posture * (kin.q - self.q_mid)
         if torque and self.torque_limits:
             C, lo, hi = kin.M, self._tau_lo - kin.nle, self._tau_hi - kin.nle
         else:
             C, lo, hi = self._no_rows, self._no_bounds, self._no_bounds
         if extra and self.extra_constraints:
             C, lo, hi = self._with_provider_rows(kin, task, C, lo, hi)
-        return QPProblem(self._eye, g, kin.J, task.w - kin.dJdq, lb, ub, C, lo, hi)
+        return QPProblem(None, g, kin.J, task.w - kin.dJdq, lb, ub, C, lo, hi)
 
     def _with_provider_rows(self, kin, task, C, lo, hi):
-        """(C, l, u) with the rows G q̈ ≤ h of every provider stacked below; the same
-        (C, l, u) when no provider has a row (then nothing is copied: ≈ 4 µs less per step
-        than stacking empty blocks; an empty h array is skipped before any conversion,
-        ≈ 0.4 µs less)."""
+        """(C, l, u) with the rows G q̈ ≤ h of every provider stacked below (l = −∞); the
+        very (C, l, u) given when no provider has a row."""
         n = len(kin.q)
         Cs, los, his = [C], [lo], [hi]
         for c in self.extra_constraints:
             G, h = c.rows(kin, task)
-            if type(h) is np.ndarray and h.shape == (0,):
-                continue
             h = np.asarray(h, dtype=float).ravel()
             if not h.size:
                 continue
             Cs.append(np.asarray(G, dtype=float).reshape(-1, n))
-            los.append(_NO_LOWER[:h.size] if h.size <= len(_NO_LOWER) else np.full(h.size, -np.inf))
+            los.append(np.full(h.size, -np.inf))
             his.append(h)
         if len(Cs) == 1:
             return C, lo, hi
@@ -281,14 +271,8 @@ class AccelerationQP(_QPResolver, Resolver):
             iters += sol.iterations
             if sol.x is not None:
                 return ResolverOutput(sol.x, self._diag(sol.relaxed, level, sol.slack, iters))
-        # level 3: the pseudo-inverse solution clipped into the joint bounds
-        ddq = np.clip(pinv_full_row_rank(kin.J) @ p.b, p.lb, p.ub)
-        return ResolverOutput(ddq, self._diag(True, 3, float(np.linalg.norm(kin.J @ ddq - p.b)), iters))
-
-    @staticmethod
-    def _diag(relaxed, level, slack, iters):
-        return {"relaxed": float(relaxed), "qp_failed": float(level > 0), "fallback": float(level),
-                "task_slack": slack, "qp_iterations": float(iters)}
+        ddq, slack = self._clipped_min_norm(p)  # level 3
+        return ResolverOutput(ddq, self._diag(True, 3, slack, iters))
 
 
 class VelocityQP(_QPResolver, VelocityResolver):
@@ -308,28 +292,22 @@ class VelocityQP(_QPResolver, VelocityResolver):
 
     def reset(self, model, q0):
         super().reset(model, q0)
-        self.limits = self._limits(model)
-        self.q_mid = (model.q_min + model.q_max) / 2
-        self.qp = TaskRelaxingQP(self.backend, self.qp.slack_weight)
-        self._q_mid = self.q_mid.tolist()
-        self._constant_rows(model.nq)
+        self._reset_common(model)
 
     def problem(self, kin, task, dx_cmd) -> QPProblem:
         lb, ub = velocity_step_bounds(self.limits, kin.q, kin.dq, task.dt)
-        # −q̇_ref = k_p (q − q̄), without the negation, per joint in floats as AccelerationQP's
-        kp = self.kp_posture
-        g = self._zero_cost if kp == 0.0 else np.array([kp * (qi - mi)
-                                                         for qi, mi in zip(kin.q.tolist(), self._q_mid)])
-        return QPProblem(self._eye, g, kin.J, np.asarray(dx_cmd, dtype=float), lb, ub, self._no_rows,
+        # the cost's linear term −q̇_ref = k_p (q − q̄)
+        g = self._zero_cost if self.kp_posture == 0.0 else self.kp_posture * (kin.q - self.q_mid)
+        return QPProblem(None, g, kin.J, np.asarray(dx_cmd, dtype=float), lb, ub, self._no_rows,
                          self._no_bounds, self._no_bounds)
 
     def solve_velocity(self, kin, task, dx_cmd):
         p = self.problem(kin, task, dx_cmd)
         sol = self.qp.solve(p, key="vel", check=False)
         if sol.x is not None:
-            return sol.x, AccelerationQP._diag(sol.relaxed, 0, sol.slack, sol.iterations)
-        dq = np.clip(pinv_full_row_rank(kin.J) @ p.b, p.lb, p.ub)  # fallback: clipped pinv
-        return dq, AccelerationQP._diag(True, 3, float(np.linalg.norm(kin.J @ dq - p.b)), sol.iterations)
+            return sol.x, self._diag(sol.relaxed, 0, sol.slack, sol.iterations)
+        dq, slack = self._clipped_min_norm(p)  # the fallback
+        return dq, self._diag(True, 3, slack, sol.iterations)
 
 
 @register_resolver("qp_acceleration")
