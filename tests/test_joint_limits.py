@@ -1,7 +1,7 @@
 """Chapter III joint-limit criteria (h1, h2, h3), gradient projection, dynamic α, and the
 limit metrics. The criteria's derivatives at random states are checked by
 tests/test_criteria.py (every registered criterion); here: known values, the h3 corners,
-and what the resolvers promise."""
+and what the resolvers promise, on the planar PUMA and the Panda."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from puma_redundancy.control.loop import Record
 from puma_redundancy.analysis.metrics import compute_metrics
 from puma_redundancy.robot.model import RobotModel
 from puma_redundancy.resolvers import TaskCommand, make_resolver
-from puma_redundancy.resolvers.gradient_projection import DynamicAlpha, start_ramp
+from puma_redundancy.resolvers.gradient_projection import admissible_gains, start_ramp
 from puma_redundancy.control.trajectory import Reference
 
 DT = 1e-3
@@ -32,24 +32,38 @@ def _mid(model):
     return (model.q_min + model.q_max) / 2
 
 
+def _value(crit, q):
+    return crit.evaluate(q, np.zeros(len(q))).value
+
+
+def _gradient(crit, q):
+    return crit.evaluate(q, np.zeros(len(q))).gradient
+
+
+def _hessian(crit, q):
+    return crit.evaluate(q, np.zeros(len(q)), order=2).hessian
+
+
 def test_h1_h2_at_the_middle_and_near_the_limits(model):
     h1, h2 = make_criterion("joint_limits_h1", model), make_criterion("joint_limits_h2", model)
-    mid, zero = _mid(model), np.zeros(3)
-    assert h1.value(mid, zero) == 0.0 and np.allclose(h1.gradient(mid, zero), 0.0)
-    assert h2.value(mid, zero) == pytest.approx(3.0) and np.allclose(h2.gradient(mid, zero), 0.0, atol=1e-12)
+    mid = _mid(model)
+    assert _value(h1, mid) == 0.0 and np.allclose(_gradient(h1, mid), 0.0)
+    assert _value(h2, mid) == pytest.approx(3.0) and np.allclose(_gradient(h2, mid), 0.0, atol=1e-12)
     near = mid.copy()
     near[2] = model.q_max[2] - 1e-3  # the wrist 1 mrad below its upper limit
-    assert h1.value(near, zero) == pytest.approx(0.25, abs=1e-3)  # ((Δq/2)/Δq)²
-    assert h2.value(near, zero) > 500  # the barrier
-    assert h1.gradient(near, zero)[2] > 0 and h2.gradient(near, zero)[2] > 0  # α < 0 pushes back
+    assert _value(h1, near) == pytest.approx(0.25, abs=1e-3)  # ((Δq/2)/Δq)²
+    assert _value(h2, near) > 500  # the barrier
+    assert _gradient(h1, near)[2] > 0 and _gradient(h2, near)[2] > 0  # α < 0 pushes back
 
 
-def test_h2_outside_the_range_stops_instead_of_pushing_out(model):
+def test_h2_outside_the_range_stops_and_does_not_push_out(model):
     h2 = make_criterion("joint_limits_h2", model)
     out = _mid(model)
     out[0] = model.q_min[0] - 0.01
-    assert h2.value(out, np.zeros(3)) == np.inf
-    assert np.isnan(h2.gradient(out, np.zeros(3))[0]) and np.isnan(h2.hessian(out, np.zeros(3))[0, 0])
+    d = h2.evaluate(out, np.zeros(3), order=2, along=np.ones(3))
+    assert d.value == np.inf
+    assert np.isnan(d.gradient[0]) and np.isnan(d.hessian[0, 0]) and np.isnan(d.hessian_rate[0, 0])
+    assert np.all(np.isfinite(d.gradient[1:]))  # the joints inside keep their terms
 
 
 def _sharp_h3(model, q):
@@ -62,19 +76,18 @@ def _sharp_h3(model, q):
 
 def test_h3_is_the_velocity_room_criterion(model):
     h3 = make_criterion("joint_limits_h3", model)
-    zero = np.zeros(3)
     mid = _mid(model)
-    assert h3.value(mid, zero) == pytest.approx(0.0, abs=1e-12)  # symmetric room at the middle
+    assert _value(h3, mid) == pytest.approx(0.0, abs=1e-12)  # symmetric room at the middle
     at_limit = mid.copy()
     at_limit[2] = model.q_max[2]
     # at a limit only motion away is admissible: η_max = 0 → ¼ (up to the smoothing)
-    assert h3.value(at_limit, zero) == pytest.approx(0.25, abs=0.01)
+    assert _value(h3, at_limit) == pytest.approx(0.25, abs=0.01)
     # the formula: with a tiny smoothing it is the sharp min/max form
     sharp = make_criterion("joint_limits_h3", model, smoothing=1e-4)
     for q in (np.array([-1.2, 1.0, 1.2]), np.array([0.3, 3.5, -1.6])):
-        assert sharp.value(q, zero) == pytest.approx(_sharp_h3(model, q), rel=1e-6)
+        assert _value(sharp, q) == pytest.approx(_sharp_h3(model, q), rel=1e-6)
     # monotone away from the middle, per joint
-    values = [h3.value(np.array([mid[0], mid[1], v]), zero) for v in np.linspace(0, model.q_max[2], 9)]
+    values = [_value(h3, np.array([mid[0], mid[1], v])) for v in np.linspace(0, model.q_max[2], 9)]
     assert np.all(np.diff(values) > 0)
 
 
@@ -84,10 +97,39 @@ def test_h3_derivatives_at_its_corners(model, fd, q3_deg):
     peaks; the random states of test_criteria rarely land there."""
     h3 = make_criterion("joint_limits_h3", model)
     q = np.array([-0.5, 1.0, np.deg2rad(q3_deg)])
-    zero = np.zeros(3)
-    numeric_grad = fd(lambda v: np.array(h3.value(v, zero)), q, H)
-    np.testing.assert_allclose(h3.gradient(q, zero), numeric_grad, atol=1e-7)
-    np.testing.assert_allclose(h3.hessian(q, zero), fd(lambda v: h3.gradient(v, zero), q, H), atol=1e-6)
+    v = np.array([0.3, -1.1, 0.7])
+    d = h3.evaluate(q, np.zeros(3), order=2, along=v)
+    np.testing.assert_allclose(d.gradient, fd(lambda x: np.array(_value(h3, x)), q, H), atol=1e-7)
+    np.testing.assert_allclose(d.hessian, fd(lambda x: _gradient(h3, x), q, H), atol=1e-6)
+    rate = fd(lambda s: _hessian(h3, q + s[0] * v), np.zeros(1), H)[..., 0]
+    np.testing.assert_allclose(d.hessian_rate, rate, atol=1e-5)
+
+
+@pytest.mark.parametrize("name", ["joint_limits_h1", "joint_limits_h2", "joint_limits_h3",
+                                  "joint_position_norm", "joint_velocity_norm"])
+def test_derivatives_on_both_arms(name, robot, rng, sample_state, fd):
+    """evaluate(order=2, along=v) against central differences of itself at random states of
+    each arm (h3 with one β per joint on the Panda): gradient, Hessian and its rate along v;
+    order 1 gives the same value and gradient without the Hessian."""
+    params = {"beta": np.full(robot.nq, 1.5)} if name == "joint_limits_h3" and robot.nq != 3 else {}
+    crit = make_criterion(name, robot, **params)
+    for _ in range(5):
+        q, dq = sample_state(robot, rng)
+        v = rng.normal(size=robot.nq)
+        at = q if crit.variable == "q" else dq
+
+        def ev(x, order=1):
+            return crit.evaluate(x, dq, order) if crit.variable == "q" else crit.evaluate(q, x, order)
+
+        d = crit.evaluate(q, dq, order=2, along=v)
+        first = crit.evaluate(q, dq)
+        assert first.value == d.value and first.hessian is None and first.hessian_rate is None
+        np.testing.assert_array_equal(first.gradient, d.gradient)
+        for got, ref in ((d.gradient, fd(lambda x: np.array(ev(x).value), at, H)),
+                         (d.hessian, fd(lambda x: ev(x).gradient, at, H)),
+                         (d.hessian_rate, fd(lambda s: ev(at + s[0] * v, 2).hessian, np.zeros(1), H)[..., 0])):
+            np.testing.assert_allclose(got, ref, rtol=0, atol=1e-6 * max(1.0, np.abs(ref).max()))
+        np.testing.assert_array_equal(d.hessian, np.diag(np.diag(d.hessian)))  # one term per joint
 
 
 def test_h3_bad_parameters(model):
@@ -111,22 +153,34 @@ def _dx_cmd(task, kin):
     return task.velocity_command(kin.x)
 
 
+def _criterion_or_skip(name, robot):
+    """The criterion for ``robot``, or skip where it refuses the arm (h3's β on the Panda)."""
+    try:
+        return make_criterion(name, robot)
+    except InvalidParameter as exc:
+        pytest.skip(f"{name} on the {robot.nq}-joint arm: {exc}")
+
+
 @pytest.mark.parametrize("criterion", ["joint_limits_h1", "joint_limits_h2", "joint_limits_h3"])
-def test_gradient_projection_descends_h_without_moving_the_tool(criterion, model, rng, sample_state):
-    gp, plain = make_resolver("gradient_projection", criterion=criterion), make_resolver(
-        "gradient_projection", criterion=criterion, alpha=0.0)
-    crit = make_criterion(criterion, model)
+def test_gradient_projection_descends_h_without_moving_the_tool(criterion, robot, rng, sample_state):
+    """q̇⁺ − J⁺ẋ⁺ = α (I − J⁺J) ∇h: in the null space, against ∇h, and the projection of α∇h
+    (the reference from numpy's pinv)."""
+    crit = _criterion_or_skip(criterion, robot)
+    gp = make_resolver("gradient_projection", criterion=criterion, ramp_time=0.0)
     for _ in range(20):
-        q, dq = sample_state(model, rng)
-        gp.reset(model, q)
-        plain.reset(model, q)
-        kin = model.compute(q, dq)
-        task = _task(rng, model.m)
-        a, _ = gp.solve_velocity(kin, task, _dx_cmd(task, kin))
-        b, _ = plain.solve_velocity(kin, task, _dx_cmd(task, kin))
-        delta = a - b
+        q, dq = sample_state(robot, rng)
+        gp.reset(robot, q)
+        kin = robot.compute(q, dq)
+        task = _task(rng, robot.m)
+        dx = _dx_cmd(task, kin)
+        a, diag = gp.solve_velocity(kin, task, dx)
+        Jp = np.linalg.pinv(kin.J)
+        d = crit.evaluate(q, dq)
+        delta = a - Jp @ dx
         np.testing.assert_allclose(kin.J @ delta, 0.0, atol=1e-12)
-        assert delta @ crit.gradient(q, dq) <= 0.0  # α < 0: the self-motion lowers h
+        np.testing.assert_allclose(delta, gp.alpha * (d.gradient - Jp @ (kin.J @ d.gradient)), atol=1e-12)
+        assert delta @ d.gradient <= 0.0  # α < 0: the self-motion lowers h
+        assert diag["h"] == d.value
 
 
 def test_start_ramp_is_smooth_from_zero_to_one():
@@ -146,57 +200,98 @@ def test_gradient_projection_bad_parameters():
 # -- dynamic α ------------------------------------------------------------------------------
 
 
-def test_admissible_gain_reaches_the_velocity_limit(rng):
-    vmax = np.full(3, 2.0)
+@pytest.mark.parametrize("n, k", [(3, 1), (3, 2), (7, 3)])
+def test_admissible_gain_reaches_the_velocity_limit(n, k, rng):
+    """For each column z_j: |p − ᾱ_j z_j| ≤ vmax with one joint at its limit (the largest
+    such gain), against a bisection on the feasibility of the gain."""
+    vmax = np.full(n, 2.0)
     for _ in range(50):
-        dq_p, z = rng.uniform(-1.5, 1.5, 3), rng.normal(size=3)
-        a = DynamicAlpha.admissible_gain(dq_p, z, vmax)
-        dq = dq_p - a * z
-        assert a > 0 and np.all(np.abs(dq) <= vmax + 1e-12)
-        assert np.isclose(np.abs(dq).max(), 2.0)  # the largest such gain: one joint at its limit
-    assert DynamicAlpha.admissible_gain(np.array([2.5, 0, 0]), np.ones(3), vmax) == 0.0
+        dq_p, Z = rng.uniform(-1.5, 1.5, n), rng.normal(size=(n, k))
+        a = admissible_gains(dq_p, Z, vmax)
+        assert a.shape == (k,)
+        for j in range(k):
+            dq = dq_p - a[j] * Z[:, j]
+            assert a[j] > 0 and np.all(np.abs(dq) <= vmax + 1e-12)
+            assert np.isclose(np.abs(dq).max(), 2.0)  # one joint at its limit
+            lo, hi = 0.0, 1e3  # bisection on "every joint inside" (monotone in a)
+            for _ in range(200):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if np.all(np.abs(dq_p - mid * Z[:, j]) <= vmax) else (lo, mid)
+            assert a[j] == pytest.approx(lo, rel=1e-12)
 
 
-def test_dynamic_alpha_keeps_velocities_inside_their_limits(model, rng, sample_state):
+def test_admissible_gain_without_room_or_bound_is_zero():
+    vmax = np.full(3, 2.0)
+    Z = np.column_stack([np.ones(3), np.zeros(3), [1.0, np.nan, 0.0]])
+    np.testing.assert_array_equal(admissible_gains(np.zeros(3), Z, vmax), [2.0, 0.0, 0.0])  # z = 0, NaN
+    np.testing.assert_array_equal(admissible_gains(np.array([2.5, 0, 0]), Z, vmax), 0.0)  # p outside
+    # a zero entry bounds nothing: only the joints that move
+    assert admissible_gains(np.array([1.9, 0.0, 1.0]), np.array([[0.0], [1.0], [0.0]]), vmax)[0] == 2.0
+
+
+def _dynamic_alpha_criteria(robot):
+    """The thesis's h1 + h3 on the PUMA; h1 + h2 on the Panda (h3's β are the PUMA's)."""
+    return ("joint_limits_h1", "joint_limits_h3") if robot.nq == 3 else ("joint_limits_h1", "joint_limits_h2")
+
+
+def test_dynamic_alpha_keeps_velocities_inside_their_limits(robot, rng, sample_state):
     """With Σ|α_j0| = 1 (the most allowed) the commanded velocity stays within ±q̇_max
     whenever the task's own J⁺ẋ⁺ does."""
-    r = make_resolver("dynamic_alpha", alpha0=[-0.6, -0.4], ramp_time=0.0)
+    r = make_resolver("dynamic_alpha", criteria=_dynamic_alpha_criteria(robot), alpha0=[-0.6, -0.4],
+                      ramp_time=0.0)
+    vmax = robot.qdot_max - VELOCITY_MARGIN
     checked = 0
     while checked < 20:
-        q, dq = sample_state(model, rng)
-        r.reset(model, q)
-        kin = model.compute(q, dq)
-        task = _task(rng, model.m)
+        q, dq = sample_state(robot, rng)
+        r.reset(robot, q)
+        kin = robot.compute(q, dq)
+        task = _task(rng, robot.m)
         dx = 0.2 * _dx_cmd(task, kin)
         dq_p = np.linalg.pinv(kin.J) @ dx
-        if np.any(np.abs(dq_p) > model.qdot_max - VELOCITY_MARGIN):
+        if np.any(np.abs(dq_p) > vmax):
             continue
         for _ in range(3):  # a few steps so the running maxima M_j build up
             dq_next, diag = r.solve_velocity(kin, task, dx)
-        assert np.all(np.abs(dq_next) <= model.qdot_max - VELOCITY_MARGIN + 1e-12)
+        assert np.all(np.abs(dq_next) <= vmax + 1e-12)
         assert diag["alpha_1"] <= 0 and diag["alpha_2"] <= 0
         np.testing.assert_allclose(kin.J @ dq_next, dx, atol=1e-12)
         checked += 1
 
 
-@pytest.mark.parametrize("scale", [0.2, 3.0])  # inside the velocity limits, and beyond them
-def test_dynamic_alpha_one_dof_path_is_the_general_law(model, rng, sample_state, scale):
-    """The 2×3 fast path (gains from one interval along the null vector) gives the general
-    per-criterion law's q̇⁺ and diagnostics, step after step (the running maxima M_j)."""
-    for _ in range(20):
-        q, dq = sample_state(model, rng)
-        kin = model.compute(q, dq)
-        dx = scale * rng.normal(size=2)
-        p = np.linalg.pinv(kin.J) @ dx
-        fast, general = make_resolver("dynamic_alpha"), make_resolver("dynamic_alpha")
-        fast.reset(model, q)
-        general.reset(model, q)
-        for ramp in (0.3, 1.0, 1.0):
-            a, diag_a = fast._solve_one_dof(kin, dx, ramp)
-            b, diag_b = general._solve_general(kin, p.tolist(), ramp)
-            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
-            assert diag_a.keys() == diag_b.keys()
-            np.testing.assert_allclose(list(diag_a.values()), list(diag_b.values()), rtol=1e-12, atol=1e-15)
+def test_dynamic_alpha_is_the_law_of_the_thesis(robot, rng, sample_state):
+    """q̇⁺ and the gains against the module doc's formulas written out per criterion with
+    numpy's pinv and a per-joint bound, step after step (the running maxima M_j)."""
+    names = _dynamic_alpha_criteria(robot)
+    alpha0 = np.array([-0.3, -0.5])
+    r = make_resolver("dynamic_alpha", criteria=names, alpha0=alpha0, ramp_time=0.25)
+    crits = [make_criterion(c, robot) for c in names]
+    vmax = robot.qdot_max - VELOCITY_MARGIN
+    for _ in range(10):
+        q, dq = sample_state(robot, rng)
+        kin = robot.compute(q, dq)
+        r.reset(robot, q)
+        m_max = np.zeros(2)
+        for t, scale in ((0.1, 0.2), (0.3, 0.2), (0.3, 0.05), (0.5, 3.0)):  # ramping, then a large ẋ⁺
+            task = _task(rng, robot.m)
+            task = type(task)(t, task.dt, task.ref, task.ref_next, task.w, task.kp, task.kv)
+            dx = scale * _dx_cmd(task, kin)
+            got, diag = r.solve_velocity(kin, task, dx)
+            Jp = np.linalg.pinv(kin.J)
+            p = Jp @ dx
+            want = p.copy()
+            for j, crit in enumerate(crits):
+                g = crit.evaluate(q, dq).gradient
+                z = g - Jp @ (kin.J @ g)
+                bounds = [(vmax[i] + np.sign(z[i]) * p[i]) / abs(z[i]) for i in range(robot.nq) if z[i] != 0]
+                a_bar = min(bounds) if np.all(np.abs(p) <= vmax) else 0.0
+                m = max(a_bar * (g @ z) - g @ p, 0.0)
+                m_max[j] = max(m_max[j], m)
+                scale_j = 1 - np.exp(-2.3 * m / m_max[j]) if m_max[j] > 0 else 0.0
+                alpha = alpha0[j] * scale_j * a_bar * start_ramp(t, 0.25)
+                want += alpha * z
+                assert diag[f"alpha_{j + 1}"] == pytest.approx(alpha, rel=1e-9, abs=1e-15)
+                assert diag[f"h_{j + 1}"] == crit.evaluate(q, dq).value
+            np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)
 
 
 @pytest.mark.parametrize("params, message", [

@@ -1,4 +1,7 @@
-"""Every registered resolver against the contract, at random states of the planar PUMA.
+"""Every registered resolver against the contract, at random states of the planar PUMA
+(n = 3, m = 2) and of the Panda (n = 7, m = 3); a resolver whose maths does not apply to an
+arm says so at reset (InvalidParameter or ValueError), and its test on that arm is skipped
+with that reason.
 
 Exact resolvers realise the commanded task acceleration, J q̈ = w − J̇q̇ (acceleration
 level) or the commanded task velocity one step ahead, J q̇⁺ = ẋ⁺ (velocity level,
@@ -14,7 +17,6 @@ import numpy as np
 import pytest
 
 from puma_redundancy.errors import InvalidParameter, UnknownName
-from puma_redundancy.robot.model import RobotModel
 from puma_redundancy.resolvers import (RESOLVERS, Resolver, ResolverOutput, TaskCommand, VelocityResolver,
                                       make_resolver)
 from puma_redundancy.resolvers.generalized_inverse import (GeneralizedInverseResolver, InertiaWeightedInverse,
@@ -26,7 +28,7 @@ N_STATES = 20
 #: Allowed task residual, relative to the commanded task term (round-off of a solve
 #: with cond(J) ≲ 1e2 at the sampled states, with margin).
 EXACT_TOL = 1e-9
-#: The project's gains [1/s², 1/s] and step [s] (/tmp/try1.py).
+#: The project's gains [1/s², 1/s] and step [s] (the scenarios' defaults).
 KP, KV, DT = 400.0, 40.0, 1e-3
 ALL = RESOLVERS.names()
 
@@ -56,22 +58,47 @@ def _task_residual(resolver, kin, task, ddq):
     return kin.J @ ddq - wanted, np.linalg.norm(wanted)
 
 
-def _worst_residual(resolver, model, rng, sample_state) -> float:
+#: Resolvers that do not refuse the Panda at reset but whose maths does not apply to it.
+PUMA_ONLY = {
+    "integrable_inverse": "its thesis compliance has one entry per PUMA joint",
+    "extended_jacobian_split": "the column split's J_a (first m columns) is singular on the Panda",
+}
+
+
+def _reset(resolver, name, model, q):
+    """resolver.reset(model, q), or skip the test where the resolver states that its maths
+    does not apply to this arm (only the Panda: every resolver runs on the PUMA)."""
+    if model.nq != 3 and name in PUMA_ONLY:
+        pytest.skip(f"{name} on the {model.nq}-joint arm: {PUMA_ONLY[name]}")
+    try:
+        resolver.reset(model, q)
+    except (InvalidParameter, ValueError) as exc:
+        if model.nq == 3:
+            raise
+        pytest.skip(f"{name} on the {model.nq}-joint arm: {exc}")
+
+
+def _solve(resolver, name, model, kin, task) -> ResolverOutput:
+    """resolver.solve(kin, task), or skip where the resolver refuses the arm there (Panda)."""
+    try:
+        return resolver.solve(kin, task)
+    except InvalidParameter as exc:
+        if model.nq == 3:
+            raise
+        pytest.skip(f"{name} on the {model.nq}-joint arm: {exc}")
+
+
+def _worst_residual(resolver, name, model, rng, sample_state) -> float:
     """Largest relative task residual over N_STATES random states and commands."""
     worst = 0.0
     for _ in range(N_STATES):
         q, dq = sample_state(model, rng)
-        resolver.reset(model, q)
+        _reset(resolver, name, model, q)
         kin = model.compute(q, dq)
         task = _task(rng, model.m)
-        res, size = _task_residual(resolver, kin, task, resolver.solve(kin, task).ddq)
+        res, size = _task_residual(resolver, kin, task, _solve(resolver, name, model, kin, task).ddq)
         worst = max(worst, np.linalg.norm(res) / size)
     return worst
-
-
-@pytest.fixture(scope="module")
-def model():
-    return RobotModel.planar_puma()
 
 
 def test_registry_has_the_generalized_inverse_family():
@@ -80,13 +107,13 @@ def test_registry_has_the_generalized_inverse_family():
 
 
 @pytest.mark.parametrize("name", ALL)
-def test_output_shape_and_diagnostics(name, model, rng, sample_state):
+def test_output_shape_and_diagnostics(name, robot, rng, sample_state):
     r = make_resolver(name)
-    q, dq = sample_state(model, rng)
-    r.reset(model, q)
-    out = r.solve(model.compute(q, dq), _task(rng, model.m))
+    q, dq = sample_state(robot, rng)
+    _reset(r, name, robot, q)
+    out = _solve(r, name, robot, robot.compute(q, dq), _task(rng, robot.m))
     assert isinstance(out, ResolverOutput)
-    assert out.ddq.shape == (model.nq,) and np.all(np.isfinite(out.ddq))
+    assert out.ddq.shape == (robot.nq,) and np.all(np.isfinite(out.ddq))
     assert set(out.diagnostics) <= set(r.diagnostic_names())
     assert all(np.isscalar(v) or np.ndim(v) == 0 for v in out.diagnostics.values())
 
@@ -101,26 +128,26 @@ def test_the_transpose_family_is_the_inexact_one():
 
 
 @pytest.mark.parametrize("name", EXACT)
-def test_exact_resolvers_realise_the_task(name, model, rng, sample_state):
-    worst = _worst_residual(make_resolver(name), model, rng, sample_state)
+def test_exact_resolvers_realise_the_task(name, robot, rng, sample_state):
+    worst = _worst_residual(make_resolver(name), name, robot, rng, sample_state)
     assert worst <= EXACT_TOL, f"{name}: relative task residual {worst:.3g}"
 
 
 @pytest.mark.parametrize("name", INEXACT)
-def test_inexact_flag_is_honest(name, model, rng, sample_state):
+def test_inexact_flag_is_honest(name, robot, rng, sample_state):
     """A resolver that declares exact = False does miss the task somewhere."""
-    worst = _worst_residual(make_resolver(name), model, rng, sample_state)
+    worst = _worst_residual(make_resolver(name), name, robot, rng, sample_state)
     assert worst > 1e-3, f"{name} declares exact = False but its task residual is only {worst:.3g}"
 
 
 @pytest.mark.parametrize("name", ["transpose", "transpose_self_motion"])
-def test_transpose_is_k_jacobian_transpose(name, model, rng, sample_state):
+def test_transpose_is_k_jacobian_transpose(name, robot, rng, sample_state):
     r = make_resolver(name, gain=2.0)
     assert isinstance(r.inverse, Transpose)
-    q, dq = sample_state(model, rng)
-    r.reset(model, q)
-    kin = model.compute(q, dq)
-    task = _task(rng, model.m)
+    q, dq = sample_state(robot, rng)
+    r.reset(robot, q)
+    kin = robot.compute(q, dq)
+    task = _task(rng, robot.m)
     ddq = r.solve(kin, task).ddq
     e = task.w - kin.dJdq
     # the task part is k Jᵀ e (the self-motion part, if any, is in the null space of J)
@@ -146,15 +173,15 @@ def test_every_family_has_a_self_motion_variant():
 
 
 @pytest.mark.parametrize("name", SELF_MOTION)
-def test_self_motion_does_not_move_the_tool(name, model, rng, sample_state):
+def test_self_motion_does_not_move_the_tool(name, robot, rng, sample_state):
     with_sm = make_resolver(name)
     without = make_resolver(name, alpha=0.0)
     for _ in range(N_STATES):
-        q, dq = sample_state(model, rng)
-        with_sm.reset(model, q)
-        without.reset(model, q)
-        kin = model.compute(q, dq)
-        task = _task(rng, model.m)
+        q, dq = sample_state(robot, rng)
+        with_sm.reset(robot, q)
+        without.reset(robot, q)
+        kin = robot.compute(q, dq)
+        task = _task(rng, robot.m)
         out = with_sm.solve(kin, task)
         delta = out.ddq - without.solve(kin, task).ddq
         assert np.linalg.norm(delta) > 1e-3  # the self-motion term is really there
@@ -195,11 +222,32 @@ def test_unknown_resolver_lists_the_valid_names():
     assert isinstance(exc.value, InvalidParameter)
 
 
-@pytest.mark.parametrize("inverse", [PseudoInverse(), TruncatedSVD(), InertiaWeightedInverse()])
-def test_inverse_apply_is_the_inverse_times_b(inverse, model, rng, sample_state):
-    """apply(kin, b), which the fast paths compute without forming J#, is J# b."""
+def _weighted_inverse_reference(kin):
+    """M⁻¹Jᵀ(JM⁻¹Jᵀ)⁻¹ with explicit inverses (the reference, not the resolver's solves)."""
+    Minv = np.linalg.inv(kin.M)
+    return Minv @ kin.J.T @ np.linalg.inv(kin.J @ Minv @ kin.J.T)
+
+
+@pytest.mark.parametrize("inverse, reference", [
+    (PseudoInverse(), lambda kin: np.linalg.pinv(kin.J)),
+    (TruncatedSVD(), lambda kin: np.linalg.pinv(kin.J)),  # σ ≥ 0.05 at the sampled states: nothing dropped
+    (InertiaWeightedInverse(), _weighted_inverse_reference),
+    (Transpose(2.0), lambda kin: 2.0 * kin.J.T),
+])
+def test_inverse_and_its_apply_match_a_reference(inverse, reference, robot, rng, sample_state):
+    """J# against an independent formula, and apply(kin, b), which may not form J#, is J# b;
+    the exact ones are right inverses, J J# = I, and the weighted one is M-weighted:
+    J# b minimises q̈ᵀMq̈ over the solutions of J q̈ = b (its difference with any other
+    solution is M-orthogonal to it)."""
     for _ in range(N_STATES):
-        kin = model.compute(*sample_state(model, rng))
-        b = rng.uniform(-5, 5, model.m)
-        ref = inverse(kin) @ b
-        np.testing.assert_allclose(inverse.apply(kin, b), ref, rtol=0, atol=1e-12 * max(1.0, np.abs(ref).max()))
+        kin = robot.compute(*sample_state(robot, rng))
+        b = rng.uniform(-5, 5, robot.m)
+        ref = reference(kin)
+        np.testing.assert_allclose(inverse(kin), ref, rtol=0, atol=1e-10 * np.abs(ref).max())
+        x = ref @ b
+        np.testing.assert_allclose(inverse.apply(kin, b), x, rtol=0, atol=1e-11 * max(1.0, np.abs(x).max()))
+        if inverse.exact:
+            np.testing.assert_allclose(kin.J @ inverse(kin), np.eye(robot.m), atol=1e-10)
+        if isinstance(inverse, InertiaWeightedInverse):
+            other = x + (np.eye(robot.nq) - np.linalg.pinv(kin.J) @ kin.J) @ rng.normal(size=robot.nq)
+            assert x @ kin.M @ (other - x) == pytest.approx(0.0, abs=1e-9 * np.abs(kin.M).max() * (1 + x @ x))

@@ -1,8 +1,12 @@
 """Chapter III torque optimisation: Hollerbach & Suh's self-motion and the closed-form
 weighted inverse. Their runs on the payload circle (instability included) are the
-scenarios' key metrics, checked by tests/test_scenarios.py."""
+scenarios' key metrics, checked by tests/test_scenarios.py. Here, on the planar PUMA with
+the thesis's 27 kg payload and on the Panda: each scheme is the minimiser of its cost over
+the task's solutions (a KKT solve as the reference)."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -24,6 +28,13 @@ def model():
     return m
 
 
+@pytest.fixture
+def loaded(robot):
+    """Each robot with a payload at the tool (the PUMA the thesis's 27 kg, the Panda 2 kg)."""
+    robot.set_payload(27.0 if robot.nq == 3 else 2.0)
+    return robot
+
+
 def _task(rng, m):
     def ref():
         return Reference(rng.uniform(-1, 1, m), rng.uniform(-0.5, 0.5, m), rng.uniform(-2, 2, m))
@@ -34,6 +45,16 @@ def _task(rng, m):
 def _cost(kin, ddq, W):
     tau = kin.M @ ddq + kin.nle  # τ_mid = 0 for symmetric limits
     return float(tau @ (W * tau))
+
+
+def _kkt_minimiser(kin, b, W):
+    """argmin ‖M q̈ + nle‖²_W subject to J q̈ = b (τ_mid = 0), from the KKT system of the
+    least-squares problem (the reference)."""
+    n, m = kin.M.shape[0], kin.J.shape[0]
+    A = kin.M @ (W[:, None] * kin.M)
+    kkt = np.block([[A, kin.J.T], [kin.J, np.zeros((m, m))]])
+    rhs = np.concatenate([-kin.M @ (W * kin.nle), b])
+    return np.linalg.solve(kkt, rhs)[:n]
 
 
 def _cases(model, rng, sample_state):
@@ -49,22 +70,24 @@ def test_weights_are_inverse_squared_ranges(model):
 @pytest.mark.parametrize("name, weighted", [("torque_self_motion", False),
                                             ("torque_self_motion_weighted", True),
                                             ("torque_weighted_inverse", True)])
-def test_torque_schemes_minimise_their_cost_on_the_task(name, weighted, model, rng, sample_state):
-    """Each meets the task exactly and no other task solution (its q̈ plus any self-motion)
-    has a lower weighted torque cost."""
+def test_torque_schemes_minimise_their_cost_on_the_task(name, weighted, loaded, rng, sample_state):
+    """Each meets the task exactly, is the KKT minimiser of its cost, and no other task
+    solution (its q̈ plus a self-motion along any null direction) has a lower cost."""
     r = make_resolver(name)
-    W = torque_weights(model) if weighted else np.ones(3)
-    for kin, task in _cases(model, rng, sample_state):
-        r.reset(model, kin.q)
+    W = torque_weights(loaded) if weighted else np.ones(loaded.nq)
+    for kin, task in _cases(loaded, rng, sample_state):
+        r.reset(loaded, kin.q)
         out = r.solve(kin, task)
-        ddq = out.ddq
-        np.testing.assert_allclose(kin.J @ ddq, task.w - kin.dJdq, atol=1e-10)
+        ddq, b = out.ddq, task.w - kin.dJdq
+        np.testing.assert_allclose(kin.J @ ddq, b, atol=1e-10 * max(1.0, np.abs(b).max()))
+        ref = _kkt_minimiser(kin, b, W)
+        np.testing.assert_allclose(ddq, ref, rtol=0, atol=1e-8 * max(1.0, np.abs(ref).max()))
         tau = kin.M @ ddq + kin.nle  # the diagnostic is the cost of the torque the loop sends
-        assert out.diagnostics["torque_cost"] == pytest.approx(float(np.sum((tau / model.tau_max) ** 2)), rel=1e-9)
-        n = orthonormal_null_basis(kin.J)[:, 0]
+        assert out.diagnostics["torque_cost"] == pytest.approx(float(np.sum((tau / loaded.tau_max) ** 2)), rel=1e-9)
         best = _cost(kin, ddq, W)
-        for step in (1e-3, -1e-3, 0.1, -0.1, 5.0, -5.0):  # the cost is a parabola along n
-            assert _cost(kin, ddq + step * n, W) >= best * (1 - 1e-12)
+        for n in orthonormal_null_basis(kin.J).T:
+            for step in (1e-3, -1e-3, 0.1, -0.1, 5.0, -5.0):  # the cost is a parabola along n
+                assert _cost(kin, ddq + step * n, W) >= best * (1 - 1e-12)
 
 
 def test_weighted_self_motion_equals_the_closed_form(model, rng, sample_state):
@@ -84,12 +107,13 @@ def test_unweighted_and_weighted_differ(model, rng, sample_state):
     assert np.linalg.norm(a.solve(kin, task).ddq - b.solve(kin, task).ddq) > 1e-3
 
 
-def test_null_basis_is_orthonormal(model, rng, sample_state):
-    q, _ = sample_state(model, rng)
-    J = model.jacobian(q)
+def test_null_basis_is_orthonormal(robot, rng, sample_state):
+    q, _ = sample_state(robot, rng)
+    J = robot.jacobian(q)
     N = orthonormal_null_basis(J)
+    assert N.shape == (robot.nq, robot.nq - robot.m)
     np.testing.assert_allclose(J @ N, 0.0, atol=1e-12)
-    np.testing.assert_allclose(N.T @ N, np.eye(1), atol=1e-12)
+    np.testing.assert_allclose(N.T @ N, np.eye(robot.nq - robot.m), atol=1e-12)
 
 
 def test_weighted_flag_must_be_boolean():
@@ -111,13 +135,14 @@ def test_general_path_on_the_panda_agrees_with_the_closed_form(panda, rng, sampl
         np.testing.assert_allclose(a, b, rtol=1e-8, atol=1e-8)
 
 
-@pytest.mark.parametrize("name", ["torque_self_motion", "torque_self_motion_weighted", "torque_weighted_inverse"])
-def test_planar_float_path_is_the_numpy_law(name, model, rng, sample_state):
-    """The 2×3 float path (solve) gives the general numpy path's q̈ and torque cost, to
-    round-off (M with the 27 kg payload has cond ≈ 1e3: a few 1e-14 relative)."""
-    r = make_resolver(name)
-    r.reset(model, np.zeros(3))
-    for kin, task in _cases(model, rng, sample_state):
-        fast, general = r.solve(kin, task), r._solve_general(kin, task)
-        np.testing.assert_allclose(fast.ddq, general.ddq, rtol=1e-12, atol=1e-12)
-        assert fast.diagnostics["torque_cost"] == pytest.approx(general.diagnostics["torque_cost"], rel=1e-12)
+def test_rank_deficient_jacobian_is_refused(model):
+    """A J of numerical rank < m has no null basis of dimension n − m: the self-motion
+    schemes raise LinAlgError (the loop stops)."""
+    q = np.deg2rad([-30.0, 100.0, -30.0])
+    kin = dataclasses.replace(model.compute(q, np.zeros(3)), J=np.array([[0.3, -0.2, 0.1], [0.6, -0.4, 0.2]]))
+    task = _task(np.random.default_rng(0), 2)
+    for name in ("torque_self_motion", "torque_self_motion_weighted"):
+        r = make_resolver(name)
+        r.reset(model, q)
+        with pytest.raises(np.linalg.LinAlgError):
+            r.solve(kin, task)

@@ -1,6 +1,7 @@
-r"""Joint-limit criteria of chapter III (digest §4): h1, h2, h3, all functions of q.
+r"""Joint-limit criteria of the thesis's chapter III: h1, h2, h3, all functions of q.
 
-Each is a sum of one term per joint, so its Hessian is diagonal. Descending them (α < 0
+Each is a sum of one term per joint (:mod:`.separable`), so its Hessian is diagonal and
+each is written once in numpy over the joints. Descending them (α < 0
 in the gradient projection q̇ = J⁺ẋ + α (I − J⁺J) ∇h) moves the joints away from their
 limits.
 
@@ -9,8 +10,8 @@ limits.
 * :class:`RangeBarrier` (h2, Chan & Dubey 1995, the standard form of the thesis's
   reference): h2 = Σ Δq_i² / (4 (q_max,i − q_i)(q_i − q_min,i)); 1 per joint at the
   middle, +∞ at the limits. Defined inside the range only: outside it the value is +∞
-  and the gradient NaN, so a run that leaves the range stops with a clear status
-  instead of being pushed further out by the formula's sign change.
+  and the gradient NaN, so a run that leaves the range stops with a clear status; the
+  formula's sign change outside would push it further out.
 * :class:`VelocityRoom` (h3): the thesis's velocity-aware criterion. The joint
   velocity bounds are tightened near the position limits,
 
@@ -33,15 +34,15 @@ limits.
 from __future__ import annotations
 
 import math
-from abc import abstractmethod
 
 import numpy as np
 
 from ..robot import puma560 as P
 from ..errors import InvalidParameter
-from .base import FloatGradientCriterion, diagonal_rows, register_criterion
+from .base import Criterion, register_criterion
+from .separable import separable_derivatives
 
-#: Deceleration coefficients β [1/s] and scale χ of the thesis's h3 run (digest §4; β at
+#: Deceleration coefficients β [1/s] and scale χ of the thesis's h3 run (ch. III; β at
 #: the middle of its interval, χ = 0.5), for the planar PUMA's three joints.
 THESIS_BETA = (1.06, 2.12, 2.12)
 THESIS_CHI = 0.5
@@ -62,128 +63,67 @@ def _limits(model):
 
 
 @register_criterion("joint_limits_h1")
-class MidRange(FloatGradientCriterion):
-    r"""h1 = Σ ((q_i − q̄_i)/Δq_i)² (Liégeois 1977; module doc), dimensionless."""
+class MidRange(Criterion):
+    r"""h1 = Σ ((q_i − q̄_i)/Δq_i)² (Liégeois 1977; module doc), dimensionless: per joint
+    u² with u = (q − q̄)/Δq, derivatives (2/Δq) u, 2/Δq² and 0."""
 
     variable = "q"
 
     def __init__(self, model=None):
         lo, hi, _ = _limits(model)
         self.mid, self.width = (lo + hi) / 2, hi - lo
-        self._slope = 2.0 / self.width  # ∇h1 = (2/Δq) ⊙ u with u = (q − q̄)/Δq
-        self._mid, self._width, self._slopes = self.mid.tolist(), self.width.tolist(), self._slope.tolist()
-        # the constant Hessian and its zero rate as rows, built once (shared: read-only)
-        self._hessian_rows = tuple(map(tuple, diagonal_rows((2.0 / self.width**2).tolist())))
-        self._zero_rows = tuple(map(tuple, diagonal_rows([0.0] * len(self._mid))))
+        self._slope = 2.0 / self.width
+        self._curvature = 2.0 / self.width**2
 
-    def value(self, q, dq):
+    def evaluate(self, q, dq, order=1, along=None):
         u = (np.asarray(q, dtype=float) - self.mid) / self.width
-        return float(u @ u)
-
-    def gradient(self, q, dq):
-        return 2.0 * (np.asarray(q, dtype=float) - self.mid) / self.width**2
-
-    def _value_and_gradient_floats(self, q):
-        """(h1, ∇h1 as a list) per joint in floats: ≈ 0.8 µs against ≈ 1.5 µs for the three
-        numpy operations."""
-        h, grad = 0.0, []
-        for x, m, w, s in zip(np.asarray(q, dtype=float).tolist(), self._mid, self._width, self._slopes):
-            u = (x - m) / w
-            h += u * u
-            grad.append(s * u)
-        return h, grad
-
-    def hessian(self, q, dq):
-        return np.diag(2.0 / self.width**2)
-
-    def hessian_rate(self, q, dq, v):
-        return np.zeros((len(self.width), len(self.width)))  # constant Hessian
-
-    def float_derivatives(self, q, dq, v):
-        return (*self._value_and_gradient_floats(q), self._hessian_rows, self._zero_rows)
-
-
-class _PerJointCriterion(FloatGradientCriterion):
-    """A sum of per-joint terms (its Hessian is diagonal) whose subclass gives
-    :meth:`_second_order`: (h, ∇h, Hess h's diagonal, its rate along v) as floats and lists;
-    the array Hessian, its rate and :meth:`float_derivatives` come from it."""
-
-    @abstractmethod
-    def _second_order(self, q, v=None) -> tuple[float, list, list, list]: ...
-
-    def hessian(self, q, dq):
-        return np.diag(self._second_order(q)[2])
-
-    def hessian_rate(self, q, dq, v):
-        return np.diag(self._second_order(q, v)[3])
-
-    def float_derivatives(self, q, dq, v):
-        h, grad, hess, rate = self._second_order(q, v)
-        return h, grad, diagonal_rows(hess), diagonal_rows(rate)
+        h = float(u.dot(u))
+        if order < 2:
+            return separable_derivatives(h, self._slope * u)
+        return separable_derivatives(h, self._slope * u, self._curvature, np.zeros(len(u)), along)
 
 
 @register_criterion("joint_limits_h2")
-class RangeBarrier(_PerJointCriterion):
+class RangeBarrier(Criterion):
     r"""h2 = Σ Δq_i² / (4 (q_max,i − q_i)(q_i − q_min,i)) (Chan & Dubey 1995; module doc),
-    dimensionless, ≥ n, +∞ outside the range."""
+    dimensionless, ≥ n, +∞ outside the range.
+
+    Per joint t = c/D with c = Δq²/4 and D = (q_max − q)(q − q_min) (> 0 inside the
+    range); with u = −D′/D = (2q − q_max − q_min)/D its derivatives are t u,
+    2 t (u² + 1/D) and 6 t u (u² + 2/D). Outside the range h = ∞ and that joint's
+    derivatives are NaN."""
 
     variable = "q"
 
     def __init__(self, model=None):
         self.lo, self.hi, _ = _limits(model)
         self.c = (self.hi - self.lo) ** 2 / 4
-        self._joints = tuple(zip(self.hi.tolist(), self.lo.tolist(), self.c.tolist()))
+        self._sum = self.hi + self.lo
 
-    def _second_order(self, q, v=None, second=True):
-        """(h2, ∇h2, Hess h2's diagonal, its rate along v) per joint in Python floats (≈ 3×
-        faster than numpy for a few joints; the resolvers ask every control step), the last
-        two only with ``second`` (else None): with D = (q_max − q)(q − q_min) (> 0 inside the
-        range), D′ = q_max + q_min − 2q and D″ = −2, each term c/D has the derivatives
-        −c D′/D², c (2D′² + 2D)/D³ and −6 c D′ (2D + D′²)/D⁴ (times v_i: the Hessian is
-        diagonal). Outside the range h = ∞ and that joint's derivatives are NaN."""
-        qs = np.asarray(q, dtype=float).tolist()
-        vs = [0.0] * len(qs) if v is None else np.asarray(v, dtype=float).tolist()
-        h, grad = 0.0, []
-        hess, rate = ([], []) if second else (None, None)
-        for qi, vi, (hi, lo, c) in zip(qs, vs, self._joints):
-            D, dD = (hi - qi) * (qi - lo), hi + lo - 2 * qi
-            if not D > 0:
-                h = math.inf
-                grad.append(math.nan)
-                if second:
-                    hess.append(math.nan)
-                    rate.append(math.nan)
-                continue
-            h += c / D
-            grad.append(-c * dD / D**2)
-            if second:
-                hess.append(c * (2 * dD * dD + 2 * D) / D**3)
-                rate.append(-6 * c * dD * (2 * D + dD * dD) / D**4 * vi)
-        return h, grad, hess, rate
-
-    def _value_and_gradient_floats(self, q):
-        return self._second_order(q, second=False)[:2]
-
-    def value(self, q, dq):
-        return self._second_order(q, second=False)[0]
-
-    def gradient(self, q, dq):
-        return np.array(self._second_order(q, second=False)[1])
-
-
-def _smin(a: float, b: float, eps2: float) -> tuple[float, float, float, float]:
-    """Smooth minimum (a + b − √((a − b)² + ε²))/2 of two floats and its first three
-    derivatives with respect to b (eps2 = ε²)."""
-    d = a - b
-    s = math.sqrt(d * d + eps2)
-    s3 = s**3
-    return (a + b - s) / 2, (1 + d / s) / 2, -eps2 / (2 * s3), -3 * eps2 * d / (2 * s3 * s * s)
+    def evaluate(self, q, dq, order=1, along=None):
+        q = np.asarray(q, dtype=float)
+        D = (self.hi - q) * (q - self.lo)
+        D = np.where(D > 0, D, np.nan)  # outside the range (or NaN): NaN derivatives
+        t = self.c / D
+        h = float(t.sum())
+        if math.isnan(h):
+            h = math.inf
+        u = (2 * q - self._sum) / D
+        grad = t * u
+        if order < 2:
+            return separable_derivatives(h, grad)
+        inv_D, uu = 1 / D, u * u
+        return separable_derivatives(h, grad, 2 * t * (uu + inv_D), 6 * grad * (uu + 2 * inv_D), along)
 
 
 @register_criterion("joint_limits_h3")
-class VelocityRoom(_PerJointCriterion):
+class VelocityRoom(Criterion):
     r"""h3 = Σ (η̄_i/Δη_i)², the velocity-aware joint-limit criterion (module doc),
     dimensionless, in [0, ¼] per joint inside the range.
+
+    Per joint h3's term is f²/4 with f = N/D, N = A − B, D = A + B, A = 2 η_max and
+    B = −2 η_min (smooth minima of q̇_max and the position-limited speeds); the
+    derivatives of f follow from f D = N differentiated up to three times.
 
     Args:
         model: gives q_min, q_max [rad] and q̇_max [rad/s].
@@ -214,63 +154,31 @@ class VelocityRoom(_PerJointCriterion):
         if not (np.isfinite(smoothing) and smoothing > 0):
             raise InvalidParameter(f"h3 smoothing must be > 0 [rad/s], got {smoothing!r}")
         self.c, self.eps = c, float(smoothing)
-        self._c, self._vmax, self._hi, self._lo = c.tolist(), self.vmax.tolist(), self.hi.tolist(), self.lo.tolist()
-        self._joints = tuple(zip(self._c, self._vmax, self._hi, self._lo))
-
-    def _ratio(self, q) -> list[tuple[float, float, float, float]]:
-        """(r, r′, r″, r‴) per joint: r = η̄/Δη and its first three derivatives in q_i.
-
-        Per joint with Python floats: the same formulas on numpy arrays cost 37–62 µs per
-        call on 3 joints (≈ 30 small array operations), these ≈ 6 µs."""
+        # the position-limited speeds c (q_max − q) and c (q − q_min) as rows k ⊙ (q − bound),
+        # k their q-derivatives
+        self._k = k = np.stack([-c, c])
+        self._bounds = np.stack([self.hi, self.lo])
         eps2 = self.eps**2
-        out = []
-        for qi, c, V, hi, lo in zip(np.asarray(q, dtype=float).tolist(), self._c, self._vmax, self._hi,
-                                    self._lo):
-            A, dA, ddA, dddA = _smin(V, c * (hi - qi), eps2)  # η_max; d/dq of the argument is −c
-            B, dB, ddB, dddB = _smin(V, c * (qi - lo), eps2)  # −η_min; argument derivative +c
-            A1, A2, A3 = -c * dA, c * c * ddA, -c * c * c * dddA
-            B1, B2, B3 = c * dB, c * c * ddB, c * c * c * dddB
-            N, N1, N2, N3 = A - B, A1 - B1, A2 - B2, A3 - B3
-            D, D1, D2, D3 = A + B, A1 + B1, A2 + B2, A3 + B3
-            f = N / D
-            f1 = (N1 * D - N * D1) / D**2
-            f2 = (N2 * D - N * D2) / D**2 - 2 * D1 * f1 / D
-            f3 = (N3 - 3 * f2 * D1 - 3 * f1 * D2 - f * D3) / D  # third derivative of f D = N
-            out.append((f / 2, f1 / 2, f2 / 2, f3 / 2))
-        return out
+        self._k2, self._k3 = -eps2 * k * k, -3 * eps2 * k * k * k  # factors of the 2nd, 3rd derivatives
 
-    def value(self, q, dq):
-        return float(sum(r * r for r, _, _, _ in self._ratio(q)))
-
-    def gradient(self, q, dq):
-        return np.array([2 * r * r1 for r, r1, _, _ in self._ratio(q)])
-
-    def _value_and_gradient_floats(self, q):
-        """(h3, ∇h3 as a list) in first order only (what the gradient-projection and dynamic-α
-        resolvers ask every control step):
-        r = N/D with N = A − B, D = A + B (A = η_max, B = −η_min, smooth minima) and
-        r′ = (N′D − ND′)/D² = 2 (A′B − AB′)/D², ≈ 2 µs against ≈ 6 µs for :meth:`_ratio`."""
-        eps2 = self.eps**2
-        h, grad = 0.0, []
-        for qi, (c, V, hi, lo) in zip(np.asarray(q, dtype=float).tolist(), self._joints):
-            a, b = c * (hi - qi), c * (qi - lo)  # the position-limited speeds
-            da, db = V - a, V - b
-            sa, sb = math.sqrt(da * da + eps2), math.sqrt(db * db + eps2)
-            A, B = V + a - sa, V + b - sb  # 2 η_max, −2 η_min
-            A1, B1 = -c * (1 + da / sa), c * (1 + db / sb)  # their q-derivatives
-            D = A + B
-            r = (A - B) / D / 2
-            h += r * r
-            grad.append(2 * r * (A1 * B - A * B1) / (D * D))
-        return h, grad
-
-    def _second_order(self, q, v=None):
-        """(h3, ∇h3, Hess h3's diagonal, its rate along v (zero for None)) as float lists
-        from :meth:`_ratio`: h = Σ r², ∇ = 2 r r′, Hess = 2 (r′² + r r″) and its q_i-derivative
-        2 (3 r′ r″ + r r‴) times v_i (the Hessian is diagonal)."""
-        terms = self._ratio(q)
-        vs = [0.0] * len(terms) if v is None else np.asarray(v, dtype=float).tolist()
-        return (sum(r * r for r, _, _, _ in terms), [2 * r * r1 for r, r1, _, _ in terms],
-                [2 * (r1 * r1 + r * r2) for r, r1, r2, _ in terms],
-                [2 * (3 * r1 * r2 + r * r3) * vi for (r, r1, r2, r3), vi in zip(terms, vs)])
-
+    def evaluate(self, q, dq, order=1, along=None):
+        r"""Both smooth minima 2 smin(V, x) = V + x − √((V − x)² + ε²) (rows A, B) with their
+        q-derivatives k (1 + d/s), −k² ε²/s³ and −3 k³ ε² d/s⁵ (d = V − x, s the root)."""
+        k, V, eps2 = self._k, self.vmax, self.eps**2
+        x = k * (np.asarray(q, dtype=float) - self._bounds)
+        d = V - x
+        s = np.sqrt(d * d + eps2)
+        Y, Y1 = V + x - s, k * (1 + d / s)
+        N, D, N1, D1 = Y[0] - Y[1], Y[0] + Y[1], Y1[0] - Y1[1], Y1[0] + Y1[1]
+        f = N / D
+        f1 = (N1 - f * D1) / D
+        h, grad = 0.25 * float(f.dot(f)), 0.5 * f * f1
+        if order < 2:
+            return separable_derivatives(h, grad)
+        s2 = s * s
+        Y2 = self._k2 / (s2 * s)
+        Y3 = self._k3 * d / (s2 * s2 * s)
+        N2, D2, N3, D3 = Y2[0] - Y2[1], Y2[0] + Y2[1], Y3[0] - Y3[1], Y3[0] + Y3[1]
+        f2 = (N2 - 2 * f1 * D1 - f * D2) / D
+        f3 = (N3 - 3 * f2 * D1 - 3 * f1 * D2 - f * D3) / D
+        return separable_derivatives(h, grad, 0.5 * (f1 * f1 + f * f2), 0.5 * (3 * f1 * f2 + f * f3), along)

@@ -1,4 +1,4 @@
-r"""Chapter II: generalised-inverse resolvers at the acceleration level (digest §3).
+r"""Chapter II of the thesis: generalised-inverse resolvers at the acceleration level.
 
     q̈ = J#(q) (w − J̇q̇) + α (I − J⁺J) ∇h
 
@@ -6,7 +6,8 @@ r"""Chapter II: generalised-inverse resolvers at the acceleration level (digest 
 :class:`InertiaWeightedInverse`; the optional self-motion term (gradient projection,
 Liégeois 1977) uses a registered criterion, by default h = Σ q̇ᵢ², and a gain α
 (α < 0 descends h; with h = Σ q̇ᵢ² it damps the internal motion at rate 2|α| [1/s]).
-The projector is always I − J⁺J, so the self-motion never moves the tool.
+The projector is always I − J⁺J, so the self-motion never moves the tool. Every law is
+written once in numpy for any task size m and joint count n.
 """
 
 from __future__ import annotations
@@ -17,8 +18,7 @@ import numpy as np
 
 from ..criteria import CRITERIA, make_criterion
 from ..errors import InvalidParameter
-from ..numerics.linalg import (closest_solution, inverse_3x3, null_component, pinv_full_row_rank, small_inverse, truncated_pinv,
-                      truncated_solve, weighted_min_norm_2x3)
+from ..numerics.linalg import closest_solution, null_component, pinv_full_row_rank, truncated_pinv, truncated_solve
 from ..robot.model import Kinematics
 from .base import ResolverOutput, TaskCommand, Resolver, register_resolver
 
@@ -87,25 +87,16 @@ class Transpose(GeneralizedInverse):
 
 class InertiaWeightedInverse(GeneralizedInverse):
     r"""J_W = W⁻¹Jᵀ(JW⁻¹Jᵀ)⁻¹ with W = M(q): the dynamically consistent inverse, which
-    minimises the kinetic-energy norm q̈ᵀMq̈ (Khatib 1987)."""
+    minimises the kinetic-energy norm q̈ᵀMq̈ (Khatib 1987). M⁻¹Jᵀ and the m × m system
+    come from solves; no inverse is formed."""
 
     def __call__(self, kin):
-        # closed-form inverses of the 3×3 M and the 2×2 J M⁻¹ Jᵀ (linalg.small_inverse):
-        # numpy's solve and inv cost ≈ 10 µs of call overhead per step on these sizes
-        MinvJt = small_inverse(kin.M) @ kin.J.T
-        return MinvJt @ small_inverse(kin.J @ MinvJt)
+        return self.apply(kin, np.eye(kin.J.shape[0]))
 
     def apply(self, kin, b):
-        """J_W b; for J 2×3 (M 3×3) with Python floats, J_W not formed: ≈ 3 µs against
-        ≈ 8 µs for the numpy products of :meth:`__call__` (the same vector to round-off,
-        tested)."""
-        if kin.J.shape != (2, 3):
-            return self(kin) @ b
-        J = kin.J.tolist()
-        (x0, x1, x2), (z0, z1, z2) = J
-        C = [(m0 * x0 + m1 * x1 + m2 * x2, m0 * z0 + m1 * z1 + m2 * z2)  # M⁻¹Jᵀ as rows
-             for m0, m1, m2 in inverse_3x3(kin.M.tolist())]
-        return np.array(weighted_min_norm_2x3(J, C, b.tolist())[0])
+        """M⁻¹Jᵀ (J M⁻¹ Jᵀ)⁻¹ b for b (m,) or (m, k)."""
+        MinvJt = np.linalg.solve(kin.M, kin.J.T)
+        return MinvJt @ np.linalg.solve(kin.J @ MinvJt, b)
 
 
 class GeneralizedInverseResolver(Resolver):
@@ -135,8 +126,8 @@ class GeneralizedInverseResolver(Resolver):
         b = task.w - kin.dJdq
         if self.criterion is None:
             return ResolverOutput(self.inverse.apply(kin, b))
-        h, grad = self.criterion.value_and_gradient_at(kin)
-        return ResolverOutput(self.inverse.apply_with_self_motion(kin, b, self.alpha * grad), {"h": h})
+        d = self.criterion.evaluate(kin.q, kin.dq)
+        return ResolverOutput(self.inverse.apply_with_self_motion(kin, b, self.alpha * d.gradient), {"h": d.value})
 
 
 #: Default self-motion gain of the "_self_motion" variants: α = −2 damps the internal
@@ -148,7 +139,7 @@ _H = "joint_velocity_norm"
 
 @register_resolver("pinv")
 def pinv(alpha: float = 0.0, criterion: str = _H):
-    """Pseudo-inverse J⁺ (digest §3)."""
+    """Pseudo-inverse J⁺ (the thesis, ch. II)."""
     return GeneralizedInverseResolver(PseudoInverse(), alpha, criterion)
 
 

@@ -1,4 +1,4 @@
-r"""Chapter III by gradient projection: joint-limit criteria in the null space (digest §4).
+r"""Chapter III of the thesis by gradient projection: joint-limit criteria in the null space.
 
 Both resolvers are the thesis's velocity-level laws, embedded in the torque loop as the
 contract documents (:class:`~.base.VelocityResolver`, q̈ = (q̇⁺ − q̇)/Δt):
@@ -44,10 +44,10 @@ from ..criteria import CRITERIA, make_criterion
 from ..checks import number
 from ..errors import InvalidParameter
 from ..numerics.joint_bounds import VELOCITY_MARGIN
-from ..numerics.linalg import closest_solution, min_norm_2x3, null_component
+from ..numerics.linalg import closest_solution
 from .base import VelocityResolver, register_resolver
 
-#: The thesis's gains (digest §4): h1 α = −0.5, h2 α = −0.1, h3 α = −0.05; dynamic α
+#: The thesis's gains (ch. III): h1 α = −0.5, h2 α = −0.1, h3 α = −0.05; dynamic α
 #: with h1 + h3, α10 = −0.0075, α30 = −0.005.
 THESIS_ALPHA = {"joint_limits_h1": -0.5, "joint_limits_h2": -0.1, "joint_limits_h3": -0.05}
 THESIS_DYNAMIC_ALPHA0 = (-0.0075, -0.005)
@@ -113,9 +113,9 @@ class GradientProjection(VelocityResolver):
         return ("h",)
 
     def solve_velocity(self, kin, task, dx_cmd):
-        h, grad = self.criterion.value_and_gradient_at(kin)
+        d = self.criterion.evaluate(kin.q, kin.dq)
         alpha = self.alpha * start_ramp(task.t, self.ramp_time)
-        return closest_solution(kin.J, dx_cmd, alpha * grad), {"h": h}
+        return closest_solution(kin.J, dx_cmd, alpha * d.gradient), {"h": d.value}
 
 
 class DynamicAlpha(VelocityResolver):
@@ -147,109 +147,53 @@ class DynamicAlpha(VelocityResolver):
         super().reset(model, q0)
         self.criteria = [make_criterion(c, model) for c in self.criteria_names]
         self.vmax = np.asarray(model.qdot_max, dtype=float) - VELOCITY_MARGIN
-        self.m_max = [0.0] * len(self.criteria)  # M_j, the largest m_j so far
-        self._vmax, self._alpha0 = self.vmax.tolist(), self.alpha0.tolist()
-        self._keys = [(f"alpha_{j + 1}", f"h_{j + 1}") for j in range(len(self.criteria))]
+        k = len(self.criteria)
+        # M_j, the largest m_j so far; from the smallest positive float, so m_j/M_j is 0
+        # until h_j can first decrease
+        self.m_max = np.full(k, np.finfo(float).tiny)
+        self._G = np.empty((k, model.nq))  # ∇h_j as rows, filled every step
+        self._rhs = np.empty((model.m, 1 + k))  # [ẋ⁺ | J ∇h_j] of the Gram solve
+        self._alpha_keys = tuple(f"alpha_{j + 1}" for j in range(k))
+        self._h_keys = tuple(f"h_{j + 1}" for j in range(k))
 
     def diagnostic_names(self):
         k = len(self.criteria_names)
         return tuple(f"alpha_{j + 1}" for j in range(k)) + tuple(f"h_{j + 1}" for j in range(k))
 
-    @staticmethod
-    def admissible_gain(dq_p, z, vmax) -> float:
-        """Largest a ≥ 0 with |dq_p − a z| ≤ vmax component-wise (0 if dq_p is outside, or
-        z is not finite)."""
-        return _admissible_gain(*(np.asarray(v, dtype=float).tolist() for v in (dq_p, z, vmax)))
-
     def solve_velocity(self, kin, task, dx_cmd):
-        # per joint with Python floats (the numpy form of this loop, np.errstate and
-        # np.where included, cost ≈ 170 µs per control step with h1 + h3)
-        ramp = start_ramp(task.t, self.ramp_time)
-        if kin.J.shape == (2, 3):
-            return self._solve_one_dof(kin, dx_cmd, ramp)
-        return self._solve_general(kin, closest_solution(kin.J, dx_cmd).tolist(), ramp)  # q̇_p = J⁺ẋ⁺
-
-    def _gain(self, j: int, g_p: float, g_z: float, a_bar: float, ramp: float) -> float:
-        """α_j from ∇h_j·q̇_p, ∇h_jᵀz_j and ᾱ_j (module doc); updates M_j."""
-        # max() as comparisons (max()'s results; ≈ 0.1 µs each per step)
-        m = a_bar * g_z - g_p  # −γ_j, then max(−γ_j, 0)
-        if not m > 0.0:
-            m = 0.0 if m == m else m  # (a NaN stays NaN, as max() keeps it)
-        m_max = self.m_max[j]
-        if m > m_max:
-            m_max = self.m_max[j] = m
-        scale = 1.0 - math.exp(-RATE_FACTOR * m / m_max) if m_max > 0 else 0.0
-        return self._alpha0[j] * scale * a_bar * ramp
-
-    def _solve_general(self, kin, p: list, ramp: float):
-        """Any J: z_j = (I − J⁺J)∇h_j by :func:`null_component`, ᾱ_j per criterion."""
-        dq, diag = list(p), {}
-        for j, (crit, keys) in enumerate(zip(self.criteria, self._keys)):
-            h, grad = crit.value_and_gradient_at(kin)
-            z = null_component(kin.J, grad).tolist()
-            g_p = g_z = 0.0
-            for gi, pi, zi in zip(grad.tolist(), p, z):
-                g_p += gi * pi
-                g_z += gi * zi
-            alpha = self._gain(j, g_p, g_z, _admissible_gain(p, z, self._vmax), ramp)
-            dq = [d + alpha * zi for d, zi in zip(dq, z)]
-            diag[keys[0]], diag[keys[1]] = alpha, h
-        return np.array(dq), diag
-
-    def _solve_one_dof(self, kin, dx_cmd, ramp: float):
-        """J 2×3, one degree of redundancy: every z_j = s_j n along the null vector
-        n = r₀ × r₁ (s_j = n·∇h_j/‖n‖²), so the admissible gains come from the interval
-        [t₋, t₊] of the t with |q̇_p + t n| ≤ q̇_max, found once: ᾱ_j = −t₋/s_j for s_j > 0,
-        t₊/|s_j| for s_j < 0. The same law as :meth:`_solve_general` (to round-off), ≈ 4 µs
-        less per control step; q̇_p = J⁺ẋ⁺ and n from one pass (:func:`~..linalg.min_norm_2x3`)."""
-        p, n, nn = min_norm_2x3(*kin.J.tolist(), dx_cmd.tolist())
-        if not nn > 0:  # (NaN)
-            raise np.linalg.LinAlgError("Singular matrix")
-        p0, p1, p2 = p
-        nx, ny, nz = n
-        t_lo, t_hi = _null_interval(p, n, self._vmax)
-        t, diag = 0.0, {}
-        for j, (crit, keys) in enumerate(zip(self.criteria, self._keys)):
-            h, (g0, g1, g2) = crit.value_and_gradient_list(kin)
-            gn = nx * g0 + ny * g1 + nz * g2
-            sj = gn / nn  # z_j = sj n
-            a_bar = -t_lo / sj if sj > 0 else (t_hi / -sj if sj < 0 else 0.0)
-            alpha = self._gain(j, g0 * p0 + g1 * p1 + g2 * p2, sj * gn, a_bar, ramp)
-            t += alpha * sj
-            diag[keys[0]], diag[keys[1]] = alpha, h
-        return np.array([p0 + t * nx, p1 + t * ny, p2 + t * nz]), diag
+        """q̇_p = J⁺ẋ⁺ and z_j = ∇h_j − J⁺J∇h_j from one Gram solve J Jᵀ [λ | Λ] = [ẋ⁺ | J Gᵀ]
+        (G the ∇h_j as rows), then the gains of all criteria at once (module doc)."""
+        J, G, rhs = kin.J, self._G, self._rhs
+        values = []
+        for j, crit in enumerate(self.criteria):
+            d = crit.evaluate(kin.q, kin.dq)
+            G[j] = d.gradient
+            values.append(d.value)
+        rhs[:, 0] = dx_cmd
+        np.matmul(J, G.T, out=rhs[:, 1:])
+        X = J.T @ np.linalg.solve(J @ J.T, rhs)
+        p, Z = X[:, 0], G.T - X[:, 1:]  # J⁺ẋ⁺, the z_j as columns (n, k)
+        a_bar = admissible_gains(p, Z, self.vmax)
+        # ∇h_jᵀz_j = ‖z_j‖² (z_j is ∇h_j's orthogonal projection); m_j = max(−γ_j, 0), NaN stays
+        m = np.maximum(a_bar * (Z * Z).sum(axis=0) - G @ p, 0.0)
+        self.m_max = np.fmax(self.m_max, m)  # a NaN m leaves M_j alone
+        scale = 1.0 - np.exp(-RATE_FACTOR * (m / self.m_max))
+        alpha = self.alpha0 * scale * a_bar * start_ramp(task.t, self.ramp_time)
+        diag = dict(zip(self._alpha_keys, alpha))
+        diag.update(zip(self._h_keys, values))
+        return p + Z @ alpha, diag
 
 
-def _null_interval(p: list, n, vmax: list) -> tuple[float, float]:
-    """[t₋, t₊] ∋ 0, the t with |p + t n| ≤ vmax component-wise ((0, 0) if p is outside)."""
-    lo, hi = -math.inf, math.inf
-    for pi, ni, v in zip(p, n, vmax):
-        if abs(pi) > v:
-            return 0.0, 0.0
-        if ni > 0:
-            a, b = (-v - pi) / ni, (v - pi) / ni
-        elif ni < 0:
-            a, b = (v - pi) / ni, (-v - pi) / ni
-        else:
-            continue
-        if a > lo:  # max() and min() as comparisons (≈ 0.1 µs each)
-            lo = a
-        if b < hi:
-            hi = b
-    return lo, hi
-
-
-def _admissible_gain(p: list, z: list, vmax: list) -> float:
-    """:meth:`DynamicAlpha.admissible_gain` on lists of floats."""
-    a = math.inf
-    for pi, zi, v in zip(p, z, vmax):
-        if abs(pi) > v or zi != zi:
-            return 0.0
-        if zi > 0:
-            a = min(a, (pi + v) / zi)
-        elif zi < 0:
-            a = min(a, (pi - v) / zi)
-    return a if a < math.inf else 0.0
+def admissible_gains(p: np.ndarray, Z: np.ndarray, vmax: np.ndarray) -> np.ndarray:
+    r"""ᾱ_j (k,): for each column z_j of Z (n, k) the largest a ≥ 0 with |p − a z_j| ≤ vmax
+    component-wise: joint i bounds a by (vmax_i + sign(z_ij) p_i)/|z_ij| (no bound where
+    z_ij = 0: the quotient is +∞). 0 for every j if p is outside the limits, for a column
+    with a NaN, and where no joint bounds a (z_j = 0)."""
+    if (np.abs(p) > vmax).any():
+        return np.zeros(Z.shape[1])
+    with np.errstate(divide="ignore", invalid="ignore"):  # z_ij = 0 → +∞; a NaN stays NaN
+        a = ((vmax[:, None] + np.sign(Z) * p[:, None]) / np.abs(Z)).min(axis=0)
+    return np.where(a < np.inf, a, 0.0)
 
 
 @register_resolver("gradient_projection")

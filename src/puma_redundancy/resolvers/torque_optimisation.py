@@ -1,4 +1,4 @@
-r"""Chapter III, torque limits: instantaneous torque optimisation (digest §4).
+r"""Chapter III of the thesis, torque limits: instantaneous torque optimisation.
 
 With the computed-torque law τ = M q̈ + nle, every q̈ that realises the task,
 J q̈ = b (b = w − J̇q̇), gives a torque; both resolvers pick the one closest to the
@@ -42,8 +42,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InvalidParameter
-from ..numerics.linalg import closest_solution, inverse_3x3, min_norm_2x3, small_inverse, weighted_min_norm_2x3
 from .base import Resolver, ResolverOutput, register_resolver
+
+EPS = np.finfo(float).eps
 
 
 def torque_weights(model) -> np.ndarray:
@@ -56,7 +57,7 @@ def torque_weights(model) -> np.ndarray:
 
 def orthonormal_null_basis(J: np.ndarray) -> np.ndarray:
     """N (n, n − m) with orthonormal columns spanning the null space of a full-row-rank J
-    (the SVD's; the general path only: the planar one works along r₀ × r₁)."""
+    (the right singular vectors beyond the m-th)."""
     return np.linalg.svd(J)[2][J.shape[0]:].T
 
 
@@ -66,32 +67,22 @@ class _TorqueResolver(Resolver):
         self.tau_mid = np.zeros(model.nq)  # (τ_max + τ_min)/2 with τ_min = −τ_max
         self.W = torque_weights(model) if self.weighted else np.ones(model.nq)
         self.tau_max = np.asarray(model.tau_max, dtype=float)
-        self._W_col = self.W[:, None]  # W as a column, indexed once per run
-        self._W, self._tau_mid, self._tau_max = self.W.tolist(), self.tau_mid.tolist(), self.tau_max.tolist()
+        self._W_col = self.W[:, None]  # W as a column, for products with matrices
 
     def diagnostic_names(self):
         return ("torque_cost",)
 
-    def _out(self, kin, ddq, e=None):
-        """The output with the torque cost of τ − τ_mid = ``e`` (computed from q̈ if None)."""
-        if e is None:
-            e = kin.M @ ddq + kin.nle - self.tau_mid
+    def _out(self, ddq, e):
+        """The output with the torque cost Σ ((τ − τ_mid)/τ_max)², e = τ − τ_mid."""
         r = e / self.tau_max
         return ResolverOutput(ddq, {"torque_cost": float(r @ r)})
-
-    def _out_floats(self, ddq, e: list):
-        """:meth:`_out` with τ − τ_mid = ``e`` given as floats."""
-        cost = 0.0
-        for x, t in zip(e, self._tau_max):
-            cost += (x / t) ** 2
-        return ResolverOutput(ddq, {"torque_cost": cost})
 
 
 class TorqueSelfMotion(_TorqueResolver):
     """Hollerbach & Suh's torque-optimising self-motion (module doc).
 
     Args:
-        weighted: W = diag(1/(τ_max − τ_min)²) instead of I.
+        weighted: W = diag(1/(τ_max − τ_min)²); False: W = I.
     """
 
     def __init__(self, weighted: bool = False):
@@ -100,85 +91,39 @@ class TorqueSelfMotion(_TorqueResolver):
         self.weighted = weighted
 
     def solve(self, kin, task):
-        return self._solve_one_dof(kin, task) if kin.J.shape == (2, 3) else self._solve_general(kin, task)
-
-    def _solve_one_dof(self, kin, task):
-        """J 2×3 with Python floats: y along the null vector n = r₀ × r₁ (the law is the
-        same for any length of n, so it is not normalised), e = τ_p − τ_mid updated by
-        −s M n rather than recomputed. The same q̈ as :meth:`_solve_general` to round-off
-        (tested); ≈ 5 µs against ≈ 13 µs for its numpy products on 3-vectors."""
-        (p0, p1, p2), (n0, n1, n2), _ = min_norm_2x3(*kin.J.tolist(), (task.w - kin.dJdq).tolist())  # J⁺b, r₀ × r₁
-        (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = kin.M.tolist()
-        h0, h1, h2 = kin.nle.tolist()
-        t0, t1, t2 = self._tau_mid
-        e0 = a0 * p0 + a1 * p1 + a2 * p2 + h0 - t0  # τ_p − τ_mid
-        e1 = b0 * p0 + b1 * p1 + b2 * p2 + h1 - t1
-        e2 = c0 * p0 + c1 * p1 + c2 * p2 + h2 - t2
-        u0, u1, u2 = a0 * n0 + a1 * n1 + a2 * n2, b0 * n0 + b1 * n1 + b2 * n2, c0 * n0 + c1 * n1 + c2 * n2  # M n
-        w0, w1, w2 = self._W
-        v0, v1, v2 = w0 * u0, w1 * u1, w2 * u2  # W M n
-        s = (v0 * e0 + v1 * e1 + v2 * e2) / (u0 * v0 + u1 * v1 + u2 * v2)
-        ddq = np.array([p0 - s * n0, p1 - s * n1, p2 - s * n2])
-        return self._out_floats(ddq, (e0 - s * u0, e1 - s * u1, e2 - s * u2))
-
-    def _solve_general(self, kin, task):
-        """Any size, with numpy (the reference of :meth:`_solve_one_dof`)."""
-        b = task.w - kin.dJdq
-        ddq_p = closest_solution(kin.J, b)  # J⁺b
-        tau_p = kin.M @ ddq_p + kin.nle
-        N = orthonormal_null_basis(kin.J)
+        """One SVD of J gives both J⁺b = V₁ Σ⁻¹ U₁ᵀ b and the null basis N = V₂. A J of
+        numerical rank < m (σ_m ≤ n ε σ₁, numpy's matrix_rank) has no null basis of
+        dimension n − m: LinAlgError."""
+        U, s, Vt = np.linalg.svd(kin.J)
+        m = len(s)
+        if not s[-1] > s[0] * Vt.shape[0] * EPS:  # (NaN too)
+            raise np.linalg.LinAlgError("Singular matrix")
+        ddq_p = Vt[:m].T @ ((U.T @ (task.w - kin.dJdq)) / s)  # J⁺b
+        N = Vt[m:].T
+        e_p = kin.M @ ddq_p + kin.nle - self.tau_mid  # τ_p − τ_mid
         MN = kin.M @ N
         WMN = self._W_col * MN
-        y = -small_inverse(MN.T @ WMN) @ (WMN.T @ (tau_p - self.tau_mid))
-        return self._out(kin, ddq_p + N @ y)
+        y = -np.linalg.solve(MN.T @ WMN, WMN.T @ e_p)
+        return self._out(ddq_p + N @ y, e_p + MN @ y)
 
 
 class WeightedInverseTorque(_TorqueResolver):
-    """Closed-form minimum of ½(τ − τ_mid)ᵀW(τ − τ_mid) under J q̈ = b (module doc),
-    W = diag(1/(τ_max − τ_min)²)."""
+    r"""Closed-form minimum of ½(τ − τ_mid)ᵀW(τ − τ_mid) under J q̈ = b (module doc),
+    W = diag(1/(τ_max − τ_min)²).
+
+    With Y = M⁻¹Jᵀ and f = τ_mid − nle (q̈_f = M⁻¹f): J A⁻¹ Jᵀ = Yᵀ W⁻¹ Y,
+    J q̈_f = Yᵀ f, τ − τ_mid = W⁻¹ Y λ and q̈ = M⁻¹ (f + τ − τ_mid); three solves with M
+    or the m × m system, no inverse formed."""
 
     weighted = True
 
     def solve(self, kin, task):
-        return self._solve_planar(kin, task) if kin.J.shape == (2, 3) else self._solve_general(kin, task)
-
-    def _solve_planar(self, kin, task):
-        """J 2×3, M 3×3 with Python floats: :meth:`_solve_general`'s products written out,
-        the same q̈ to round-off (tested); ≈ 4.5 µs against ≈ 13 µs."""
-        (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = inverse_3x3(kin.M.tolist())
-        J = kin.J.tolist()
-        (x0, x1, x2), (z0, z1, z2) = J  # the task rows (x, z)
-        b0, b1 = (task.w - kin.dJdq).tolist()
-        t0, t1, t2 = self._tau_mid
-        h0, h1, h2 = kin.nle.tolist()
-        f0, f1, f2 = t0 - h0, t1 - h1, t2 - h2
-        d0, d1, d2 = (m00 * f0 + m01 * f1 + m02 * f2, m10 * f0 + m11 * f1 + m12 * f2,
-                      m20 * f0 + m21 * f1 + m22 * f2)  # q̈_f = M⁻¹ (τ_mid − nle)
-        w0, w1, w2 = self._W
-        # Z = W⁻¹ M⁻¹ Jᵀ (rows (Z_i,x, Z_i,z)) and C = A⁻¹Jᵀ = M⁻¹ Z (A = M W M)
-        p0, q0 = (m00 * x0 + m01 * x1 + m02 * x2) / w0, (m00 * z0 + m01 * z1 + m02 * z2) / w0
-        p1, q1 = (m10 * x0 + m11 * x1 + m12 * x2) / w1, (m10 * z0 + m11 * z1 + m12 * z2) / w1
-        p2, q2 = (m20 * x0 + m21 * x1 + m22 * x2) / w2, (m20 * z0 + m21 * z1 + m22 * z2) / w2
-        C = [(m00 * p0 + m01 * p1 + m02 * p2, m00 * q0 + m01 * q1 + m02 * q2),
-             (m10 * p0 + m11 * p1 + m12 * p2, m10 * q0 + m11 * q1 + m12 * q2),
-             (m20 * p0 + m21 * p1 + m22 * p2, m20 * q0 + m21 * q1 + m22 * q2)]
-        # λ = (J C)⁻¹ (b − J q̈_f), q̈ = q̈_f + C λ
-        (y0, y1, y2), (l0, l1) = weighted_min_norm_2x3(
-            J, C, (b0 - (x0 * d0 + x1 * d1 + x2 * d2), b1 - (z0 * d0 + z1 * d1 + z2 * d2)))
-        ddq = np.array([d0 + y0, d1 + y1, d2 + y2])
-        return self._out_floats(ddq, (p0 * l0 + q0 * l1, p1 * l0 + q1 * l1, p2 * l0 + q2 * l1))
-
-    def _solve_general(self, kin, task):
-        """Any size, with numpy (the reference of :meth:`_solve_planar`)."""
-        b = task.w - kin.dJdq
-        Minv = small_inverse(kin.M)  # closed form for 3×3 (numpy's solve: ≈ 5 µs a call)
-        ddq_f = Minv @ (self.tau_mid - kin.nle)
-        # A⁻¹ Jᵀ with A = M W M: M⁻¹ W⁻¹ M⁻¹ Jᵀ
-        Z = (Minv @ kin.J.T) / self._W_col  # W⁻¹ M⁻¹ Jᵀ
-        AinvJt = Minv @ Z
-        lam = small_inverse(kin.J @ AinvJt) @ (b - kin.J @ ddq_f)
-        # τ − τ_mid = M (q̈ − q̈_f) = M A⁻¹Jᵀλ = W⁻¹M⁻¹Jᵀλ = Z λ (no second M product)
-        return self._out(kin, ddq_f + AinvJt @ lam, Z @ lam)
+        f = self.tau_mid - kin.nle
+        Y = np.linalg.solve(kin.M, kin.J.T)  # M⁻¹ Jᵀ
+        Z = Y / self._W_col  # W⁻¹ M⁻¹ Jᵀ
+        lam = np.linalg.solve(Y.T @ Z, task.w - kin.dJdq - Y.T @ f)
+        e = Z @ lam  # τ − τ_mid
+        return self._out(np.linalg.solve(kin.M, f + e), e)
 
 
 @register_resolver("torque_self_motion")
@@ -195,5 +140,6 @@ def torque_self_motion_weighted():
 
 @register_resolver("torque_weighted_inverse")
 def torque_weighted_inverse():
-    """Weighted inverse + self-motion at the acceleration level, closed form (digest §4)."""
+    """Weighted inverse + self-motion at the acceleration level, closed form (the thesis's
+    reference [DEG])."""
     return WeightedInverseTorque()
