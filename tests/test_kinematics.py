@@ -1,5 +1,5 @@
-"""RobotModel's kinematics and dynamics against finite differences and closed forms,
-on the planar PUMA and on the Panda (any n, any task axes)."""
+"""RobotModel's kinematics and dynamics, and the Jacobian's derivatives, against finite
+differences and closed forms, on the planar PUMA and on the Panda (any n, any task axes)."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import pinocchio as pin
 import pytest
 
 from puma_redundancy.robot import puma560 as P
+from puma_redundancy.numerics.kinematic_derivatives import jacobian_derivatives
 from puma_redundancy.robot.model import URDF_PATH
 
 #: Random configurations per check.
@@ -17,6 +18,10 @@ H = 1e-6
 #: Tolerance of a central difference with that step, relative to the checked quantity's
 #: size (the round-off term dominates).
 FD_TOL = 1e-7
+
+
+def _rel_err(a, b):
+    return np.abs(np.asarray(a) - np.asarray(b)).max() / np.abs(b).max()
 
 
 def _close(analytic, numeric, what):
@@ -55,6 +60,26 @@ def test_jacobian_hessian_is_derivative_of_J(robot, rng, sample_state, fd):
         H_analytic = robot.jacobian_hessian(q)
         assert H_analytic.shape == (robot.m, robot.nq, robot.nq)
         _close(H_analytic, fd(robot.jacobian, q, H), "∂J/∂q")
+
+
+def test_jacobian_derivatives_against_finite_differences(robot, rng, sample_state, fd):
+    """J and ∂J/∂q equal the model's; ∂²J/∂q² equals the central difference of ∂J/∂q and
+    its rate along v the central difference of ∂²J/∂q² along v (also on the Panda, whose
+    axes are not parallel, so the turning axes are exercised); lower orders give the same
+    J, H and T and leave out the rest."""
+    for _ in range(5):
+        q, _ = sample_state(robot, rng)
+        v = rng.normal(size=robot.nq)
+        d = jacobian_derivatives(robot, q, along=v)
+        np.testing.assert_allclose(d.J, robot.jacobian(q), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(d.H, robot.jacobian_hessian(q), rtol=0, atol=1e-14)
+        assert _rel_err(d.T, fd(robot.jacobian_hessian, q, H)) < 1e-8
+        T_of = lambda s: jacobian_derivatives(robot, q + s[0] * v).T
+        assert _rel_err(d.T_rate, fd(T_of, np.zeros(1), H)[..., 0]) < 1e-8
+        first, second = jacobian_derivatives(robot, q, order=1), jacobian_derivatives(robot, q)
+        assert first.T is None and first.T_rate is None and second.T_rate is None
+        np.testing.assert_array_equal(first.H, d.H)
+        np.testing.assert_array_equal(second.T, d.T)
 
 
 def test_compute_is_consistent_with_the_single_calls(robot, rng, sample_state):

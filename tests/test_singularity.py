@@ -1,8 +1,11 @@
-"""Chapter IV: the singular set, the classification of singular configurations, the
-singularity criteria, the damped least-squares and gradient-projection resolvers, the
-CLI, and the acceptance runs on the plant (digest §5)."""
+"""Chapter IV of the thesis: the singular set, the classification of singular
+configurations, the kinematic derivatives and minors the singularity criteria are built
+on, the criteria, the damped least-squares and gradient-projection resolvers, the CLI, and
+the acceptance runs on the plant."""
 
 from __future__ import annotations
+
+import itertools
 
 import numpy as np
 import pinocchio as pin
@@ -47,18 +50,30 @@ def planar_3r(lengths, flipped=()) -> RobotModel:
     return RobotModel(model, "tool", (0, 2))
 
 
-# -- kinematic derivatives ----------------------------------------------------------------
+# -- minors of J -------------------------------------------------------------------------------
 
 
-def test_jacobian_derivatives_against_finite_differences(robot, rng, sample_state):
-    """J and ∂J/∂q equal the model's; ∂²J/∂q² equals the central difference of ∂J/∂q (also
-    on the Panda, whose axes are not parallel, so the ∂ω/∂q term is exercised)."""
-    for _ in range(5):
-        q, _ = sample_state(robot, rng)
-        d = jacobian_derivatives(robot, q)
-        np.testing.assert_allclose(d.J, robot.jacobian(q), rtol=0, atol=1e-14)
-        np.testing.assert_allclose(d.H, robot.jacobian_hessian(q), rtol=0, atol=1e-14)
-        assert _rel_err(d.T, _fd(robot.jacobian_hessian, q)) < 1e-8
+def test_jacobian_minors_against_determinants_and_finite_differences(robot, rng, sample_state):
+    """Every k×k minor of J (k = 1 … m): its value is numpy's determinant of the block, its
+    gradient, Hessian and Hessian rate along v the central differences of the value,
+    gradient and Hessian (k = 3 on the Panda exercises the third determinant tensor)."""
+    from puma_redundancy.criteria.singularity_measures import JacobianMinors
+
+    for k in range(1, robot.m + 1):
+        minors = JacobianMinors.all_of_size(robot.m, robot.nq, k)
+        for _ in range(3):
+            q, _ = sample_state(robot, rng)
+            v = rng.normal(size=robot.nq)
+            ev = lambda x, along=None: minors.evaluate(jacobian_derivatives(robot, x, 2, along), along)
+            D, G, HD, RD = ev(q, v)
+            J = robot.jacobian(q)
+            blocks = [np.linalg.det(J[np.ix_(r, c)]) for r, c in
+                      itertools.product(itertools.combinations(range(robot.m), k),
+                                        itertools.combinations(range(robot.nq), k))]
+            np.testing.assert_allclose(D, blocks, rtol=0, atol=1e-14)
+            assert _rel_err(G, _fd(lambda x: ev(x)[0], q)) < 1e-8
+            assert _rel_err(HD, _fd(lambda x: ev(x)[1], q)) < 1e-8
+            assert _rel_err(RD, _fd(lambda s: ev(q + s[0] * v)[2], np.zeros(1))[..., 0]) < 1e-8
 
 
 # -- the singular set ------------------------------------------------------------------------
@@ -190,109 +205,76 @@ def test_regular_configuration(puma):
 CRITERIA = ("manipulability", "trace_criterion", "minors_product")
 
 
+def _evaluate(crit, q, order=1, along=None):
+    return crit.evaluate(q, np.zeros(len(q)), order=order, along=along)
+
+
 @pytest.mark.parametrize("name", CRITERIA)
 def test_criterion_derivatives_relative_to_their_size(name, puma, rng):
     """tests/test_criteria.py checks every criterion with an error relative to max(1, size);
     the minors product is ~1e-4, so here the error is relative to the derivative itself,
     also near the singularity (σ_min down to ~0.01 m/rad)."""
     crit = make_criterion(name, puma)
-    z = np.zeros(3)
     near = S.singular_set(0.2)["folded_wrist"][0] + np.array([0.0, 0.02, -0.02])
     states = [rng.uniform(-np.pi, np.pi, 3) for _ in range(10)] + [near]
     for q in states:
-        assert _rel_err(crit.gradient(q, z), _fd(lambda v: np.array(crit.value(v, z)), q)) < 1e-6
-        assert _rel_err(crit.hessian(q, z), _fd(lambda v: crit.gradient(v, z), q)) < 1e-6
+        d = _evaluate(crit, q, order=2)
+        assert _rel_err(d.gradient, _fd(lambda v: np.array(_evaluate(crit, v).value), q)) < 1e-6
+        assert _rel_err(d.hessian, _fd(lambda v: _evaluate(crit, v).gradient, q)) < 1e-6
 
 
 @pytest.mark.parametrize("name", CRITERIA)
-def test_planar_closed_form_equals_the_array_path(name, puma, rng, sample_state):
-    """The planar closed form (value, gradient, Hessian from one frame Jacobian at q, and
-    value_and_gradient_at from the measured kin.J) equals the Pinocchio/array path
-    (_general_*, the Panda's), also with a joint about −y."""
-    flipped = planar_3r((0.5, 0.4, 0.3), flipped=(1,))
-    for robot in (puma, flipped):
-        crit = make_criterion(name, robot)
-        assert crit._is_planar
-        for _ in range(10):
-            q, dq = sample_state(puma, rng)  # the PUMA's ranges: well-conditioned on both arms
-            h_ref, grad_ref = crit._general_value(q), crit._general_gradient(q)
-            hess_ref = crit._general_hessian(q)
-            for h, grad in (crit.value_and_gradient_at(robot.compute(q, dq)), crit.value_and_gradient(q, dq),
-                            (crit.value(q, dq), crit.gradient(q, dq))):
-                assert h == pytest.approx(h_ref, rel=1e-12, abs=1e-300)
-                np.testing.assert_allclose(grad, grad_ref, rtol=1e-9, atol=1e-12 * np.abs(grad_ref).max())
-            np.testing.assert_allclose(crit.hessian(q, dq), hess_ref, rtol=1e-9,
-                                       atol=1e-11 * np.abs(hess_ref).max())
-
-
-@pytest.mark.parametrize("name", CRITERIA)
-def test_planar_hessian_rate_against_finite_differences(name, puma, rng, sample_state):
-    """The closed-form rate of Hess h along v (the extended Jacobian's) against central
-    differences of the Hessian at two steps (the error falls as the step²: it is the
-    derivative), also with joints about −y; float_derivatives gives the same four terms."""
+def test_hessian_rate_converges_as_the_step_squared(name, puma, rng, sample_state):
+    """The exact rate of Hess h along v (the extended Jacobian's) against central differences
+    of the Hessian at two steps (the error falls as the step²: it is the derivative), on the
+    PUMA and on a planar arm with joints about −y."""
     flipped = planar_3r((0.5, 0.4, 0.3), flipped=(0, 2))
     for robot in (puma, flipped):
         crit = make_criterion(name, robot)
         for _ in range(5):
-            q, _ = sample_state(puma, rng)
+            q, _ = sample_state(puma, rng)  # the PUMA's ranges: well-conditioned on both arms
             v = rng.uniform(-1.0, 1.0, 3)
-            rate = crit.hessian_rate(q, None, v)
+            rate = _evaluate(crit, q, 2, v).hessian_rate
             scale = np.abs(rate).max()
             for step, tol in ((1e-4, 1e-6), (1e-5, 1e-8)):
-                num = (crit.hessian(q + step * v) - crit.hessian(q - step * v)) / (2 * step)
+                num = (_evaluate(crit, q + step * v, 2).hessian - _evaluate(crit, q - step * v, 2).hessian) / (2 * step)
                 np.testing.assert_allclose(rate, num, rtol=0, atol=tol * scale)
-            h, grad, hess, rate2 = crit.float_derivatives(q, np.zeros(3), v)
-            assert h == crit.value(q)
-            np.testing.assert_array_equal(grad, crit.gradient(q))
-            np.testing.assert_array_equal(hess, crit.hessian(q))
-            np.testing.assert_array_equal(rate2, rate)
 
 
-def test_planar_minor_hessians_against_finite_differences(puma, rng, sample_state):
-    from puma_redundancy.criteria.singularity_measures import planar_minor_hessians, planar_task_jacobian
-    from puma_redundancy.numerics.kinematic_derivatives import planar_axis_signs, planar_minors
-
-    flipped = planar_3r((0.5, 0.4, 0.3), flipped=(0, 2))
-    for robot in (puma, flipped):
-        signs = planar_axis_signs(robot)
-        for _ in range(5):
-            q, _ = sample_state(puma, rng)
-            D, _ = planar_minors(planar_task_jacobian(robot, q), signs)
-            fd = _fd(lambda v: np.array(planar_minors(planar_task_jacobian(robot, v), signs)[1]), q)
-            for (h11, h12, h22), ref in zip(planar_minor_hessians(D, signs), fd):
-                np.testing.assert_allclose([[0, 0, 0], [0, h11, h12], [0, h12, h22]], ref, rtol=0, atol=1e-8)
-
-
-def test_singular_jacobian_has_no_derivative_but_a_value(puma):
-    """Where all minors vanish w and the trace criterion are 0 and not differentiable: the
-    planar path gives h = 0 and no derivatives, which gradient() turns into LinAlgError, as
-    inv(JJᵀ) raises in the array path."""
-    from puma_redundancy.criteria.singularity_measures import _differentiable
-
-    zero = ((0.0,) * 3,) * 3
-    for name in ("manipulability", "trace_criterion"):
-        crit = make_criterion(name, puma)
-        assert crit._planar((0.0, 0.0, 0.0), zero, zero, puma.jacobian(np.zeros(3))) == (0.0, None, None)
-    with pytest.raises(np.linalg.LinAlgError):
-        _differentiable(None)
+def test_minors_product_on_three_task_rows(_panda_arm_model, panda_q0, rng, fd):
+    """The minors product for m = 3 (the Panda with joints 1, 2, 4, 5 free, the others held
+    at the ready pose, n = m + 1; any three of joints 1–3 or 5–7 meet in a point, which makes
+    their minor vanish): value the product of the signed minors of J, derivatives against
+    central differences."""
+    arm = pin.buildReducedModel(_panda_arm_model, [3, 6, 7], panda_q0)
+    robot = RobotModel(arm, "panda_hand_tcp", (0, 1, 2))
+    crit = make_criterion("minors_product", robot)
+    for _ in range(5):
+        q = rng.uniform(-1.0, 1.0, 4)
+        v = rng.normal(size=4)
+        d = _evaluate(crit, q, 2, v)
+        assert d.value == pytest.approx(np.prod(S.signed_minors(robot.jacobian(q))), rel=1e-12)
+        assert _rel_err(d.gradient, fd(lambda x: np.array(_evaluate(crit, x).value), q, H)) < 1e-7
+        assert _rel_err(d.hessian, fd(lambda x: _evaluate(crit, x).gradient, q, H)) < 1e-7
+        assert _rel_err(d.hessian_rate, fd(lambda s: _evaluate(crit, q + s[0] * v, 2).hessian,
+                                           np.zeros(1), H)[..., 0]) < 1e-7
 
 
-def test_planar_minors_against_the_jacobian_derivatives(puma, rng, sample_state):
-    from puma_redundancy.numerics.kinematic_derivatives import planar_axis_signs, planar_minors
-
-    flipped = planar_3r((0.5, 0.4, 0.3), flipped=(0, 2))
-    assert planar_axis_signs(flipped) == (-1.0, 1.0, -1.0)
-    for robot in (puma, flipped):
-        for _ in range(5):
-            q, _ = sample_state(puma, rng)
-            d = jacobian_derivatives(robot, q)
-            D, dD = planar_minors(d.J, planar_axis_signs(robot))
-            for (j, l), m, dm in zip([(0, 1), (0, 2), (1, 2)], D, dD):
-                assert m == pytest.approx(np.linalg.det(d.J[:, [j, l]]), abs=1e-14)
-                # ∂_k det[J_j J_l] = det[∂_kJ_j J_l] + det[J_j ∂_kJ_l]
-                ref = [np.linalg.det(np.column_stack([d.H[:, j, k], d.J[:, l]]))
-                       + np.linalg.det(np.column_stack([d.J[:, j], d.H[:, l, k]])) for k in range(3)]
-                np.testing.assert_allclose(dm, ref, rtol=0, atol=1e-14)
+def test_criteria_at_an_exact_singularity(fd):
+    """A stretched planar 3R arm at q = 0: every minor of J is exactly zero. The
+    manipulability is zero and not differentiable there (LinAlgError); the trace criterion
+    E_m/E_{m−1} is zero and smooth (its gradient matches the central difference); the
+    minors product is zero."""
+    arm = planar_3r((0.5, 0.4, 0.3))
+    q = np.zeros(3)
+    assert np.abs(S.signed_minors(arm.jacobian(q))).max() == 0.0
+    with pytest.raises(np.linalg.LinAlgError, match="not differentiable"):
+        _evaluate(make_criterion("manipulability", arm), q)
+    trace = make_criterion("trace_criterion", arm)
+    d = _evaluate(trace, q, 2)
+    assert d.value == 0.0 and np.all(np.isfinite(d.hessian))
+    np.testing.assert_allclose(d.gradient, fd(lambda x: np.array(_evaluate(trace, x).value), q, H), atol=1e-9)
+    assert _evaluate(make_criterion("minors_product", arm), q).value == 0.0
 
 
 def test_panda_is_not_planar(panda):
@@ -303,24 +285,33 @@ def test_panda_is_not_planar(panda):
 
 def test_criteria_values(puma, rng):
     w, t, p = (make_criterion(n, puma) for n in CRITERIA)
-    z = np.zeros(3)
     for _ in range(10):
         q = rng.uniform(-np.pi, np.pi, 3)
         J = puma.jacobian(q)
         mn = S.signed_minors(J)
         s = np.linalg.svd(J, compute_uv=False)
-        assert w.value(q, z) == pytest.approx(np.sqrt(np.linalg.det(J @ J.T)), rel=1e-9)
-        assert w.value(q, z) == pytest.approx(np.linalg.norm(mn), rel=1e-12)  # Cauchy–Binet
-        assert s[-1] ** 2 / 2 <= t.value(q, z) <= s[-1] ** 2
-        assert p.value(q, z) == pytest.approx(np.prod(mn), rel=1e-12)
+        assert _evaluate(w, q).value == pytest.approx(np.sqrt(np.linalg.det(J @ J.T)), rel=1e-9)
+        assert _evaluate(w, q).value == pytest.approx(np.linalg.norm(mn), rel=1e-12)  # Cauchy–Binet
+        assert s[-1] ** 2 / 2 <= _evaluate(t, q).value <= s[-1] ** 2
+        assert _evaluate(t, q).value == pytest.approx(1.0 / np.trace(np.linalg.inv(J @ J.T)), rel=1e-9)
+        assert _evaluate(p, q).value == pytest.approx(np.prod(mn), rel=1e-12)
     q = S.singular_set(0.1)["folded_wrist"][0]
-    assert w.value(q, z) < 1e-15
+    assert _evaluate(w, q).value < 1e-15
 
 
-def test_minors_product_needs_the_planar_arm(panda):
+def test_criteria_values_on_the_panda(panda, rng, sample_state):
+    w, t = make_criterion("manipulability", panda), make_criterion("trace_criterion", panda)
+    for _ in range(5):
+        q, _ = sample_state(panda, rng)
+        s = np.linalg.svd(panda.jacobian(q), compute_uv=False)
+        assert _evaluate(w, q).value == pytest.approx(np.prod(s), rel=1e-12)
+        assert _evaluate(t, q).value == pytest.approx(1.0 / np.sum(s**-2.0), rel=1e-12)
+
+
+def test_minors_product_needs_one_degree_of_redundancy(panda):
     from puma_redundancy.errors import InvalidParameter
 
-    with pytest.raises(InvalidParameter, match="2-row task on 3 joints"):
+    with pytest.raises(InvalidParameter, match=r"n = m \+ 1.*got m = 3, n = 7"):
         make_criterion("minors_product", panda)
 
 
@@ -328,21 +319,44 @@ def test_minors_product_needs_the_planar_arm(panda):
 
 
 def _task(b):
-    ref = Reference(np.zeros(2), np.zeros(2), np.zeros(2))
-    return TaskCommand(0.0, 1e-3, ref, ref, np.asarray(b, dtype=float), 400.0, 40.0)
+    b = np.asarray(b, dtype=float)
+    ref = Reference(np.zeros(len(b)), np.zeros(len(b)), np.zeros(len(b)))
+    return TaskCommand(0.0, 1e-3, ref, ref, b, 400.0, 40.0)
 
 
-def test_damped_least_squares_is_pinv_away_from_singularities(puma, rng, sample_state):
+def test_damped_least_squares_is_pinv_away_from_singularities(robot, rng, sample_state):
     dls, pinv = make_resolver("damped_least_squares"), make_resolver("pinv")
     for _ in range(10):
-        q, dq = sample_state(puma, rng)  # σ_min ≥ 0.05 > ε = 0.04
-        kin = puma.compute(q, np.zeros(3))
-        dls.reset(puma, q)
-        pinv.reset(puma, q)
-        task = _task(rng.uniform(-5, 5, 2))
+        q, dq = sample_state(robot, rng)  # σ_min ≥ 0.05 > ε = 0.04
+        kin = robot.compute(q, np.zeros(robot.nq))
+        dls.reset(robot, q)
+        pinv.reset(robot, q)
+        task = _task(rng.uniform(-5, 5, robot.m))
         np.testing.assert_allclose(dls.solve(kin, task).ddq, pinv.solve(kin, task).ddq, rtol=1e-10,
                                    atol=1e-12)
         assert dls.solve(kin, task).diagnostics["lambda"] == 0.0
+
+
+def test_damped_least_squares_is_its_matrix_law(robot, rng, sample_state):
+    """q̈ = J#(w − J̇q̇) − k_d P q̇ with J# = V diag(g(σ)) Uᵀ formed as a matrix and P = I − J⁺J
+    from numpy's pseudo-inverse, on J scaled so that σ_min falls below ε (damped) or not."""
+    dls = make_resolver("damped_least_squares")
+    dls.reset(robot, np.zeros(robot.nq))
+    for scale in (1.0, 0.3, 0.05):
+        for _ in range(5):
+            q, dq = sample_state(robot, rng)
+            kin = robot.compute(q, dq)
+            kin = type(kin)(**{**kin.__dict__, "J": scale * kin.J})
+            task = _task(rng.uniform(-5, 5, robot.m))
+            out = dls.solve(kin, task)
+            U, s, Vt = np.linalg.svd(kin.J, full_matrices=False)
+            lam = dls.damping_factor(s[-1])
+            g = np.array([1 / x if x >= dls.epsilon else x / (x**2 + lam**2) for x in s])
+            P = np.eye(robot.nq) - np.linalg.pinv(kin.J) @ kin.J
+            ref = Vt.T @ np.diag(g) @ U.T @ (task.w - kin.dJdq) - dls.damping * P @ kin.dq
+            np.testing.assert_allclose(out.ddq, ref, rtol=1e-9, atol=1e-9)
+            assert out.diagnostics["sigma_min"] == pytest.approx(s[-1], rel=1e-12)
+            assert out.diagnostics["lambda"] == lam
 
 
 def test_damped_least_squares_bounds_the_acceleration_near_a_singularity(puma):
@@ -363,41 +377,48 @@ def test_damped_least_squares_bounds_the_acceleration_near_a_singularity(puma):
 
 
 @pytest.mark.parametrize("name", ["pinv_manipulability", "pinv_trace", "pinv_minors_product"])
-def test_gradient_projection_ascends_h_without_moving_the_tool(name, puma, rng, sample_state):
+def test_gradient_projection_ascends_h_without_moving_the_tool(name, robot, rng, sample_state):
+    """The self-motion term does not move the tool; at rest it is α(I − J⁺J)∇h, which ascends
+    h; the diagnostic is h at the state."""
+    from puma_redundancy.errors import InvalidParameter
+
     r, plain = make_resolver(name), make_resolver("pinv")
     for _ in range(10):
-        q, dq = sample_state(puma, rng)
-        r.reset(puma, q)
-        plain.reset(puma, q)
-        task = _task(rng.uniform(-5, 5, 2))
-        for v in (np.zeros(3), dq):
-            kin = puma.compute(q, v)
+        q, dq = sample_state(robot, rng)
+        try:
+            r.reset(robot, q)
+        except InvalidParameter as exc:
+            pytest.skip(f"{name} on this robot: {exc}")
+        plain.reset(robot, q)
+        task = _task(rng.uniform(-5, 5, robot.m))
+        for v in (np.zeros(robot.nq), dq):
+            kin = robot.compute(q, v)
             out = r.solve(kin, task)
             delta = out.ddq - plain.solve(kin, task).ddq
             assert np.linalg.norm(kin.J @ delta) <= 1e-12 * max(1.0, np.linalg.norm(delta))
-        kin = puma.compute(q, np.zeros(3))  # at rest the self-motion is α P∇h alone: it ascends h
-        grad = r.criterion.gradient(q, np.zeros(3))
+        kin = robot.compute(q, np.zeros(robot.nq))  # at rest the self-motion is α P∇h alone: it ascends h
+        grad = _evaluate(r.criterion, q).gradient
         delta = r.solve(kin, task).ddq - plain.solve(kin, task).ddq
         assert delta @ grad >= 0
         projected = grad - np.linalg.pinv(kin.J) @ (kin.J @ grad)
         np.testing.assert_allclose(delta, r.alpha * projected, atol=1e-10)
-        assert out.diagnostics["h"] == pytest.approx(r.criterion.value(q, dq))
+        assert out.diagnostics["h"] == pytest.approx(_evaluate(r.criterion, q).value)
 
 
-def test_planar_damped_acceleration_equals_the_array_law(puma, rng, sample_state):
-    """damped_acceleration (Python floats for J 2×3, regrouped as v + J⁺(w − J̇q̇ − Jv)) equals
-    J⁺(w − J̇q̇) + (I − J⁺J)(α∇h − k_d q̇) computed with numpy."""
-    from puma_redundancy.numerics.linalg import pinv_full_row_rank
+def test_damped_acceleration_is_the_projected_law(robot, rng, sample_state):
+    """damped_acceleration, v + J⁺(w − J̇q̇ − Jv) in one Gram solve, equals
+    J⁺(w − J̇q̇) + (I − J⁺J)(α∇h − k_d q̇) with numpy's pseudo-inverse."""
     from puma_redundancy.resolvers.singularity_gradient_projection import damped_acceleration
 
     for _ in range(10):
-        q, dq = sample_state(puma, rng)
-        kin, task, grad = puma.compute(q, dq), _task(rng.uniform(-5, 5, 2)), rng.uniform(-1, 1, 3)
-        Jp = pinv_full_row_rank(kin.J)
+        q, dq = sample_state(robot, rng)
+        kin, task = robot.compute(q, dq), _task(rng.uniform(-5, 5, robot.m))
+        grad = rng.uniform(-1, 1, robot.nq)
+        Jp = np.linalg.pinv(kin.J)
         v = 200.0 * grad - 16.0 * kin.dq
         ref = Jp @ (task.w - kin.dJdq) + v - Jp @ (kin.J @ v)  # J⁺b + (I − J⁺J) v
         ddq = damped_acceleration(kin, task, grad, 200.0, 16.0)
-        np.testing.assert_allclose(ddq, ref, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(ddq, ref, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(ref).max()))
 
 
 def test_gradient_projection_rejects_bad_parameters():

@@ -1,6 +1,6 @@
 r"""Chapter IV analysis: where the planar PUMA is singular and whether self-motion avoids it.
 
-**The singular set** (digest §5). J (2×3) loses rank where its three signed 2×2 minors
+**The singular set** (the thesis, ch. IV). J (2×3) loses rank where its three signed 2×2 minors
 Mn_i vanish together. The joint axes are parallel, so J_i is the joint-to-tool vector
 p − o_i turned by 90°, and rank J < 2 exactly when the shoulder, elbow, wrist centre and
 tool are collinear. With the forearm offset β = atan2(d4, a3) ≈ 87.31°, that is

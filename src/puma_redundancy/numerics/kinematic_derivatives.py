@@ -1,22 +1,31 @@
-r"""The task Jacobian and its first and second derivatives, for criteria built on J.
+r"""The task Jacobian and its derivatives in q, for criteria built on J.
 
-Singularity criteria are functions of J(q) (manipulability, minors, trace of (JJᵀ)⁻¹), so
-their gradients need ∂J/∂q and their Hessians ∂²J/∂q². For a chain of revolute joints,
-with ω_i the world axis of joint i, o_i a point on it and p the tool point,
+Singularity criteria are functions of J(q) (manipulability, minors, trace of (JJᵀ)⁻¹):
+their gradients need ∂J/∂q, their Hessians ∂²J/∂q² and the Hessians' rates along a
+joint direction (the extended Jacobian's) one derivative more. For a chain of revolute
+joints with world axes ω_i through points o_i and the tool point p,
 
-    J_i = ω_i × (p − o_i),
-    ∂J_i/∂q_k = ω_a × J_b,                       a = min(i, k), b = max(i, k),
-    ∂²J_i/∂q_k∂q_l = (∂ω_a/∂q_l) × J_b + ω_a × ∂J_b/∂q_l,   ∂ω_a/∂q_l = ω_l × ω_a (l < a), else 0,
+    J_i = ω_i × (p − o_i),   ∂ω_a/∂q_l = ω_l × ω_a (l < a), else 0,
 
-because the tool point moves with every joint and the axis of joint a only with the
-joints before it (the first formula is :meth:`RobotModel.jacobian_hessian`'s). All come
-from one Pinocchio frame Jacobian; nothing is differentiated numerically.
+since the tool point moves with every joint and the axis of joint a only with the joints
+before it. So a vector u of the chain beyond joint a (an axis ω_b with b ≥ a, or J_c with
+c ≥ a) turns with joint a, ∂u/∂q_a = ω_a × u, and so does a cross product of such
+vectors (ω × (u × w) = (ω × u) × w + u × (ω × w), the Jacobi identity). Every derivative
+of the tool position x(q) is therefore a nested cross product, with its joint indices
+sorted a ≤ b ≤ c ≤ d:
+
+    ∂x/∂q_a = J_a,   ∂²x/∂q_a∂q_b = ω_a × J_b,   ∂³x/∂q_a∂q_b∂q_c = ω_a × (ω_b × J_c),
+    ∂⁴x/∂q_a∂q_b∂q_c∂q_d = ω_a × (ω_b × (ω_c × J_d))
+
+(the second is :meth:`RobotModel.jacobian_hessian`'s formula). All come from one
+Pinocchio frame Jacobian; nothing is differentiated numerically.
 """
 
 from __future__ import annotations
 
+import functools
 import weakref
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -24,56 +33,82 @@ import pinocchio as pin
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
-@dataclass(frozen=True)
-class JacobianDerivatives:
+class JacobianDerivatives(NamedTuple):
     """J(q) and its derivatives, restricted to the task axes.
 
     Attributes:
-        J: (m, n) [m/rad]; H: H[:, i, k] = ∂J_i/∂q_k (m, n, n) [m/rad²];
-        T: T[:, i, k, l] = ∂²J_i/∂q_k∂q_l (m, n, n, n) [m/rad³].
+        J: (m, n) [m/rad].
+        H: H[:, i, k] = ∂J_i/∂q_k (m, n, n) [m/rad²].
+        T: T[:, i, k, l] = ∂²J_i/∂q_k∂q_l (m, n, n, n) [m/rad³], or None (not asked for).
+        T_rate: Σ_p ∂³J_i/∂q_k∂q_l∂q_p v_p along a joint direction v, as T_rate[:, i, k, l]
+            (m, n, n, n) [m/rad⁴ per unit of v; with v = q̇ the time rate of T], or None.
     """
 
     J: np.ndarray
     H: np.ndarray
-    T: np.ndarray
+    T: np.ndarray | None = None
+    T_rate: np.ndarray | None = None
 
 
 #: Levi-Civita symbol: (a × b)_i = ε_ijk a_j b_k.
 LEVI_CIVITA = np.zeros((3, 3, 3))
 LEVI_CIVITA[0, 1, 2] = LEVI_CIVITA[1, 2, 0] = LEVI_CIVITA[2, 0, 1] = 1.0
 LEVI_CIVITA[0, 2, 1] = LEVI_CIVITA[2, 1, 0] = LEVI_CIVITA[1, 0, 2] = -1.0
+LEVI_CIVITA.setflags(write=False)
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product along the first axis of two (3, ...) arrays of the same shape."""
-    return np.einsum("ijk,j...,k...->i...", LEVI_CIVITA, a, b)
+@functools.lru_cache(maxsize=None)
+def _sorted_indices(n: int, count: int) -> tuple[np.ndarray, ...]:
+    """For every tuple of ``count`` joint indices (an (n,) * count grid), the same indices
+    sorted ascending, as ``count`` index arrays: the derivatives of x are symmetric in their
+    joint indices, and the nested cross products of the module doc hold for sorted ones."""
+    grid = np.sort(np.indices((n,) * count), axis=0)
+    grid.setflags(write=False)
+    return tuple(grid)
 
 
-def _indices(n: int):
-    """Index arrays of the module-doc formulas for n joints: a = min(i, k), b = max(i, k)
-    (n, n), l (n, n, n), and the mask l < a as (n, n) [a, l]."""
-    idx = np.arange(n)
-    lo, hi = np.minimum.outer(idx, idx), np.maximum.outer(idx, idx)
-    return lo, hi, np.broadcast_to(idx, (n, n, n)), idx[None, :] < idx[:, None]
+@functools.lru_cache(maxsize=None)
+def _task_rows(task_axes: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """(the task axes as an index array, the Levi-Civita rows of those axes): the last cross
+    product of each derivative is formed for the task rows only."""
+    rows = np.array(task_axes)
+    eps = LEVI_CIVITA[rows]
+    rows.setflags(write=False)
+    eps.setflags(write=False)
+    return rows, eps
 
 
-def jacobian_derivatives(model, q: np.ndarray) -> JacobianDerivatives:
-    """J, ∂J/∂q and ∂²J/∂q² of ``model`` (a :class:`~puma_redundancy.robot.model.RobotModel`,
-    revolute joints) at ``q`` (module doc)."""
+def _turned(eps: np.ndarray, w: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """ω_a × Y for every joint axis ω_a (the columns of w, (3, n)) and every 3-vector of Y
+    (3, ...): (rows of eps, n, ...), rows = the rows ``eps`` of the Levi-Civita symbol keeps."""
+    return (w.T @ (eps @ Y.reshape(3, -1))).reshape((len(eps), w.shape[1]) + Y.shape[1:])
+
+
+def jacobian_derivatives(model, q: np.ndarray, order: int = 2, along: np.ndarray | None = None
+                         ) -> JacobianDerivatives:
+    """J and ∂J/∂q of ``model`` (a :class:`~puma_redundancy.robot.model.RobotModel`, revolute
+    joints) at ``q`` [rad]; with ``order=2`` also ∂²J/∂q²; with ``along`` = v also the rate
+    of ∂²J/∂q² along v (module doc). Exact, from one frame Jacobian."""
     q = np.asarray(q, dtype=float)
     J6 = pin.computeFrameJacobian(model.model, model.data, q, model.frame_id, _LWA)
     Jv, w = J6[:3], J6[3:]  # (3, n): linear part and joint axes
     n = len(q)
-    lo, hi, ll, before = _indices(n)
-    H3 = _cross(w[:, lo], Jv[:, hi])  # (3, n, n)
-    # ∂ω_a/∂q_l = ω_l × ω_a for l < a, as dw[:, a, l]
-    dw = _cross(np.broadcast_to(w[:, None, :], (3, n, n)), np.broadcast_to(w[:, :, None], (3, n, n))) * before
-    a, b = np.broadcast_to(lo[:, :, None], (n, n, n)), np.broadcast_to(hi[:, :, None], (n, n, n))
-    T3 = _cross(dw[:, a, ll], Jv[:, b]) + _cross(w[:, a], H3[:, b, ll])
-    ax = list(model.task_axes)
-    return JacobianDerivatives(Jv[ax], H3[ax], T3[ax])
+    rows, eps = _task_rows(model.task_axes)
+    J = Jv[rows]
+    if order < 2 and along is None:
+        return JacobianDerivatives(J, _turned(eps, w, Jv)[(slice(None),) + _sorted_indices(n, 2)])
+    X2 = _turned(LEVI_CIVITA, w, Jv)  # ω_a × J_b
+    H = X2[(rows[:, None, None],) + _sorted_indices(n, 2)]
+    if along is None:
+        return JacobianDerivatives(J, H, _turned(eps, w, X2)[(slice(None),) + _sorted_indices(n, 3)])
+    X3 = _turned(LEVI_CIVITA, w, X2)  # ω_a × (ω_b × J_c)
+    T = X3[(rows[:, None, None, None],) + _sorted_indices(n, 3)]
+    X4 = _turned(eps, w, X3)  # ω_a × (ω_b × (ω_c × J_d)), task rows
+    T_rate = X4[(slice(None),) + _sorted_indices(n, 4)] @ np.asarray(along, dtype=float)
+    return JacobianDerivatives(J, H, T, T_rate)
 
 
+# TRANSITIONAL: used by the extended Jacobian / integrable inverse until their rewrite
 def planar_axis_signs(model) -> tuple[float, ...] | None:
     """Signs s_k of the joint axes s_k ŷ when ``model`` (a RobotModel) is a planar arm in the
     x-z plane with the task (x, z), else None. Rotations about ±y keep every later axis
@@ -91,10 +126,10 @@ def planar_axis_signs(model) -> tuple[float, ...] | None:
 _SIGNS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
+# TRANSITIONAL: used by the extended Jacobian / integrable inverse until their rewrite
 def planar_signs(model) -> tuple[float, ...] | None:
-    """:func:`planar_axis_signs` for a planar arm with the sizes of the float fast paths
-    (3 joints, task (x, z)), else None: the one test of whether a resolver or criterion
-    takes its planar closed forms. Cached per model, weakly (the check builds a Pinocchio
+    """:func:`planar_axis_signs` for a planar arm of 3 joints with the task (x, z), else
+    None: the test of whether a resolver takes its planar closed forms. Cached per model, weakly (the check builds a Pinocchio
     Data; a model that is no longer used is not kept alive by the cache)."""
     try:
         return _SIGNS[model]
@@ -104,28 +139,7 @@ def planar_signs(model) -> tuple[float, ...] | None:
         return signs
 
 
-def planar_minors(J: np.ndarray, signs) -> tuple[tuple, tuple]:
-    r"""The 2×2 minors (D_01, D_02, D_12), D_jl = det(J_j, J_l), of a planar 3-joint arm's task
-    Jacobian J (2, 3) [m²/rad²] and their gradients (∇D_01, ∇D_02, ∇D_12) in q [m²/rad³],
-    as Python floats.
-
-    With J_k = s_k R (p − o_k) and R a quarter turn, ∂J_i/∂q_k = s_min(i,k) R J_max(i,k);
-    det(R u, v) = u·v = −det(u, R v), hence, with G_ab = J_a·J_b,
-
-        ∂_k D_jl = 0 (k ≤ j),   s_j G_kl − s_k G_jl (j < k < l),   s_j G_kl − s_l G_jk (k ≥ l).
-
-    Exists because the array path (:func:`jacobian_derivatives` and the Gram matrices) cost
-    ≈ 150 µs per control step of a gradient projection; this one ≈ 1 µs."""
-    (x0, x1, x2), (z0, z1, z2) = J.tolist()
-    s0, s1, s2 = signs
-    g01, g02, g11, g12, g22 = x0 * x1 + z0 * z1, x0 * x2 + z0 * z2, x1 * x1 + z1 * z1, x1 * x2 + z1 * z2, \
-        x2 * x2 + z2 * z2
-    d12 = s0 * g12 - s1 * g02  # ∂D_01/∂q_2 = ∂D_02/∂q_1
-    minors = (x0 * z1 - x1 * z0, x0 * z2 - x2 * z0, x1 * z2 - x2 * z1)
-    return minors, ((0.0, s0 * g11 - s1 * g01, d12), (0.0, d12, s0 * g22 - s2 * g02),
-                    (0.0, 0.0, s1 * g22 - s2 * g12))
-
-
+# TRANSITIONAL: used by the extended Jacobian / integrable inverse until their rewrite
 def planar_task_hessian(J, signs):
     r"""H[a][i][k] = ∂J_ai/∂q_k [m/rad²] (nested lists, 2×3×3) of a planar arm (axes s_k ŷ,
     task (x, z); :func:`planar_axis_signs`) from its task Jacobian J (nested 2×3 list) alone:
@@ -140,6 +154,7 @@ def planar_task_hessian(J, signs):
             [[-s0 * x0, x01, x02], [x01, -s1 * x1, x12], [x02, x12, -s2 * x2]])
 
 
+# TRANSITIONAL: used by the extended Jacobian / integrable inverse until their rewrite
 def planar_task_rates(J, signs, u):
     r"""Rates of J and H along a joint direction u (3 floats) for the planar arm of
     :func:`planar_task_hessian`: dJ = ∂J u [m/rad per rad of u] (2×3) and dH[a][i][k] =
@@ -164,6 +179,7 @@ def planar_task_rates(J, signs, u):
                 [[-s0 * p0z, z01, z02], [z01, -s1 * p1z, z12], [z02, z12, -s2 * p2z]])
 
 
+# TRANSITIONAL: used by the extended Jacobian / integrable inverse until their rewrite
 def hessian_contract(H, x, y):
     """Σ_i (H[0][i][k] x_i + H[1][i][k] y_i) for k = 0, 1, 2 (a 3-list): the contraction of
     the planar kinematic Hessian (:func:`planar_task_hessian`, symmetric in i, k) with a
@@ -178,10 +194,11 @@ def hessian_contract(H, x, y):
             a2 * x0 + b2 * x1 + c2 * x2 + d2 * y0 + e2 * y1 + f2 * y2]
 
 
+# TRANSITIONAL: used by the extended Jacobian / integrable inverse until their rewrite
 def hessian_contract_rate(H, x, y, D, p, r):
     """(hessian_contract(H, p, r), hessian_contract(H, x, y) + hessian_contract(D, p, r)) in one pass: the
     contraction and its rate by the product rule, with D the rate of H and (x, y) that of
-    (p, r) (one unpacking of H; the two calls it replaces cost ≈ 0.3 µs more)."""
+    (p, r)."""
     (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = H[0]
     (d0, d1, d2), (e0, e1, e2), (f0, f1, f2) = H[1]
     (g0, g1, g2), (h0, h1, h2), (i0, i1, i2) = D[0]

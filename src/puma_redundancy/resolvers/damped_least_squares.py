@@ -23,7 +23,6 @@ import math
 import numpy as np
 
 from ..errors import InvalidParameter
-from ..numerics.linalg import gain_inverse_2row, gain_solve_2row, null_vector_2x3, singular_2row
 from .base import Resolver, ResolverOutput, register_resolver
 
 #: Singular value [m/rad] below which damping starts. On the singularity circle the
@@ -37,11 +36,10 @@ EPSILON = 0.04
 #: Measured on the singularity circle (ε = λ_max): 0.02 still saturates (τ1 up to 407 N m),
 #: 0.04 tracks to 4.4 mm without saturation, 0.08 to 9.3 mm (more damping, more lag).
 LAMBDA_MAX = 0.04
-#: Self-motion damping k_d [1/s] (time constant 0.125 s, the prototypes' value in
-#: /tmp/phenomena.md). Measured on the singularity circle: k_d = 4, 8, 12 give 4.6, 4.4,
-#: 4.2 mm in x and no saturation; 0 lets the wrist spin (q3 up to 460°); 16 slows the
-#: self-motion that carries the arm past the folded wrist, so it comes closer to it
-#: (√det JJᵀ = 0.0007) and saturates.
+#: Self-motion damping k_d [1/s] (time constant 0.125 s). Measured on the singularity
+#: circle: k_d = 4, 8, 12 give 4.6, 4.4, 4.2 mm in x and no saturation; 0 lets the wrist
+#: spin (q3 up to 460°); 16 slows the self-motion that carries the arm past the folded
+#: wrist, so it comes closer to it (√det JJᵀ = 0.0007) and saturates.
 DAMPING = 8.0
 
 
@@ -69,76 +67,16 @@ class DampedLeastSquares(Resolver):
             return 0.0
         return self.lambda_max * math.sqrt(1.0 - (sigma_min / self.epsilon) ** 2)
 
-    def inverse(self, J: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
-        """(J# (n, m), ker-J projector P (n, n), σ_min, λ)."""
-        if J.shape == (2, 3):
-            out = self._inverse_2x3(J)
-            if out is not None:
-                return out
-        return self._inverse_svd(J)
-
-    def _inverse_svd(self, J):
-        """:meth:`inverse` by ``np.linalg.svd`` (any J, also rank-deficient)."""
+    def solve(self, kin, task):
+        """J# b − k_d V_r (V_rᵀ q̇), b = w − J̇q̇, from one SVD J = U Σ Vᵀ: J# b = Σ_i g(σ_i) v_i (u_iᵀ b)."""
+        J = kin.J
         m = J.shape[0]
         U, s, Vt = np.linalg.svd(J)
-        lam = self.damping_factor(s[-1])
-        g = np.where(s >= self.epsilon, 1.0 / np.where(s > 0, s, 1.0), s / (s**2 + lam**2 + 1e-300))
-        Jsharp = (Vt[:m].T * g) @ U.T
-        Vr = Vt[m:].T
-        return Jsharp, Vr @ Vr.T, float(s[-1]), lam
-
-    def _gains(self, sig, lam):
-        """h_i = g_i/σ_i of the two singular values (:func:`~..linalg.gain_inverse_2row`)."""
-        return [1.0 / s**2 if s >= self.epsilon else 1.0 / (s**2 + lam**2 + 1e-300) for s in sig]
-
-    def _spectrum_2x3(self, J):
-        """(n = r₀ × r₁, ‖n‖², σ, U, λ, gains h) of a 2×3 J in closed form (σ and U from
-        :func:`~..linalg.singular_2row`; n spans ker J); None where J has rank < 2 (n = 0)."""
-        nv = null_vector_2x3(J)
-        nn = nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2]
-        if not nn > 0:
-            return None
-        sig, U = singular_2row(J)
-        lam = self.damping_factor(sig[1])
-        return nv, nn, sig, U, lam, self._gains(sig, lam)
-
-    def _inverse_2x3(self, J):
-        """:meth:`inverse` in closed form for the planar task (J 2×3), ≈ 15 µs per step
-        cheaper than ``np.linalg.svd``: J# with the gains h_i = g_i/σ_i, and P = n nᵀ/‖n‖².
-        None where J has rank < 2: the SVD path then picks the basis."""
-        spec = self._spectrum_2x3(J)
-        if spec is None:
-            return None
-        nv, nn, sig, U, lam, h = spec
-        nvec = np.array(nv)
-        return gain_inverse_2row(J, U, h), np.outer(nvec, nvec / nn), sig[1], lam
-
-    def solve(self, kin, task):
-        b = task.w - kin.dJdq
-        if kin.J.shape == (2, 3):
-            out = self._solve_2x3(kin.J, b, kin.dq)
-            if out is not None:
-                ddq, sigma_min, lam = out
-                return ResolverOutput(ddq, {"sigma_min": sigma_min, "lambda": lam})
-        # not 2×3, or rank < 2 (the closed form already declined): the SVD
-        Jsharp, P, sigma_min, lam = self._inverse_svd(kin.J)
-        ddq = Jsharp @ b - self.damping * (P @ kin.dq)
-        return ResolverOutput(ddq, {"sigma_min": sigma_min, "lambda": lam})
-
-    def _solve_2x3(self, J, b, dq):
-        """(q̈, σ_min, λ) of :meth:`solve` for the planar task without forming J# or P:
-        J# b = Jᵀ Σ_i h_i u_i (u_iᵀ b) (:func:`~..linalg.gain_solve_2row`) and
-        P q̇ = n (n·q̇)/‖n‖², n = r₀ × r₁, with Python floats (≈ 6 µs;
-        :meth:`inverse` and the two products ≈ 14 µs per control step). None where J has
-        rank < 2, as :meth:`_inverse_2x3`."""
-        spec = self._spectrum_2x3(J)
-        if spec is None:
-            return None
-        (nx, ny, nz), nn, sig, U, lam, h = spec
-        d0, d1, d2 = dq.tolist()
-        s = self.damping * (nx * d0 + ny * d1 + nz * d2) / nn
-        ddq = gain_solve_2row(J, U, h, b) - np.array([s * nx, s * ny, s * nz])
-        return ddq, sig[1], lam
+        lam = self.damping_factor(float(s[-1]))
+        g = np.where(s >= self.epsilon, 1.0 / np.where(s > 0, s, 1.0), s / (s * s + lam * lam + 1e-300))
+        V, Vr = Vt[:m], Vt[m:]  # right singular vectors of σ_1 … σ_m, and of ker J
+        ddq = V.T @ (g * (U.T @ (task.w - kin.dJdq))) - self.damping * (Vr.T @ (Vr @ kin.dq))
+        return ResolverOutput(ddq, {"sigma_min": float(s[-1]), "lambda": lam})
 
 
 @register_resolver("damped_least_squares")

@@ -11,7 +11,7 @@ the gradient, dissipates it, so the internal motion settles towards the optimum 
 along the fibre with the rate k_d [1/s]. The projector is always I − J⁺J, so neither term
 moves the tool: the task law J q̈ = w − J̇q̇ holds exactly.
 
-Registered for the singularity criteria of chapter IV (digest §5); the gains are chosen
+Registered for the singularity criteria of the thesis (ch. IV); the gains are chosen
 on the singularity circle (scenario ``singularity_pinv``), see each factory.
 """
 
@@ -21,24 +21,16 @@ import numpy as np
 
 from ..criteria import CRITERIA, make_criterion
 from ..errors import InvalidParameter
-from ..numerics.linalg import closest_solution, closest_solution_2x3
+from ..numerics.linalg import closest_solution
 from .base import Resolver, ResolverOutput, register_resolver
 
 
 def damped_acceleration(kin, task, gradient: np.ndarray, alpha: float, damping: float) -> np.ndarray:
-    r"""q̈ = J⁺(w − J̇q̇) + (I − J⁺J)(α ∇h − k_d q̇), the law of every damped gradient
+    r"""q̈ = J⁺(w − J̇q̇) + (I − J⁺J)(α ∇h − k_d q̇) [rad/s²], the law of every damped gradient
     projection here (singularity, obstacle, cyclic z-level): the solution of
-    J q̈ = w − J̇q̇ nearest v = α∇h − k_d q̇ (:func:`~..linalg.closest_solution`). For J 2×3 v
-    is formed in floats too (:func:`~..linalg.closest_solution_2x3`: ≈ 1.5 µs against
-    ≈ 6 µs for the ten small array operations of the numpy form). Raises LinAlgError where
-    J is rank-deficient."""
-    if kin.J.shape != (2, 3):
-        return closest_solution(kin.J, task.w - kin.dJdq, alpha * gradient - damping * kin.dq)
-    r0, r1 = kin.J.tolist()
-    (w0, w1), (f0, f1) = task.w.tolist(), kin.dJdq.tolist()
-    (g0, g1, g2), (d0, d1, d2) = gradient.tolist(), kin.dq.tolist()
-    v = (alpha * g0 - damping * d0, alpha * g1 - damping * d1, alpha * g2 - damping * d2)
-    return np.array(closest_solution_2x3(r0, r1, (w0 - f0, w1 - f1), v))
+    J q̈ = w − J̇q̇ nearest v = α∇h − k_d q̇ (:func:`~..numerics.linalg.closest_solution`, one
+    Gram solve). Raises LinAlgError where J is rank-deficient."""
+    return closest_solution(kin.J, task.w - kin.dJdq, alpha * gradient - damping * kin.dq)
 
 
 class DampedGradientProjection(Resolver):
@@ -70,14 +62,14 @@ class DampedGradientProjection(Resolver):
         return ("h",)
 
     def solve(self, kin, task):
-        h, grad = self.criterion.value_and_gradient_at(kin)
-        return ResolverOutput(damped_acceleration(kin, task, grad, self.alpha, self.damping), {"h": h})
+        d = self.criterion.evaluate(kin.q, kin.dq)
+        return ResolverOutput(damped_acceleration(kin, task, d.gradient, self.alpha, self.damping), {"h": d.value})
 
 
 #: Self-motion damping k_d [1/s] of the registered variants: 16 1/s (time constant
 #: 62.5 ms), fast against the 4 s circle and the ≈ 0.3 s spent near the singular circle,
-#: slow against the 1 kHz loop. Measured on the singularity circle: with 8 1/s (the
-#: prototypes' value) the self-motion overshoots and q̇2 peaks at 2.5 rad/s, over its
+#: slow against the 1 kHz loop. Measured on the singularity circle: with 8 1/s the
+#: self-motion overshoots and q̇2 peaks at 2.5 rad/s, over its
 #: 2 rad/s limit; with 16 every |q̇| stays below 1.7 rad/s for the three criteria, at the
 #: same ≈ 0.008 mm tracking.
 DAMPING = 16.0
@@ -105,6 +97,6 @@ def pinv_trace(alpha: float = 600.0, damping: float = DAMPING):
 
 @register_resolver("pinv_minors_product")
 def pinv_minors_product(alpha: float = 1e4, damping: float = DAMPING):
-    """Gradient projection of the product of the minors Mn1 Mn2 Mn3 (digest §5), with
+    """Gradient projection of the product of the minors Mn1 Mn2 Mn3 (the thesis, ch. IV), with
     damping. α = 1e4 [rad⁸/(m⁶ s²)]: the product is ~1e-4 m⁶/rad⁶ on this circle."""
     return DampedGradientProjection("minors_product", alpha, damping)
