@@ -86,10 +86,9 @@ class JacobianMinors:
         k, K, p = self.k, self.k ** 2, self.p
         C = [None] * (k + 1)
         C[k] = self._top
-        for j in range(k - 1, 0, -1):
-            C[j] = (C[j + 1].reshape(-1, K ** j, K) @ M[:, :, None]).reshape(p, -1)
-            if k - j > 1:
-                C[j] /= k - j
+        C[k - 1] = M @ self._top.T
+        for j in range(k - 2, 0, -1):
+            C[j] = (C[j + 1].reshape(p, K ** j, K) @ M[:, :, None]).reshape(p, -1) / (k - j)
         C[0] = (C[1] * M).sum(axis=-1) / k
         return C
 
@@ -235,7 +234,9 @@ class _JacobianCriterion(Criterion):
         self.model = model
 
     def _derivatives(self, q, order, along):
-        return jacobian_derivatives(self.model, q, order, along)
+        """(J and its derivatives at q for ``order`` and ``along``, along as an array or None)."""
+        along = None if along is None else np.asarray(along, dtype=float)
+        return jacobian_derivatives(self.model, q, order, along), along
 
 
 @register_criterion("manipulability")
@@ -249,7 +250,8 @@ class Manipulability(_JacobianCriterion):
         self._minors = JacobianMinors.all_of_size(model.m, model.nq, model.m)
 
     def evaluate(self, q, dq, order=1, along=None):
-        E = _squared_sum(self._minors, self._derivatives(q, order, along), along)
+        d, along = self._derivatives(q, order, along)
+        E = _squared_sum(self._minors, d, along)
         if not E.value > 0.0:
             raise np.linalg.LinAlgError("the manipulability is not differentiable where J loses rank (w = 0)")
         w = math.sqrt(E.value)
@@ -269,7 +271,7 @@ class TraceCriterion(_JacobianCriterion):
         self._sub = JacobianMinors.all_of_size(m, n, m - 1) if m > 1 else None  # E_0 = 1
 
     def evaluate(self, q, dq, order=1, along=None):
-        d = self._derivatives(q, order, along)
+        d, along = self._derivatives(q, order, along)
         top = _squared_sum(self._top, d, along)
         if self._sub is None:
             return top
@@ -299,7 +301,8 @@ class MinorsProduct(_JacobianCriterion):
         self._all_but = _AllBut(n)
 
     def evaluate(self, q, dq, order=1, along=None):
-        D, G, HD, RD = self._minors.evaluate(self._derivatives(q, order, along), along)
+        d, along = self._derivatives(q, order, along)
+        D, G, HD, RD = self._minors.evaluate(d, along)
         s = self._signs
         return _product(self._all_but, s * D, s[:, None] * G, None if HD is None else s[:, None, None] * HD,
                         None if RD is None else s[:, None, None] * RD, along)
