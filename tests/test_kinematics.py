@@ -133,18 +133,37 @@ def test_payload_is_a_point_mass_at_the_tool(puma, rng, mass):
         puma.set_payload(-1.0)
 
 
-def test_planar_task_hessian_and_rates_from_J(puma, rng, sample_state, fd):
-    """The planar closed forms from J alone: H against RobotModel.jacobian_hessian, and the
-    rates ∂J u, ∂H u along a direction u against central differences of J and of the
-    model's H (the third derivatives of x(q))."""
-    from puma_redundancy.numerics.kinematic_derivatives import planar_axis_signs, planar_task_hessian, planar_task_rates
+#: Levi-Civita symbol: (a × b)_i = ε_ijk a_j b_k.
+LEVI_CIVITA = np.zeros((3, 3, 3))
+LEVI_CIVITA[0, 1, 2] = LEVI_CIVITA[1, 2, 0] = LEVI_CIVITA[2, 0, 1] = 1.0
+LEVI_CIVITA[0, 2, 1] = LEVI_CIVITA[2, 1, 0] = LEVI_CIVITA[1, 0, 2] = -1.0
 
-    signs = planar_axis_signs(puma)
-    assert signs is not None
-    for _ in range(N_STATES):
-        q, u = sample_state(puma, rng)
-        J = puma.jacobian(q).tolist()
-        np.testing.assert_allclose(planar_task_hessian(J, signs), puma.jacobian_hessian(q), rtol=0, atol=1e-15)
-        dJ, dH = planar_task_rates(J, signs, u.tolist())
-        _close(np.array(dJ), fd(lambda t: puma.jacobian(q + t[0] * u), np.zeros(1), H)[..., 0], "∂J u")
-        _close(np.array(dH), fd(lambda t: puma.jacobian_hessian(q + t[0] * u), np.zeros(1), H)[..., 0], "∂H u")
+
+def _numpy_chain_derivatives(w, Jv, rows, along):
+    """The reference of the compiled kernel: the nested cross products of the module doc
+    broadcast over the sorted index grids with the Levi-Civita symbol, in numpy."""
+    n = w.shape[1]
+
+    def sorted_grid(count):
+        return tuple(np.sort(np.indices((n,) * count), axis=0))
+
+    def turned(eps, Y):  # ω_a × Y for every axis ω_a: (rows of eps, n, ...)
+        return (w.T @ (eps @ Y.reshape(3, -1))).reshape((len(eps), n) + Y.shape[1:])
+
+    X2 = turned(LEVI_CIVITA, Jv)
+    X3 = turned(LEVI_CIVITA, X2)
+    X4 = turned(LEVI_CIVITA[rows], X3)
+    return (X2[(rows[:, None, None],) + sorted_grid(2)], X3[(rows[:, None, None, None],) + sorted_grid(3)],
+            X4[(slice(None),) + sorted_grid(4)] @ along)
+
+
+def test_compiled_chain_derivatives_equal_the_numpy_reference(robot, rng, sample_state):
+    for _ in range(3):
+        q, _ = sample_state(robot, rng)
+        v = rng.normal(size=robot.nq)
+        d = jacobian_derivatives(robot, q, along=v)
+        J6 = pin.computeFrameJacobian(robot.model, robot.data, q, robot.frame_id,
+                                      pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        H, T, T_rate = _numpy_chain_derivatives(J6[3:], J6[:3], np.array(robot.task_axes), v)
+        for name, got, want in (("H", d.H, H), ("T", d.T, T), ("T_rate", d.T_rate, T_rate)):
+            np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-13, err_msg=name)

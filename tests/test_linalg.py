@@ -106,8 +106,6 @@ def test_closest_solution_and_null_component_match_the_pseudo_inverse(shape):
         z = null_component(J, v)
         np.testing.assert_allclose(z, v - Jp @ (J @ v), atol=tol)
         assert null_component_norm(J, v) == pytest.approx(np.linalg.norm(v - Jp @ (J @ v)), rel=1e-10)
-        V = RNG.normal(size=(n, 2))  # columns at once
-        np.testing.assert_allclose(null_component(J, V), V - Jp @ (J @ V), atol=tol)
     for f, arg in ((closest_solution, np.ones(m)), (null_component, np.ones(n))):
         with pytest.raises(np.linalg.LinAlgError):
             f(np.zeros(shape), arg)

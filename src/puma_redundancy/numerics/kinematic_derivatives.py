@@ -23,10 +23,10 @@ Pinocchio frame Jacobian; nothing is differentiated numerically.
 
 from __future__ import annotations
 
-import functools
 import weakref
 from typing import NamedTuple
 
+import numba
 import numpy as np
 import pinocchio as pin
 
@@ -50,38 +50,97 @@ class JacobianDerivatives(NamedTuple):
     T_rate: np.ndarray | None = None
 
 
-#: Levi-Civita symbol: (a × b)_i = ε_ijk a_j b_k.
-LEVI_CIVITA = np.zeros((3, 3, 3))
-LEVI_CIVITA[0, 1, 2] = LEVI_CIVITA[1, 2, 0] = LEVI_CIVITA[2, 0, 1] = 1.0
-LEVI_CIVITA[0, 2, 1] = LEVI_CIVITA[2, 1, 0] = LEVI_CIVITA[1, 0, 2] = -1.0
-LEVI_CIVITA.setflags(write=False)
 
 
-@functools.lru_cache(maxsize=None)
-def _sorted_indices(n: int, count: int) -> tuple[np.ndarray, ...]:
-    """For every tuple of ``count`` joint indices (an (n,) * count grid), the same indices
-    sorted ascending, as ``count`` index arrays: the derivatives of x are symmetric in their
-    joint indices, and the nested cross products of the module doc hold for sorted ones."""
-    grid = np.sort(np.indices((n,) * count), axis=0)
-    grid.setflags(write=False)
-    return tuple(grid)
+@numba.njit(cache=True)
+def _turn(out, w, a, u0, u1, u2):
+    """out[:] = ω_a × u, ω_a the column a of w (3, n)."""
+    out[0] = w[1, a] * u2 - w[2, a] * u1
+    out[1] = w[2, a] * u0 - w[0, a] * u2
+    out[2] = w[0, a] * u1 - w[1, a] * u0
 
 
-@functools.lru_cache(maxsize=None)
-def _task_rows(task_axes: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """(the task axes as an index array, the Levi-Civita rows of those axes): the last cross
-    product of each derivative is formed for the task rows only."""
-    rows = np.array(task_axes)
-    eps = LEVI_CIVITA[rows]
-    rows.setflags(write=False)
-    eps.setflags(write=False)
-    return rows, eps
+@numba.njit(cache=True)
+def _sorted3(i, k, l):
+    a, b, c = min(i, k), max(i, k), l
+    if c < a:
+        return c, a, b
+    if c < b:
+        return a, c, b
+    return a, b, c
 
 
-def _turned(eps: np.ndarray, w: np.ndarray, Y: np.ndarray) -> np.ndarray:
-    """ω_a × Y for every joint axis ω_a (the columns of w, (3, n)) and every 3-vector of Y
-    (3, ...): (rows of eps, n, ...), rows = the rows ``eps`` of the Levi-Civita symbol keeps."""
-    return (w.T @ (eps @ Y.reshape(3, -1))).reshape((len(eps), w.shape[1]) + Y.shape[1:])
+@numba.njit(cache=True)
+def _sorted4(i, k, l, p):
+    a, b, c = _sorted3(i, k, l)
+    if p < a:
+        return p, a, b, c
+    if p < b:
+        return a, p, b, c
+    if p < c:
+        return a, b, p, c
+    return a, b, c, p
+
+
+@numba.njit(cache=True)
+def chain_derivatives(w, Jv, rows, order, along):
+    """(J, H, T, T_rate) of a revolute chain from its world axes w (3, n) and linear
+    Jacobian Jv (3, n), restricted to the task ``rows`` (module doc): the nested cross
+    products X_k of sorted joint indices are formed once each and indexed by the sorted
+    tuple. T (m, n, n, n) is formed for order ≥ 2, T_rate (along a joint direction, the
+    same shape) for ``along`` of length n; either is an empty (m, 0, 0, 0) array when not
+    asked for. The one compiled kernel of this module: numpy's broadcasting over the
+    n⁴ index grid costs more in call overhead than the arithmetic for an arm's few joints."""
+    n = w.shape[1]
+    m = rows.shape[0]
+    X2 = np.zeros((3, n, n))  # ω_a × J_b, a ≤ b
+    for a in range(n):
+        for b in range(a, n):
+            _turn(X2[:, a, b], w, a, Jv[0, b], Jv[1, b], Jv[2, b])
+    J = np.empty((m, n))
+    H = np.empty((m, n, n))
+    for r in range(m):
+        for i in range(n):
+            J[r, i] = Jv[rows[r], i]
+            for k in range(n):
+                H[r, i, k] = X2[rows[r], min(i, k), max(i, k)]
+    with_rate = along.shape[0] == n
+    if order < 2 and not with_rate:
+        return J, H, np.zeros((m, 0, 0, 0)), np.zeros((m, 0, 0, 0))
+    X3 = np.zeros((3, n, n, n))  # ω_a × (ω_b × J_c), a ≤ b ≤ c
+    for a in range(n):
+        for b in range(a, n):
+            for c in range(b, n):
+                _turn(X3[:, a, b, c], w, a, X2[0, b, c], X2[1, b, c], X2[2, b, c])
+    T = np.empty((m, n, n, n))
+    for r in range(m):
+        for i in range(n):
+            for k in range(n):
+                for l in range(n):
+                    a, b, c = _sorted3(i, k, l)
+                    T[r, i, k, l] = X3[rows[r], a, b, c]
+    if not with_rate:
+        return J, H, T, np.zeros((m, 0, 0, 0))
+    X4 = np.zeros((3, n, n, n, n))  # ω_a × (ω_b × (ω_c × J_d)), a ≤ b ≤ c ≤ d
+    for a in range(n):
+        for b in range(a, n):
+            for c in range(b, n):
+                for d in range(c, n):
+                    _turn(X4[:, a, b, c, d], w, a, X3[0, b, c, d], X3[1, b, c, d], X3[2, b, c, d])
+    rate = np.zeros((m, n, n, n))
+    for r in range(m):
+        for i in range(n):
+            for k in range(n):
+                for l in range(n):
+                    s = 0.0
+                    for p in range(n):
+                        a, b, c, d = _sorted4(i, k, l, p)
+                        s += X4[rows[r], a, b, c, d] * along[p]
+                    rate[r, i, k, l] = s
+    return J, H, T, rate
+
+
+_NO_DIRECTION = np.zeros(0)
 
 
 def jacobian_derivatives(model, q: np.ndarray, order: int = 2, along: np.ndarray | None = None
@@ -91,21 +150,9 @@ def jacobian_derivatives(model, q: np.ndarray, order: int = 2, along: np.ndarray
     of ∂²J/∂q² along v (module doc). Exact, from one frame Jacobian."""
     q = np.asarray(q, dtype=float)
     J6 = pin.computeFrameJacobian(model.model, model.data, q, model.frame_id, _LWA)
-    Jv, w = J6[:3], J6[3:]  # (3, n): linear part and joint axes
-    n = len(q)
-    rows, eps = _task_rows(model.task_axes)
-    J = Jv[rows]
-    if order < 2 and along is None:
-        return JacobianDerivatives(J, _turned(eps, w, Jv)[(slice(None),) + _sorted_indices(n, 2)])
-    X2 = _turned(LEVI_CIVITA, w, Jv)  # ω_a × J_b
-    H = X2[(rows[:, None, None],) + _sorted_indices(n, 2)]
-    if along is None:
-        return JacobianDerivatives(J, H, _turned(eps, w, X2)[(slice(None),) + _sorted_indices(n, 3)])
-    X3 = _turned(LEVI_CIVITA, w, X2)  # ω_a × (ω_b × J_c)
-    T = X3[(rows[:, None, None, None],) + _sorted_indices(n, 3)]
-    X4 = _turned(eps, w, X3)  # ω_a × (ω_b × (ω_c × J_d)), task rows
-    T_rate = X4[(slice(None),) + _sorted_indices(n, 4)] @ np.asarray(along, dtype=float)
-    return JacobianDerivatives(J, H, T, T_rate)
+    v = _NO_DIRECTION if along is None else np.asarray(along, dtype=float)
+    J, H, T, rate = chain_derivatives(J6[3:], J6[:3], model._axes_idx, order, v)
+    return JacobianDerivatives(J, H, T if T.shape[1] else None, rate if rate.shape[1] else None)
 
 
 # TRANSITIONAL: used by the extended Jacobian / integrable inverse until their rewrite

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 
@@ -30,21 +31,67 @@ def truncated_solve(J: np.ndarray, sigma_min: float, b: np.ndarray) -> np.ndarra
     return truncated_pinv(J, sigma_min) @ b
 
 
+@numba.njit(cache=True)
+def _closest(J, y, v):
+    """v + Jᵀλ with (J Jᵀ) λ = y − J v solved by Gaussian elimination with partial
+    pivoting (LAPACK's gesv method); LinAlgError where a pivot is exactly zero."""
+    m, n = J.shape
+    A = np.empty((m, m + 1))  # [J Jᵀ | y − J v]
+    for i in range(m):
+        for k in range(i, m):
+            s = 0.0
+            for j in range(n):
+                s += J[i, j] * J[k, j]
+            A[i, k] = s
+            A[k, i] = s
+        r = y[i]
+        for j in range(n):
+            r -= J[i, j] * v[j]
+        A[i, m] = r
+    for c in range(m):
+        p = c
+        for i in range(c + 1, m):
+            if abs(A[i, c]) > abs(A[p, c]):
+                p = i
+        if not A[p, c] != 0.0:
+            raise np.linalg.LinAlgError("Singular matrix")
+        if p != c:
+            for k in range(c, m + 1):
+                A[c, k], A[p, k] = A[p, k], A[c, k]
+        for i in range(c + 1, m):
+            f = A[i, c] / A[c, c]
+            for k in range(c, m + 1):
+                A[i, k] -= f * A[c, k]
+    lam = np.empty(m)
+    for i in range(m - 1, -1, -1):
+        s = A[i, m]
+        for k in range(i + 1, m):
+            s -= A[i, k] * lam[k]
+        lam[i] = s / A[i, i]
+    x = v.copy()
+    for j in range(n):
+        for i in range(m):
+            x[j] += J[i, j] * lam[i]
+    return x
+
+
 def closest_solution(J: np.ndarray, y: np.ndarray, v: np.ndarray | None = None) -> np.ndarray:
     r"""v + J⁺(y − J v) = J⁺y + (I − J⁺J) v (n,): the solution of J x = y nearest to v (the
     minimum-norm one for v = None).
 
     The law of every gradient-projection resolver (J⁺ẋ + α(I − J⁺J)∇h with v = α∇h) in
-    one Gram solve; the step J⁺(y − J v) is orthogonal to the null space, so x keeps v's
-    null-space part exactly."""
-    if v is None:
-        return J.T @ np.linalg.solve(J @ J.T, y)
-    return v + J.T @ np.linalg.solve(J @ J.T, y - J @ v)
+    one Gram solve, J⁺ not formed; the step J⁺(y − J v) is orthogonal to the null space, so
+    x keeps v's null-space part exactly. The one compiled kernel of this module (every
+    resolver calls it each control step, where numpy's call overhead on a 2×2 or 3×3 Gram
+    system outweighs the arithmetic); tests/test_linalg.py checks it against numpy."""
+    J = np.asarray(J, dtype=float)
+    v = np.zeros(J.shape[1]) if v is None else np.asarray(v, dtype=float)
+    return _closest(J, np.asarray(y, dtype=float), v)
 
 
 def null_component(J: np.ndarray, v: np.ndarray) -> np.ndarray:
     r"""(I − J⁺J) v (n,), the part of v in the null space of J."""
-    return v - J.T @ np.linalg.solve(J @ J.T, J @ v)
+    return closest_solution(J, np.zeros(len(J)), v)
 
 
 def null_component_norm(J: np.ndarray, v: np.ndarray) -> float:
