@@ -1,16 +1,15 @@
 """The controller's link–obstacle distances: against hand cases, Pinocchio, finite
-differences and MuJoCo's mj_geomDistance (the plant's clearances)."""
+differences and MuJoCo's mj_geomDistance (the plant's clearances), on the planar PUMA
+and the Panda (a spatial arm: its points in (x, y, z), some links of zero length)."""
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 import pytest
 
+from puma_redundancy.numerics.distance import (ArmLinks, Links, PlanarLinks, Quadric, euclidean,
+                                               link_clearances, pseudo_distance)
 from puma_redundancy.robot import puma560 as P
-from puma_redundancy.numerics.distance import (PlanarLinks, PlanarQuadratic, Quadric, distance_from_squared_along,
-                                      euclidean, link_clearances, point_distance, pseudo, squared_distance)
 from puma_redundancy.robot.plant import Obstacle, Plant
 
 #: Central-difference step [rad] and tolerance relative to the derivative's size (as
@@ -20,14 +19,14 @@ FD_TOL = 1e-6
 #: Random configurations per check; obstacles are drawn around the arm so that every
 #: link's nearest point is sometimes interior and sometimes a joint.
 N_STATES = 40
-#: An ellipse x²/0.1² + (z/0.2)² ≤ 1 around (0.4, −0.1): a quadric that is not a disc.
-ELLIPSE = Quadric(np.diag([1 / 0.1**2, 1 / 0.2**2]), -2 * np.diag([1 / 0.1**2, 1 / 0.2**2]) @ [0.4, -0.1],
-                  0.4**2 / 0.1**2 + 0.1**2 / 0.2**2 - 1.0)
+#: Capsule radii [m] of the Panda's 7 links for these tests.
+PANDA_RADII = (0.06,) * 7
 
 
-@pytest.fixture(scope="module")
-def links(model):
-    return PlanarLinks(model)
+@pytest.fixture
+def arm(robot):
+    """(model, its ArmLinks) for each robot."""
+    return robot, ArmLinks(robot, P.LINK_RADIUS if robot.nq == 3 else PANDA_RADII)
 
 
 @pytest.fixture(scope="module")
@@ -37,9 +36,27 @@ def model():
     return RobotModel.planar_puma()
 
 
-def _states(rng, model, n=N_STATES):
+@pytest.fixture(scope="module")
+def links(model):
+    return PlanarLinks(model)
+
+
+def _ellipsoid(m):
+    """A quadric that is not a ball, around (0.4, −0.1) (PUMA) or (0.4, 0.1, 0.5) (Panda):
+    x²/0.1² + (z/0.2)² ≤ 1 in the plane, semi-axes 0.1, 0.15, 0.2 m in space."""
+    if m == 2:
+        A = np.diag([1 / 0.1**2, 1 / 0.2**2])
+        return Quadric.general(A, -2 * A @ [0.4, -0.1], 0.4**2 / 0.1**2 + 0.1**2 / 0.2**2 - 1.0)
+    return Quadric(np.diag([1 / 0.1**2, 1 / 0.15**2, 1 / 0.2**2]), [0.4, 0.1, 0.5], -1.0)
+
+
+def _states(rng, model, linkset, n=N_STATES):
+    """(q, v, a centre near a random point of the arm)."""
     for _ in range(n):
-        yield rng.uniform(model.q_min, model.q_max), rng.uniform(-0.6, 0.9, 2)
+        q = rng.uniform(model.q_min, model.q_max)
+        pts = linkset.points(linkset.pose(q), 0).x
+        center = pts[rng.integers(1, len(pts))] + rng.uniform(-0.15, 0.15, model.m)
+        yield q, rng.uniform(-1, 1, model.nq), center
 
 
 def _close(analytic, numeric, what):
@@ -48,37 +65,48 @@ def _close(analytic, numeric, what):
     assert err <= FD_TOL, f"{what}: relative error {err:.3g}\nanalytic {analytic}\nnumeric {numeric}"
 
 
+def _along(f, q, v, h=H):
+    """Central difference of f along v at q."""
+    return (np.asarray(f(q + h * v)) - np.asarray(f(q - h * v))) / (2 * h)
+
+
 def test_link_points_are_the_models_joints_and_tool(links, model, rng):
     for _ in range(10):
         q = rng.uniform(model.q_min, model.q_max)
         at = links.at(q)
-        np.testing.assert_allclose(at.a[0], [0.0, 0.0], atol=1e-15)  # the shoulder
-        np.testing.assert_allclose(at.b[-1], model.tool_position(q), atol=1e-14)
-        np.testing.assert_allclose(at.b[:-1], at.a[1:], atol=0)  # a chain
-        lengths = np.linalg.norm(at.b - at.a, axis=1)
+        np.testing.assert_allclose(at.a.x[0], [0.0, 0.0], atol=1e-15)  # the shoulder
+        np.testing.assert_allclose(at.b.x[-1], model.tool_position(q), atol=1e-14)
+        np.testing.assert_array_equal(at.b.x[:-1], at.a.x[1:])  # a chain
+        lengths = np.linalg.norm(at.b.x - at.a.x, axis=1)
         np.testing.assert_allclose(lengths, [P.A2, np.hypot(P.A3, P.D4), P.TOOL_LENGTH], atol=1e-12)
         np.testing.assert_array_equal(at.radius, P.LINK_RADIUS)
 
 
-def test_endpoint_jacobians_and_hessians(links, model, rng, fd):
-    """The tool endpoint against Pinocchio's task Jacobian and kinematic Hessian; every
-    endpoint against finite differences of the points."""
+def test_endpoint_derivatives(arm, rng, fd):
+    """The tool point against Pinocchio's task Jacobian and kinematic Hessian; every point's
+    Jacobian, Hessian and their rates along v against finite differences."""
+    model, linkset = arm
+
+    def points(q, order=0):
+        return linkset.points(linkset.pose(q), order)
+
     for _ in range(10):
-        q = rng.uniform(model.q_min, model.q_max)
-        at = links.at(q, hessians=True)
-        np.testing.assert_allclose(at.Jb[-1], model.jacobian(q), atol=1e-12)
-        np.testing.assert_allclose(at.Hb[-1], model.jacobian_hessian(q), atol=1e-12)
-        _close(at.Jb, fd(lambda v: links.at(v).b, q, H), "endpoint Jacobians")
-        _close(at.Hb, fd(lambda v: links.at(v).Jb, q, H), "endpoint Hessians")
-        np.testing.assert_array_equal(at.Ja[0], 0.0)  # the shoulder does not move
+        q, v = rng.uniform(model.q_min, model.q_max), rng.uniform(-1, 1, model.nq)
+        p = linkset.points(linkset.pose(q), 2, v)
+        np.testing.assert_allclose(p.x[-1], model.tool_position(q), atol=1e-14)
+        np.testing.assert_allclose(p.J[-1], model.jacobian(q), atol=1e-12)
+        np.testing.assert_allclose(p.H[-1], model.jacobian_hessian(q), atol=1e-12)
+        _close(p.J, fd(lambda u: points(u).x, q, H), "point Jacobians")
+        _close(p.H, fd(lambda u: points(u, 1).J, q, H), "point Hessians")
+        _close(p.dJ, _along(lambda u: points(u, 1).J, q, v), "Jacobians' rate")
+        _close(p.dH, _along(lambda u: points(u, 2).H, q, v), "Hessians' rate")
+        np.testing.assert_array_equal(p.J[0], 0.0)  # the first joint's origin does not move
 
 
-def test_hand_case_point_to_segment():
+def test_hand_case_point_to_segment(links):
     """q = 0: the upper arm lies on the x axis from 0 to a2; a centre at (0.2, 0.5) is
     0.5 m from it with λ* = 0.2/a2, one at (−0.3, 0.4) 0.5 m from the shoulder (λ* = 0)."""
-    from puma_redundancy.robot.model import RobotModel
-
-    at = PlanarLinks(RobotModel.planar_puma()).at(np.zeros(3))
+    at = links.at(np.zeros(3))
     m = euclidean(at, [0.2, 0.5])
     assert m.value[0] == pytest.approx(0.5, abs=1e-12) and m.lam[0] == pytest.approx(0.2 / P.A2, abs=1e-12)
     np.testing.assert_allclose(m.point[0], [0.2, 0.0], atol=1e-12)
@@ -86,60 +114,95 @@ def test_hand_case_point_to_segment():
     assert m.value[0] == pytest.approx(0.5, abs=1e-12) and m.lam[0] == 0.0
 
 
+def test_hand_case_zero_length_link(panda):
+    """The Panda's first link (joint 1 to joint 2, one point): its distance is the
+    distance to that point, λ* = 0."""
+    at = ArmLinks(panda, PANDA_RADII).at(np.zeros(7), 2)
+    np.testing.assert_array_equal(at.a.x[0], at.b.x[0])
+    c = at.a.x[0] + [0.3, 0.0, 0.4]
+    m = euclidean(at, c, order=2)
+    assert m.value[0] == pytest.approx(0.5, abs=1e-12) and m.lam[0] == 0.0
+    assert np.all(np.isfinite(m.hessian))
+
+
 @pytest.mark.parametrize("kind", ["euclidean", "squared", "pseudo_disc", "pseudo_ellipse"])
-def test_distance_derivatives_against_finite_differences(kind, links, model, rng, fd):
+def test_distance_derivatives_against_finite_differences(kind, arm, rng, fd):
+    """∇, Hess, vᵀ Hess v and (pseudo-distance) the Hessian's rate along v, on interior and
+    clamped λ*."""
+    model, linkset = arm
     interior = clamped = 0
-    for q, c in _states(rng, model):
+    for q, v, c in _states(rng, model, linkset):
         if kind == "euclidean":
-            f = lambda at, h=False: euclidean(at, c, h)  # noqa: E731
-        elif kind == "squared":
-            f = lambda at, h=False: squared_distance(at, c, h)  # noqa: E731
+            def f(links, order=0):
+                return euclidean(links, c, order)
         else:
-            quad = Quadric.disc(c, 0.08) if kind == "pseudo_disc" else ELLIPSE
-            f = lambda at, h=False: pseudo(at, quad, h)  # noqa: E731
-        m = f(links.at(q, True), True)
+            quads = {"squared": Quadric.ball(c), "pseudo_disc": Quadric.ball(c, 0.08)}
+            quad = quads.get(kind, _ellipsoid(model.m))
+
+            def f(links, order=0):
+                return pseudo_distance(links, quad, order)
+        m = f(linkset.at(q, 2, v), 2)
         interior += int(np.sum((m.lam > 0) & (m.lam < 1)))
         clamped += int(np.sum((m.lam == 0) | (m.lam == 1)))
-        _close(m.gradient, fd(lambda v: f(links.at(v)).value, q, H), f"{kind} gradient")
-        _close(m.hessian, fd(lambda v: f(links.at(v)).gradient, q, H), f"{kind} Hessian")
+        _close(m.gradient, fd(lambda u: f(linkset.at(u, 0)).value, q, H), f"{kind} gradient")
+        _close(m.hessian, fd(lambda u: f(linkset.at(u), 1).gradient, q, H), f"{kind} Hessian")
         np.testing.assert_allclose(m.hessian, np.swapaxes(m.hessian, 1, 2), atol=1e-12)
+        scale = max(1.0, np.abs(m.hessian).max())
+        np.testing.assert_allclose(m.curvature, np.einsum("lqr,q,r->l", m.hessian, v, v), rtol=0,
+                                   atol=1e-12 * scale)
+        np.testing.assert_allclose(f(linkset.at(q, 1, v), 1).curvature, m.curvature, rtol=0,
+                                   atol=1e-12 * scale)
+        if kind != "euclidean":
+            _close(m.hessian_rate, _along(lambda u: f(linkset.at(u, 2), 2).hessian, q, v),
+                   f"{kind} Hessian rate")
     assert interior > 10 and clamped > 10, (interior, clamped)  # both branches were checked
 
 
-def test_point_distance_derivatives(links, model, rng, fd):
-    for q, c in _states(rng, model, 20):
-        at = links.at(q, True)
-        m = point_distance(at.b, at.Jb, at.Hb, c, hessian=True)
-        np.testing.assert_allclose(m.value, np.linalg.norm(at.b - c, axis=1), rtol=1e-14)
-        _close(m.gradient, fd(lambda v: point_distance(links.at(v).b, links.at(v).Jb, None, c).value, q, H),
-               "point gradient")
-        _close(m.hessian, fd(lambda v: point_distance(links.at(v).b, links.at(v).Jb, None, c).gradient, q, H),
-               "point Hessian")
+def test_point_distance_derivatives(arm, rng, fd):
+    """Points as links of zero length (a = b, the task priority's joints): d = |p − c|,
+    its gradient, Hessian and vᵀ Hess v."""
+    model, linkset = arm
+
+    def joints(u, order=1, v=None):
+        p = linkset.points(linkset.pose(u), order, v).take(slice(1, None))
+        return Links(p, p, np.zeros(len(p.x)), v)
+
+    for q, v, c in _states(rng, model, linkset, 20):
+        m = euclidean(joints(q, 2, v), c, 2)
+        np.testing.assert_allclose(m.value, np.linalg.norm(joints(q, 0).a.x - c, axis=1), rtol=1e-14)
+        _close(m.gradient, fd(lambda u: euclidean(joints(u, 0), c, 0).value, q, H), "point gradient")
+        _close(m.hessian, fd(lambda u: euclidean(joints(u), c, 1).gradient, q, H), "point Hessian")
+        np.testing.assert_allclose(m.curvature, np.einsum("lqr,q,r->l", m.hessian, v, v), rtol=1e-10,
+                                   atol=1e-12)
 
 
-def test_pseudo_distance_of_a_disc_is_the_squared_distance_less_r2(links, model, rng):
-    for q, c in _states(rng, model):
-        at = links.at(q, True)
-        e, s = euclidean(at, c, True), pseudo(at, Quadric.disc(c, 0.08), True)
+def test_pseudo_distance_of_a_disc_is_the_squared_distance_less_r2(arm, rng):
+    model, linkset = arm
+    for q, v, c in _states(rng, model, linkset):
+        at = linkset.at(q, 2)
+        e, s = euclidean(at, c, 2), pseudo_distance(at, Quadric.ball(c, 0.08), 2)
         np.testing.assert_allclose(s.value, e.value**2 - 0.08**2, atol=1e-14)
         np.testing.assert_allclose(s.lam, e.lam, atol=1e-12)
         np.testing.assert_allclose(s.gradient, 2 * e.value[:, None] * e.gradient, atol=1e-12)
 
 
-def test_pseudo_critical_point_minimises_the_quadric_along_the_link(links, model, rng):
-    """λ* of the ellipse is the minimiser of S(X(λ)) over λ ∈ [0, 1] (dense search), and
-    it differs from the Euclidean nearest point to the ellipse's centre somewhere."""
+def test_pseudo_critical_point_minimises_the_quadric_along_the_link(arm, rng):
+    """λ* of the ellipse (ellipsoid) is the minimiser of S(X(λ)) over λ ∈ [0, 1] (dense
+    search), and it differs from the Euclidean nearest point to its centre somewhere."""
+    model, linkset = arm
+    quad = _ellipsoid(model.m)
     lam = np.linspace(0.0, 1.0, 20001)
     differs = False
-    for q, _ in _states(rng, model, 20):
-        at = links.at(q)
-        m = pseudo(at, ELLIPSE)
-        for i in range(len(at.a)):
-            X = at.a[i] + lam[:, None] * (at.b[i] - at.a[i])
-            S = ELLIPSE.value(X)
+    for q, _, _ in _states(rng, model, linkset, 20):
+        at = linkset.at(q, 0)
+        m = pseudo_distance(at, quad, 0)
+        for i in range(len(at.a.x)):
+            X = at.a.x[i] + lam[:, None] * (at.b.x[i] - at.a.x[i])
+            S = quad.value(X)
             assert m.value[i] <= S.min() + 1e-12
-            assert abs(m.lam[i] - lam[np.argmin(S)]) <= 1e-4  # the grid's step is 5e-5
-        differs |= bool(np.any(np.abs(m.lam - euclidean(at, [0.4, -0.1]).lam) > 0.05))
+            if np.ptp(S) > 1e-9:  # a link of zero length has every λ
+                assert abs(m.lam[i] - lam[np.argmin(S)]) <= 1e-4  # the grid's step is 5e-5
+        differs |= bool(np.any(np.abs(m.lam - euclidean(at, quad.center, 0).lam) > 0.05))
     assert differs
 
 
@@ -173,73 +236,3 @@ def test_penetration_is_checked_somewhere(model, links, rng):
         assert ours == pytest.approx(theirs, abs=1e-5)
         signs.add(np.sign(ours))
     assert signs == {-1.0, 1.0}
-
-
-# -- the planar fast path (Python floats) against the array functions ----------------------
-
-
-def test_point_lists_are_the_link_points(links, model, rng):
-    """points_from(kin.x, kin.J) (o_k = p − s_k R⁻¹ J_k) and point_list(q) equal points(q)."""
-    for _ in range(10):
-        q = rng.uniform(model.q_min, model.q_max)
-        kin = model.compute(q, np.zeros(3))
-        np.testing.assert_allclose(links.points_from(kin.x, kin.J), links.points(q), rtol=0, atol=1e-15)
-        np.testing.assert_allclose(links.point_list(q), links.points(q), rtol=0, atol=1e-15)
-
-
-@pytest.mark.parametrize("kind", ["squared", "pseudo_disc", "pseudo_ellipse"])
-def test_planar_quadratic_equals_the_array_functions(kind, links, model, rng):
-    """nearest_on_link and value (X(λ*), interior, f*), and link_minimum_along (value, ∇, the
-    second derivative along q̇, λ*) equal squared_distance / pseudo, on interior and clamped λ*."""
-    interior = clamped = 0
-    for q, c in _states(rng, model):
-        at, pts, s = links.at(q, True), links.point_list(q), links.sign_list
-        if kind == "squared":
-            form, ref = PlanarQuadratic.squared_distance(c), squared_distance(at, c, True)
-        else:
-            quad = Quadric.disc(c, 0.08) if kind == "pseudo_disc" else ELLIPSE
-            form, ref = PlanarQuadratic.from_quadric(quad), pseudo(at, quad, True)
-        nearest = [form.nearest_on_link(pts, i) for i in range(3)]  # (λ*, x, z, interior)
-        minima = [form.value(x, z) for _, x, z, _ in nearest]
-        np.testing.assert_allclose(minima, ref.value, rtol=1e-12, atol=1e-14)
-        if kind == "squared":  # clearances with radii sums s: √f* − s, f* the same floats as above
-            surface = rng.uniform(0, 0.1, 3).tolist()
-            np.testing.assert_allclose(form.link_clearances(pts, surface), np.sqrt(ref.value) - surface, rtol=1e-12,
-                                       atol=1e-14)
-            assert form.link_clearances(pts, surface) == [math.sqrt(f) - s for f, s in zip(minima, surface)]
-        for (_, x, z, inside), X, lam_ref in zip(nearest, ref.point, ref.lam):
-            np.testing.assert_allclose([x, z], X, rtol=0, atol=1e-15)
-            assert inside == (0.0 < lam_ref < 1.0)
-        dq = rng.uniform(-1, 1, 3)
-        for i in range(3):
-            f, grad, curv, lam = form.link_minimum_along(pts, s, i, dq.tolist())
-            scale = max(1.0, np.abs(ref.hessian[i]).max())
-            assert lam == pytest.approx(ref.lam[i], abs=1e-12)
-            assert f == pytest.approx(ref.value[i], rel=1e-12, abs=1e-14)
-            np.testing.assert_allclose(grad, ref.gradient[i], rtol=0, atol=1e-13 * scale)
-            assert curv == pytest.approx(dq @ ref.hessian[i] @ dq, rel=1e-10, abs=1e-13 * scale)
-            interior += 0.0 < lam < 1.0
-            clamped += lam in (0.0, 1.0)
-    assert interior > 10 and clamped > 10, (interior, clamped)
-
-
-def test_planar_point_distance_equals_point_distance(links, model, rng):
-    """at_point_along on a joint point with distance_from_squared_along equals point_distance
-    (d, ∇d, q̇ᵀ Hess d q̇), and on a link minimum euclidean."""
-    for q, c in _states(rng, model, 20):
-        at, pts, s = links.at(q, True), links.point_list(q), links.sign_list
-        ref = point_distance(at.b, at.Jb, at.Hb, c, hessian=True)
-        sq = PlanarQuadratic.squared_distance(c)
-        dq = rng.uniform(-1, 1, 3)
-        for i in range(3):  # the point b of link i (elbow, wrist, tool) moves with joints 0..i
-            along = sq.at_point_along(pts, s, i, *pts[i + 1], dq.tolist())
-            d, grad, curv = distance_from_squared_along(*along, dq.tolist())
-            assert d == pytest.approx(ref.value[i], rel=1e-14)
-            np.testing.assert_allclose(grad, ref.gradient[i], rtol=0, atol=1e-13)
-            assert curv == pytest.approx(dq @ ref.hessian[i] @ dq, rel=1e-10, abs=1e-12)
-    e = euclidean(links.at(q, True), c, True)  # and of a link minimum: euclidean's ∇d, Hess d
-    along = sq.link_minimum_along(pts, s, 2, dq.tolist())[:3]
-    d, grad, curv = distance_from_squared_along(*along, dq.tolist())
-    assert d == pytest.approx(e.value[2], rel=1e-14)
-    np.testing.assert_allclose(grad, e.gradient[2], rtol=0, atol=1e-13)
-    assert curv == pytest.approx(dq @ e.hessian[2] @ dq, rel=1e-10, abs=1e-12)

@@ -14,8 +14,9 @@ from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 from puma_redundancy.criteria.obstacle_penalty import (DEFAULT_OBSTACLE, SAFETY_DISTANCE, BoundedExternalPenalty,
-                                               ExternalPenalty, InternalPenalty, ObstacleAvoidance)
-from puma_redundancy.numerics.distance import link_clearances
+                                                       ExternalPenalty, InternalPenalty, ObstacleAvoidance)
+from puma_redundancy.numerics.distance import ArmLinks, Links, euclidean, link_clearances
+from puma_redundancy.robot import puma560 as P
 from puma_redundancy.errors import InvalidParameter
 from puma_redundancy.robot.model import RobotModel
 from puma_redundancy.resolvers import TaskCommand, make_resolver
@@ -48,9 +49,32 @@ ON_THE_PATH = ["obstacle.center=[0.668,-0.382]", "obstacle.radius=0.04", "trajec
                "sim.duration=2.0"]
 
 
+#: The Panda's obstacle (a ball near its arm, centre in (x, y, z) [m]) and capsule radii [m].
+PANDA_OBSTACLE = {"center": [0.3, 0.0, 0.6], "radius": 0.1}
+PANDA_RADII = (0.06,) * 7
+
+
 @pytest.fixture(scope="module")
 def model():
     return RobotModel.planar_puma()
+
+
+def _arm(robot):
+    """(model, obstacle, link radii): the default obstacle and radii on the PUMA, a ball
+    among the links on the Panda."""
+    return (robot, DEFAULT_OBSTACLE, P.LINK_RADIUS) if robot.nq == 3 else (robot, PANDA_OBSTACLE, PANDA_RADII)
+
+
+@pytest.fixture
+def arm(robot):
+    return _arm(robot)
+
+
+@pytest.fixture
+def active_arm(robot):
+    """As :func:`arm`, the PUMA's obstacle where the links cross it at random states."""
+    model, obstacle, radii = _arm(robot)
+    return model, ({"center": [0.45, -0.05], "radius": 0.1} if model.nq == 3 else obstacle), radii
 
 
 def _close(analytic, numeric, what):
@@ -76,12 +100,11 @@ def test_penalty_derivatives(penalty):
 
 @pytest.mark.parametrize("penalty", [ExternalPenalty(), InternalPenalty(), BoundedExternalPenalty(-0.5)])
 def test_penalty_third_derivative(penalty):
-    """Penalty.third (P‴, for the Hessian's rate) against a central difference of P″ (one link)."""
+    """P‴ (for the Hessian's rate) against a central difference of P″."""
     D = np.linspace(-3.0, 0.9, 397)
     D = D[(np.abs(D) > 1e-3) & (np.abs(D + 0.5) > 1e-3)
           & (np.abs(D - getattr(penalty, "D0", 1.0)) > 1e-3)]  # away from the pieces' joins
-    num = [(penalty.one(d + H, 0)[2] - penalty.one(d - H, 0)[2]) / (2 * H) for d in D]
-    _close([penalty.third(d, 0) for d in D], num, "P‴")
+    _close(penalty.third(D), (penalty(D + H)[2] - penalty(D - H)[2]) / (2 * H), "P‴")
 
 
 def test_penalty_shapes():
@@ -104,126 +127,117 @@ def test_constraint_sign_is_the_safety_distance_on_the_plants_clearance(model, r
     crit = ObstacleAvoidance(model)
     for _ in range(200):
         q = rng.uniform(model.q_min, model.q_max)
-        _, D, _, _ = crit.constraints(q)
+        D = crit.constraints(q)
         clear = link_clearances(model, q, CENTER, RADIUS)
         np.testing.assert_array_equal(D <= 0, clear >= SAFETY_DISTANCE)
         np.testing.assert_allclose(crit.evaluate(q).clearance, clear, atol=1e-12)
+        np.testing.assert_allclose(crit.clearances(q), clear, atol=1e-12)
 
 
-def test_euclidean_and_pseudo_criteria_coincide_for_a_disc(model, rng):
+def test_euclidean_and_pseudo_criteria_coincide_for_a_disc(arm, rng):
+    model, obstacle, radii = arm
     for penalty in ("external", "internal", "bounded_external"):
-        e = ObstacleAvoidance(model, penalty=penalty, distance="euclidean")
-        p = ObstacleAvoidance(model, penalty=penalty, distance="pseudo")
+        e = ObstacleAvoidance(model, obstacle, penalty=penalty, distance="euclidean", link_radius=radii)
+        p = ObstacleAvoidance(model, obstacle, penalty=penalty, distance="pseudo", link_radius=radii)
         for _ in range(20):
             q = rng.uniform(model.q_min, model.q_max)
-            a, b = e.evaluate(q, True), p.evaluate(q, True)
+            a, b = e.evaluate(q, None, 2), p.evaluate(q, None, 2)
             scale = max(1.0, abs(a.value))
             assert abs(a.value - b.value) <= 1e-12 * scale
             np.testing.assert_allclose(b.gradient, a.gradient, atol=1e-11 * scale)
             np.testing.assert_allclose(b.hessian, a.hessian, atol=1e-10 * scale)
 
 
+def _active_criterion(model, obstacle, radii, penalty, distance):
+    """A criterion with per-link weights and an obstacle among the links."""
+    return ObstacleAvoidance(model, obstacle=obstacle, penalty=penalty, distance=distance,
+                             weight=np.linspace(0.5, 2.0, model.nq), link_radius=radii)
+
+
 @pytest.mark.parametrize("distance", ["euclidean", "pseudo"])
 @pytest.mark.parametrize("penalty", ["external", "internal", "bounded_external"])
-def test_criterion_derivatives_where_the_penalty_acts(model, rng, fd, penalty, distance):
+def test_criterion_derivatives_where_the_penalty_acts(active_arm, rng, fd, penalty, distance):
     """Gradient and Hessian by finite differences at states where the penalty is active
     (the generic test of tests/test_criteria.py builds the defaults only)."""
-    crit = ObstacleAvoidance(model, obstacle={"center": [0.45, -0.05], "radius": 0.1}, penalty=penalty,
-                             distance=distance, weight=[1.0, 2.0, 0.5])
+    model, obstacle, radii = active_arm
+    crit = _active_criterion(model, obstacle, radii, penalty, distance)
     active = 0
     while active < 10:
         q = rng.uniform(model.q_min, model.q_max)
-        ev = crit.evaluate(q, True)
+        ev = crit.evaluate(q, None, 2)
         if not np.any(ev.gradient):
             continue
         active += 1
-        _close(ev.gradient, fd(lambda v: np.array(crit.value(v)), q, H), f"{penalty}/{distance} gradient")
-        _close(ev.hessian, fd(crit.gradient, q, H), f"{penalty}/{distance} Hessian")
+        _close(ev.gradient, fd(lambda v: np.array(crit.evaluate(v).value), q, H),
+               f"{penalty}/{distance} gradient")
+        _close(ev.hessian, fd(lambda v: crit.evaluate(v).gradient, q, H), f"{penalty}/{distance} Hessian")
+        np.testing.assert_array_equal(crit.evaluate(q).gradient, ev.gradient)  # order 1 is order 2's
 
 
 @pytest.mark.parametrize("distance", ["euclidean", "pseudo"])
 @pytest.mark.parametrize("penalty", ["external", "internal", "bounded_external"])
-def test_criterion_float_path_equals_the_array_path(model, rng, penalty, distance):
-    """evaluate() (Python floats, link points from q or from kin) equals _evaluate_arrays(),
-    active links or not."""
-    obstacle = {"center": [0.45, -0.05], "radius": 0.1}
-    params = dict(obstacle=obstacle, penalty=penalty, distance=distance, weight=[1.0, 2.0, 0.5])
-    crit = ObstacleAvoidance(model, **params)
-    active = 0
-    for _ in range(40):
-        q = rng.uniform(model.q_min, model.q_max)
-        b = crit._evaluate_arrays(q, True)
-        kin = model.compute(q, np.zeros(3))
-        gradient_only = crit.evaluate_at(kin)
-        np.testing.assert_allclose(gradient_only.gradient, b.gradient, rtol=0,
-                                   atol=1e-12 * max(1.0, np.abs(b.gradient).max()))
-        assert gradient_only.hessian is None
-        for kin in (None, kin):
-            crit._memo.clear()
-            ev = crit.evaluate(q, True, kin=kin)
-            scale = max(1.0, np.abs(b.hessian).max())
-            assert ev.value == pytest.approx(b.value, rel=1e-12, abs=1e-14)
-            np.testing.assert_allclose(ev.gradient, b.gradient, rtol=0, atol=1e-12 * scale)
-            np.testing.assert_allclose(ev.hessian, b.hessian, rtol=0, atol=1e-12 * scale)
-            np.testing.assert_allclose(ev.clearance, b.clearance, rtol=0, atol=1e-14)
-        active += bool(np.any(b.gradient))
-        # the gradient-only evaluation too
-        q2 = q + 1e-3
-        np.testing.assert_allclose(crit.evaluate(q2).gradient, crit._evaluate_arrays(q2, False).gradient,
-                                   rtol=0, atol=1e-12 * max(1.0, np.abs(b.gradient).max()))
-    assert active >= 5
+def test_criterion_hessian_rate_against_finite_differences(active_arm, rng, penalty, distance):
+    """The exact rate of Hess h along v (the extended Jacobian's) against central
+    differences of the Hessian at two steps, Richardson-extrapolated (the error must fall
+    as the step⁴, i.e. the closed form is the derivative, not a difference: on the Panda
+    the plain difference's step² error alone reaches 2e-6 of the rate at 1e-4 rad), active
+    links, interior and clamped λ*."""
+    model, obstacle, radii = active_arm
+    crit = _active_criterion(model, obstacle, radii, penalty, distance)
 
+    def hessian(q):
+        return crit.evaluate(q, None, 2).hessian
 
-@pytest.mark.parametrize("distance", ["euclidean", "pseudo"])
-@pytest.mark.parametrize("penalty", ["external", "internal", "bounded_external"])
-def test_criterion_hessian_rate_against_finite_differences(model, rng, penalty, distance):
-    """The closed-form rate of Hess h along v (the extended Jacobian's) against central
-    differences of the Hessian at two steps (the error must fall as the step², i.e. the
-    closed form is the derivative, not a difference), active links, interior and clamped λ*."""
-    crit = ObstacleAvoidance(model, obstacle={"center": [0.45, -0.05], "radius": 0.1}, penalty=penalty,
-                             distance=distance, weight=[1.0, 2.0, 0.5])
+    def difference(q, v, step):
+        return (hessian(q + step * v) - hessian(q - step * v)) / (2 * step)
+
     active = 0
     while active < 10:
-        q, v = rng.uniform(model.q_min, model.q_max), rng.uniform(-1.0, 1.0, 3)
-        if not np.any(crit.evaluate(q, True).hessian):
+        q, v = rng.uniform(model.q_min, model.q_max), rng.uniform(-1.0, 1.0, model.nq)
+        ev = crit.evaluate(q, None, 2, along=v)
+        if not np.any(ev.hessian):
             continue
         active += 1
-        rate = crit.hessian_rate(q, None, v)
+        rate = ev.hessian_rate
         scale = max(1.0, np.abs(rate).max())
         for step, tol in ((1e-4, 1e-6), (1e-5, 1e-8)):
-            num = (crit.hessian(q + step * v) - crit.hessian(q - step * v)) / (2 * step)
+            num = (4.0 * difference(q, v, step / 2) - difference(q, v, step)) / 3.0
             np.testing.assert_allclose(rate, num, rtol=0, atol=tol * scale)
         np.testing.assert_allclose(rate, rate.T, rtol=0, atol=1e-12 * scale)
 
 
-def test_posture_sum_float_derivatives_equal_its_array_methods(model, rng):
-    """The obstacle extended Jacobian's criterion (posture + penalty): float_derivatives (one
-    evaluation, lists) equals value, gradient, hessian and hessian_rate."""
-    r = make_resolver("obstacle_extended_jacobian", obstacle={"center": [0.45, -0.05], "radius": 0.1})
-    r.reset(model, rng.uniform(model.q_min, model.q_max))
-    crit = r.criterion
+def test_extended_jacobian_criterion_is_posture_plus_penalty(active_arm, rng, fd):
+    """The obstacle extended Jacobian's criterion (posture + penalty): its gradient, Hessian
+    and the Hessian's rate against finite differences of its value, gradient and Hessian."""
+    model, obstacle, radii = active_arm
+    r = make_resolver("obstacle_extended_jacobian", obstacle=obstacle, link_radius=radii,
+                      method="minors" if model.nq == model.m + 1 else "split")
+    crit = r._criterion(model, rng.uniform(model.q_min, model.q_max))
     for _ in range(10):
-        q, v = rng.uniform(model.q_min, model.q_max), rng.uniform(-1.0, 1.0, 3)
-        h, grad, hess, rate = crit.float_derivatives(q, np.zeros(3), v)
-        assert h == pytest.approx(crit.value(q), rel=1e-13)
-        np.testing.assert_allclose(grad, crit.gradient(q), rtol=1e-13, atol=1e-15)
-        np.testing.assert_allclose(hess, crit.hessian(q), rtol=1e-13, atol=1e-15)
-        step, scale = 1e-5, max(1.0, np.abs(rate).max())  # the rate: the sum's Hessian's derivative
-        num = (crit.hessian(q + step * v) - crit.hessian(q - step * v)) / (2 * step)
-        np.testing.assert_allclose(rate, num, rtol=0, atol=1e-8 * scale)
+        q, v = rng.uniform(model.q_min, model.q_max), rng.uniform(-1.0, 1.0, model.nq)
+        ev = crit.evaluate(q, np.zeros(model.nq), order=2, along=v)
+        _close(ev.gradient, fd(lambda u: np.array(crit.evaluate(u, None).value), q, H), "sum gradient")
+        _close(ev.hessian, fd(lambda u: crit.evaluate(u, None).gradient, q, H), "sum Hessian")
+        step, scale = 1e-5, max(1.0, np.abs(ev.hessian_rate).max())  # the rate: the Hessian's derivative
+        num = (crit.evaluate(q + step * v, None, 2).hessian
+               - crit.evaluate(q - step * v, None, 2).hessian) / (2 * step)
+        np.testing.assert_allclose(ev.hessian_rate, num, rtol=0, atol=1e-8 * scale)
 
 
-def test_extended_jacobian_without_obstacle_is_the_zero_weight_penalty(model, rng):
+def test_extended_jacobian_without_obstacle_is_the_zero_weight_penalty(robot, rng, panda_q0):
     """obstacle=None (the no-obstacle criterion: h, ∇h, Hess h and its rate all zero) gives
     the q̈ of the same resolver with a real obstacle whose weights are 0, state after state:
     both reduce to the posture term's extended Jacobian."""
-    free = make_resolver("obstacle_extended_jacobian", obstacle=None)
-    zero = make_resolver("obstacle_extended_jacobian", weight=0.0)
-    q0 = np.deg2rad([-30.0, 165.0, -5.0])
+    model, obstacle, radii = _arm(robot)
+    method = "minors" if model.nq == model.m + 1 else "split"
+    free = make_resolver("obstacle_extended_jacobian", obstacle=None, method=method, link_radius=radii)
+    zero = make_resolver("obstacle_extended_jacobian", obstacle=obstacle, weight=0.0, method=method,
+                         link_radius=radii)
+    q0 = np.deg2rad([-30.0, 165.0, -5.0]) if model.nq == 3 else panda_q0.copy()
     free.reset(model, q0)
     zero.reset(model, q0)
     for _ in range(10):
-        q, dq = q0 + rng.uniform(-0.3, 0.3, 3), rng.uniform(-1.0, 1.0, 3)
+        q, dq = q0 + rng.uniform(-0.3, 0.3, model.nq), rng.uniform(-1.0, 1.0, model.nq)
         kin, task = model.compute(q, dq), _task(rng, model)
         a, b = free.solve(kin, task), zero.solve(kin, task)
         np.testing.assert_allclose(a.ddq, b.ddq, rtol=1e-12, atol=1e-12)
@@ -242,53 +256,77 @@ def test_criterion_bad_parameters(model):
         ObstacleAvoidance(model, obstacle={"center": [0.3, 0.1], "radius": -0.1})
     with pytest.raises(InvalidParameter, match="weight must be one number or 3"):
         ObstacleAvoidance(model, weight=[1.0, 2.0])
+    with pytest.raises(InvalidParameter, match="obstacle center must have 2 coordinates"):
+        ObstacleAvoidance(model, obstacle={"center": [0.3, 0.0, 0.1], "radius": 0.1})
+    with pytest.raises(InvalidParameter, match="one capsule radius per link"):
+        ObstacleAvoidance(model, link_radius=[0.05, 0.05])
 
 
 # --------------------------------------------------------------------------------------
 # Resolvers at one state
 # --------------------------------------------------------------------------------------
 
-def _near_state(model, rng, resolver_test):
+def _near_state(model, rng, resolver_test, obstacle=DEFAULT_OBSTACLE, radii=P.LINK_RADIUS):
     """A state with some link within the penalties' band and the escape's activation."""
+    links = ArmLinks(model, radii)
     while True:
         q = rng.uniform(model.q_min, model.q_max)
-        clear = link_clearances(model, q, CENTER, RADIUS)
+        clear = link_clearances(model, q, obstacle["center"], obstacle["radius"], links)
         if resolver_test(clear):
             return q
 
 
 def _task(rng, model):
-    ref = Reference(model.tool_position(np.zeros(3)), np.zeros(2), np.zeros(2))
-    return TaskCommand(0.0, DT, ref, ref, rng.uniform(-2, 2, 2), KP, KV)
+    ref = Reference(model.tool_position(np.zeros(model.nq)), np.zeros(model.m), np.zeros(model.m))
+    return TaskCommand(0.0, DT, ref, ref, rng.uniform(-2, 2, model.m), KP, KV)
 
 
-def test_gradient_projection_pushes_down_the_penalty_in_the_null_space(model, rng):
-    r, free = make_resolver("obstacle_gradient_projection"), make_resolver("obstacle_gradient_projection",
-                                                                           obstacle=None)
-    crit = ObstacleAvoidance(model)
+def test_gradient_projection_pushes_down_the_penalty_in_the_null_space(arm, rng):
+    model, obstacle, radii = arm
+    r = make_resolver("obstacle_gradient_projection", obstacle=obstacle, link_radius=radii)
+    free = make_resolver("obstacle_gradient_projection", obstacle=None, link_radius=radii)
+    crit = ObstacleAvoidance(model, obstacle, link_radius=radii)
     for _ in range(10):
-        q = _near_state(model, rng, lambda c: SAFETY_DISTANCE < c.min() < 0.07)
+        q = _near_state(model, rng, lambda c: SAFETY_DISTANCE < c.min() < 0.07, obstacle, radii)
         r.reset(model, q)
         free.reset(model, q)
-        kin, task = model.compute(q, np.zeros(3)), _task(rng, model)
+        kin, task = model.compute(q, np.zeros(model.nq)), _task(rng, model)
         delta = r.solve(kin, task).ddq - free.solve(kin, task).ddq
         assert np.linalg.norm(kin.J @ delta) <= 1e-10 * np.linalg.norm(delta)  # self-motion only
-        assert delta @ crit.gradient(q) < 0  # descends h
+        assert delta @ crit.evaluate(q).gradient < 0  # descends h
+
+
+def _critical_reference(model, radii, obstacle, critical, q):
+    """(d, ∇d, Hess d) of the critical point from the distance functions at order 2."""
+    linkset = ArmLinks(model, radii)
+    c, R = np.asarray(obstacle["center"]), obstacle["radius"]
+    points = linkset.points(linkset.pose(q), 2)
+    if critical == "links":
+        segments, radius = linkset.links(points), linkset.radii
+    else:  # the joints the self-motion moves, as points
+        joints = points.take(slice(1, -1))
+        segments, radius = Links(joints, joints, None), np.maximum(linkset.radii[:-1], linkset.radii[1:])
+    m = euclidean(segments, c, order=2)
+    i = int(np.argmin(m.value - radius - R))
+    return m.value[i] - radius[i] - R, m.gradient[i], m.hessian[i]
 
 
 @pytest.mark.parametrize("critical", ["links", "joints"])
-def test_task_priority_realises_the_escape_acceleration(model, rng, critical):
+def test_task_priority_realises_the_escape_acceleration(arm, rng, critical):
     """With α_h = 1 and no damping of the inverse, the critical point's clearance obeys
-    d̈ = k_o (k_e (d_a − d) − ḋ) exactly, while the task is met exactly."""
-    r = make_resolver("obstacle_task_priority", critical=critical, sr_damping=0.0)
+    d̈ = k_o (k_e (d_a − d) − ḋ) exactly (ḋ, d̈ from the distance's gradient and Hessian),
+    while the task is met exactly."""
+    model, obstacle, radii = arm
+    r = make_resolver("obstacle_task_priority", critical=critical, sr_damping=0.0, obstacle=obstacle,
+                      link_radius=radii)
     checked = 0
     while checked < 10:
         q = rng.uniform(model.q_min, model.q_max)
         r.reset(model, q)
-        d, Jo, Ho, i, links = r.critical_point(q)
+        d, Jo, Ho = _critical_reference(model, radii, obstacle, critical, q)
         if not 0.0 < d < SAFETY_DISTANCE:
             continue
-        dq = rng.uniform(-0.5, 0.5, 3)
+        dq = rng.uniform(-0.5, 0.5, model.nq)
         kin, task = model.compute(q, dq), _task(rng, model)
         out = r.solve(kin, task)
         assert out.diagnostics["activation"] == 1.0
@@ -296,6 +334,12 @@ def test_task_priority_realises_the_escape_acceleration(model, rng, critical):
         expected = r.escape_damping * (r.escape_gain * (r.activation_distance - d) - Jo @ dq)
         assert dd == pytest.approx(expected, rel=1e-8, abs=1e-9)
         np.testing.assert_allclose(kin.J @ out.ddq, task.w - kin.dJdq, rtol=1e-9, atol=1e-9)
+        point = r.critical_point(q, dq)
+        assert point.clearance == pytest.approx(d, abs=1e-14)
+        assert point.curvature == pytest.approx(dq @ Ho @ dq, rel=1e-10, abs=1e-12)
+        links = point.link_clearances
+        np.testing.assert_allclose(links, link_clearances(model, q, obstacle["center"], obstacle["radius"],
+                                                          ArmLinks(model, radii)), atol=1e-14)
         if critical == "links":
             assert d == pytest.approx(links.min(), abs=1e-15)
         else:  # a joint point: never nearer than the nearest link point
@@ -303,78 +347,67 @@ def test_task_priority_realises_the_escape_acceleration(model, rng, critical):
         checked += 1
 
 
-@pytest.mark.parametrize("critical", ["links", "joints"])
-def test_task_priority_float_path_equals_the_array_path(model, rng, critical):
-    """critical_point_along(kin) (floats, q̇ᵀ Hess d q̇ without the Hessian) equals
-    critical_point(q), and the planar solve equals the array solve."""
-    r = make_resolver("obstacle_task_priority", critical=critical)
-    active = 0
-    for _ in range(40):
-        q = rng.uniform(model.q_min, model.q_max)
-        dq = rng.uniform(-0.5, 0.5, 3)
-        r.reset(model, q)
-        kin = model.compute(q, dq)
-        d, Jo, Ho, i, links = r.critical_point(q)
-        d2, Jo2, curv, i2, links2 = r.critical_point_along(kin)
-        assert (i2, d2) == (i, pytest.approx(d, abs=1e-14))
-        np.testing.assert_allclose(Jo2, Jo, rtol=0, atol=1e-13)
-        assert curv == pytest.approx(dq @ Ho @ dq, rel=1e-10, abs=1e-12)
-        np.testing.assert_allclose(links2, links, rtol=0, atol=1e-14)
-        task = _task(rng, model)
-        fast, ref = r.solve(kin, task), r._solve_arrays(kin, task)
-        np.testing.assert_allclose(fast.ddq, ref.ddq, rtol=1e-10, atol=1e-10)
-        assert fast.diagnostics == pytest.approx(ref.diagnostics, abs=1e-14)
-        active += fast.diagnostics["activation"] > 0
-    assert active >= 5
+def _damper_reference(model, radii, obstacle, q, dq, kv, xi, ds):
+    """(active, G, h, d, ∇d, Hess d) of the damper rows from the distances' Hessians."""
+    linkset = ArmLinks(model, radii)
+    m = euclidean(linkset.at(q, 2), obstacle["center"], order=2)
+    d = m.value - linkset.radii - obstacle["radius"]
+    active = d < ds + 0.04
+    grad, hess = m.gradient[active], m.hessian[active]
+    h = np.einsum("q,kqr,r->k", dq, hess, dq) + kv * (grad @ dq + xi * (d[active] - ds))
+    return active, -grad, h, d, grad, hess
 
 
-def test_damper_rows_bound_the_distance_acceleration(model, rng):
+def test_damper_rows_bound_the_distance_acceleration(arm, rng):
     """The QP's solution keeps d̈ ≥ k_v(−ξ(d − d_s) − ḋ) for every link in the influence
     zone (ḋ = ∇d·q̇ from the witness-point Jacobian) and has no rows far away."""
-    r = make_resolver("obstacle_damper_qp")
+    model, obstacle, radii = arm
+    r = make_resolver("obstacle_damper_qp", obstacle=obstacle, link_radius=radii)
     damper = r.damper
     solved = 0
     for _ in range(10):
-        q = _near_state(model, rng, lambda c: SAFETY_DISTANCE < c.min() < 0.07 and np.all(c > 0))
-        dq = rng.uniform(-0.3, 0.3, 3)
+        q = _near_state(model, rng, lambda c: SAFETY_DISTANCE < c.min() < 0.07 and np.all(c > 0), obstacle,
+                        radii)
+        dq = rng.uniform(-0.3, 0.3, model.nq)
         r.reset(model, q)
         kin, task = model.compute(q, dq), _task(rng, model)
         G, h = damper.rows(kin, task)
-        d, grad, hess = damper.distances(q, True)
-        active = d < damper.influence_distance
+        active, _, _, d, grad, hess = _damper_reference(model, radii, obstacle, q, dq, KV, KP / KV,
+                                                        SAFETY_DISTANCE)
         assert len(h) == active.sum() >= 1
         out = r.solve(kin, task)
-        if out.diagnostics["fallback"] < 2:  # the damper rows were kept (module doc of obstacle_qp)
+        if out.diagnostics["fallback"] < 2:  # the damper rows were kept (module doc of obstacle_damper_qp)
             solved += 1
             np.testing.assert_array_less(G @ out.ddq, h + 1e-6)
-            dd = grad[active] @ out.ddq + np.einsum("q,kqr,r->k", dq, hess[active], dq)
-            bound = KV * (-(KP / KV) * (d[active] - SAFETY_DISTANCE) - grad[active] @ dq)
+            dd = grad @ out.ddq + np.einsum("q,kqr,r->k", dq, hess, dq)
+            bound = KV * (-(KP / KV) * (d[active] - SAFETY_DISTANCE) - grad @ dq)
             np.testing.assert_array_less(bound - 1e-6, dd)
+            assert out.diagnostics["clearance"] == pytest.approx(d.min(), abs=1e-14)
     assert solved >= 5
-    far = make_resolver("obstacle_damper_qp", obstacle={"center": [2.0, 2.0], "radius": 0.05}).damper
+    far = make_resolver("obstacle_damper_qp", obstacle={"center": [2.0] * model.m, "radius": 0.05},
+                        link_radius=radii).damper
     far.reset(model, q)
-    assert far.rows(model.compute(q, dq), _task(rng, model))[0].shape == (0, 3)
+    assert far.rows(model.compute(q, dq), _task(rng, model))[0].shape == (0, model.nq)
 
 
-def test_damper_float_rows_equal_the_array_rows(model, rng):
-    """rows() (floats, q̇ᵀ Hess dᵢ q̇ without the Hessian) equals the rows built from
-    distances(q, hessian=True), and clearances(kin) the distances' clearances."""
-    damper = make_resolver("obstacle_damper_qp").damper
+def test_damper_rows_are_the_distance_laws(arm, rng):
+    """rows() (q̇ᵀ Hess dᵢ q̇ without the Hessian) equals the rows built from the distances'
+    gradients and Hessians, and clearances(kin) the distances' clearances."""
+    model, obstacle, radii = arm
+    damper = make_resolver("obstacle_damper_qp", obstacle=obstacle, link_radius=radii).damper
     checked = 0
     for _ in range(40):
-        q, dq = rng.uniform(model.q_min, model.q_max), rng.uniform(-0.5, 0.5, 3)
+        q, dq = rng.uniform(model.q_min, model.q_max), rng.uniform(-0.5, 0.5, model.nq)
         damper.reset(model, q)
         kin, task = model.compute(q, dq), _task(rng, model)
-        d, grad, hess = damper.distances(q, True)
+        active, G_ref, h_ref, d, _, _ = _damper_reference(model, radii, obstacle, q, dq, task.kv,
+                                                           task.kp_velocity, damper.safety_distance)
         np.testing.assert_allclose(damper.clearances(kin), d, rtol=0, atol=1e-14)
         G, h = damper.rows(kin, task)
-        active = d < damper.influence_distance
-        xi, kv = task.kp_velocity, task.kv
-        ref_h = (np.einsum("q,kqr,r->k", dq, hess[active], dq)
-                 + kv * (grad[active] @ dq + xi * (d[active] - damper.safety_distance)))
-        assert G.shape == (active.sum(), 3)
-        np.testing.assert_allclose(G, -grad[active], rtol=0, atol=1e-13)
-        np.testing.assert_allclose(h, ref_h, rtol=1e-10, atol=1e-10)
+        assert G.shape == (active.sum(), model.nq)
+        np.testing.assert_allclose(G, G_ref, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(h, h_ref, rtol=1e-10, atol=1e-10)
+        np.testing.assert_allclose(damper.clearances(kin), d, rtol=0, atol=1e-14)
         checked += bool(active.any())
     assert checked >= 5
 

@@ -1,430 +1,383 @@
-r"""Link–obstacle distances of the controller, with their derivatives in q (digest §6).
+r"""Link–obstacle distances of the controller, with their derivatives in q.
 
 **Link model.** Each link is the segment between two consecutive joint origins of the
-Pinocchio model (the last one ends at the tool point), swept by a ball of radius
-``LINK_RADIUS[i]`` (:mod:`..robot.puma560`): a capsule. These are exactly MuJoCo's
-``capsule`` geoms of ``models/puma560_planar.xml`` (``fromto`` joint to joint, same
-radii). The obstacle is MuJoCo's cylinder of radius r whose axis is normal to the x-z
-plane (half-length 0.3 m). The links lie in the plane y = 0, inside the cylinder's
-length, so the closest points of a capsule and the cylinder lie in that plane and
+Pinocchio model (the last one ends at the tool point), swept by a ball of radius rᵢ: a
+capsule. Points are taken in the task's coordinates (the world axes ``model.task_axes``:
+(x, z) for the planar PUMA, (x, y, z) for a spatial arm) and the obstacle is a ball of
+centre X_o and radius r in those coordinates. For the planar PUMA the capsules are
+MuJoCo's ``capsule`` geoms of ``models/puma560_planar.xml`` (``fromto`` joint to joint,
+radii ``LINK_RADIUS`` of :mod:`..robot.puma560`) and the ball is the section of MuJoCo's
+cylinder, whose axis is normal to the x-z plane (half-length 0.3 m): the links lie in the
+plane y = 0, inside the cylinder's length, so the closest points of a capsule and the
+cylinder lie in that plane and
 
-    clearance_i = d_i − r_i − r,   d_i = |X_o − segment_i| (point-to-segment, in the plane),
+    clearance_i = d_i − r_i − r,   d_i = |X_o − segment_i| (point to segment),
 
-which is what ``mj_geomDistance`` returns (checked against :meth:`Plant.clearances` in
+which is what ``mj_geomDistance`` returns (checked against the plant's clearances in
 ``tests/test_distance.py``: to 1e-9 m apart, and to ≈ 1e-6 m under penetration, where
-MuJoCo's convex solver returns the penetration depth to its own tolerance). The links'
-radii make the obstacle, for link i's axis, a disc of radius r + rᵢ.
+MuJoCo's convex solver returns the penetration depth to its own tolerance).
 
 Every function works on all the links at once (arrays with the links along the first
-axis).
+axis: points (links, m), Jacobians (links, m, n), Hessians (links, m, n, n)).
 
-**Euclidean distance** (:func:`euclidean`): the exact point-to-segment distance from the
-obstacle centre X_o to the segment X(λ) = M1 + λ (M2 − M1), λ ∈ [0, 1], the nearest point
-λ* = clip((X_o − M1)·e / e·e, 0, 1), e = M2 − M1.
+**Minimum of a quadric along a link** (:func:`pseudo_distance`): a quadric
+S(X) = (X − c)ᵀ A (X − c) + k (A symmetric positive definite) minimised along the segment
+X(λ) = M1 + λ e, e = M2 − M1, λ ∈ [0, 1]: the critical point
+λ* = clip(−∇S(M1)·e / (2 eᵀ A e), 0, 1) and the value S* = S(X(λ*)). It is the thesis's
+pseudo-distance (ref. [PER]) of the obstacle written S(X) = Xᵀ H X + ϑᵀ X + σ
+(A = H, c = −½ H⁻¹ ϑ, k = σ − cᵀ H c; a disc: H = I, ϑ = −2 X_o, σ = |X_o|² − r²). For a
+ball (A = I, c = X_o) S* = d² + k exactly and λ* is the Euclidean nearest point: the
+**Euclidean distance** (:func:`euclidean`) is d = √S* of the ball with k = 0. Only a
+non-spherical quadric (an ellipse, A ≠ I) makes the pseudo-distance's critical point
+differ from the nearest point.
 
-**Pseudo-distance** (:func:`pseudo`, ref. [PER] of the thesis): the obstacle as a quadric
-S(X) = Xᵀ H X + ϑᵀ X + σ (a disc: H = I, ϑ = −2 X_o, σ = |X_o|² − R²), minimised along
-the segment: λ* = −∇S(M1)·e / (2 eᵀ H e) clamped to [0, 1] (the critical point), value
-S* = S(X(λ*)). For a disc S* = d² − R² exactly: the pseudo-distance is the squared
-Euclidean distance less R², its critical point the Euclidean nearest point. Only a
-non-circular quadric (an ellipse, H ≠ I) makes the two differ.
+**Derivatives in q.** A point p fixed to the body after joint j − 1 (joint j's origin,
+or the tool point) moves with the revolute joints l < j, of world axes ω_l through o_l:
 
-**Derivatives.** The endpoints move with the joints before them: for joint k with axis
-s_k ŷ (s_k = ±1), ∂p/∂q_k = s_k R (p − o_k), R (x, z) = (z, −x), and
-∂²p/∂q_k∂q_l = −s_k s_l (p − o_max(k,l)). With f(q, λ) the function minimised along the
-segment, the minimum's gradient is f_q at λ* (envelope theorem, also when λ* is clamped),
-and its Hessian f_qq − f_qλ f_λqᵀ / f_λλ when λ* is interior, f_qq when it is clamped: the
-distance is C¹, its Hessian jumps where the nearest point moves onto a joint.
+    ∂p/∂q_l = ω_l × (p − o_l),   ∂²p/∂q_k∂q_l = ω_a × ∂p/∂q_b   (a = min(k, l), b = max(k, l)).
+
+Along joint rates v the axes turn, ω̇_l = Ω_{l−1} × ω_l with Ω_l = Σ_{i≤l} v_i ω_i the
+angular velocity of body l, so the rates of those derivatives are exact too:
+
+    d/ds ∂p/∂q_l = ω̇_l × (p − o_l) + ω_l × (ṗ − ȯ_l),
+    d/ds ∂²p/∂q_k∂q_l = ω̇_a × ∂p/∂q_b + ω_a × d/ds ∂p/∂q_b,
+
+(d/ds at s = 0 with q moved by s v; ṗ = (∂p/∂q) v). With f(q, λ) = S(X(λ, q)) the
+function minimised along the segment, the minimum's gradient is f_q at λ* (envelope
+theorem, also when λ* is clamped), its Hessian f_qq − f_qλ f_λqᵀ / f_λλ when λ* is
+interior and f_qq when it is clamped: the distance is C¹, its Hessian jumps where the
+nearest point moves onto a joint. The Hessian's product with v and its rate along v
+differentiate the same expressions with λ̇* = −f_λq·v / f_λλ (interior; 0 clamped).
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
+from ..errors import InvalidParameter
 from ..robot import puma560 as P
 
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
-@dataclass(frozen=True)
-class Links:
-    """The n links at one configuration, as arrays over the links.
+#: Floor of eᵀ A e (the curvature of S along a link) in the divisions by it: a link of
+#: zero length (two joint origins at one point, e.g. the Panda's shoulder) has e = 0, so
+#: λ* = 0 and the interior-point term vanishes instead of 0/0.
+CURVATURE_FLOOR = 1e-300
+
+#: (ω @ SKEW).reshape(k, 3, 3) is K(ω) with K(ω) x = ω × x, for k axes ω at once.
+SKEW = np.zeros((3, 3, 3))
+SKEW[2, 1, 0] = SKEW[0, 2, 1] = SKEW[1, 0, 2] = 1.0
+SKEW[1, 2, 0] = SKEW[2, 0, 1] = SKEW[0, 1, 2] = -1.0
+SKEW = SKEW.reshape(3, 9)
+
+
+def _skew(w: np.ndarray) -> np.ndarray:
+    """K(ω) (k, 3, 3) of the rows of w (k, 3): K(ω) x = ω × x."""
+    return (w @ SKEW).reshape(-1, 3, 3)
+
+
+class ArmPose(NamedTuple):
+    """The joint origins and the tool point (n + 1, 3) [m], and the joint axes (n, 3), in
+    world coordinates at one configuration."""
+
+    points: np.ndarray
+    axes: np.ndarray
+
+
+class Points(NamedTuple):
+    """Points of the arm in task coordinates with their derivatives in q (None: not asked).
 
     Attributes:
-        a, b: endpoints M1, M2 (x, z) [m] (n, 2); Ja, Jb: their Jacobians (n, 2, nq)
-        [m/rad]; Ha, Hb: their Hessians (n, 2, nq, nq) [m/rad²] (None when not asked for);
-        radius: capsule radii [m] (n,).
+        x: positions (k, m) [m]; J: ∂x/∂q (k, m, n) [m/rad]; H: ∂²x/∂q² (k, m, n, n)
+        [m/rad²]; dJ, dH: the rates of J and H along the joint rates of
+        :attr:`Links.along` (d/ds at q + s v: J's is H v).
     """
 
-    a: np.ndarray
-    b: np.ndarray
-    Ja: np.ndarray
-    Jb: np.ndarray
-    Ha: np.ndarray | None
-    Hb: np.ndarray | None
+    x: np.ndarray
+    J: np.ndarray | None = None
+    H: np.ndarray | None = None
+    dJ: np.ndarray | None = None
+    dH: np.ndarray | None = None
+
+    def take(self, index) -> "Points":
+        """The points ``index`` (a slice or index array) with their derivatives."""
+        return Points(*[None if a is None else a[index] for a in self])
+
+
+class Links(NamedTuple):
+    """Segments from the points ``a`` to the points ``b`` (a capsule of ``radius`` [m] each;
+    a = b: a ball around a point), their derivatives taken along the joint rates ``along``
+    (n,) where given."""
+
+    a: Points
+    b: Points
     radius: np.ndarray
-
-    def point(self, lam) -> np.ndarray:
-        """X(λ) = M1 + λ (M2 − M1) [m] for each link's λ (n, 2)."""
-        return self.a + np.asarray(lam)[:, None] * (self.b - self.a)
-
-    def point_jacobian(self, lam) -> np.ndarray:
-        """∂X(λ)/∂q at fixed λ (n, 2, nq) [m/rad]: the Jacobian of each link's point at λ."""
-        w = np.asarray(lam)[:, None, None]
-        return (1.0 - w) * self.Ja + w * self.Jb
+    along: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
 class Quadric:
-    r"""S(X) = Xᵀ H X + ϑᵀ X + σ in the x-z plane; S < 0 inside, S = 0 on the boundary."""
+    r"""S(X) = (X − c)ᵀ A (X − c) + k in task coordinates: A symmetric positive definite
+    (m, m) [1], centre c (m,) [m], offset k [m²]; S < 0 inside, S = 0 on the boundary."""
 
-    H: np.ndarray
-    theta: np.ndarray
-    sigma: float
+    A: np.ndarray
+    center: np.ndarray
+    offset: float = 0.0
+    #: ∇²S = 2A, derived
+    A2: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "A", np.asarray(self.A, dtype=float))
+        object.__setattr__(self, "center", np.asarray(self.center, dtype=float))
+        object.__setattr__(self, "offset", float(self.offset))
+        object.__setattr__(self, "A2", 2.0 * self.A)
 
     @classmethod
-    def disc(cls, center, radius: float) -> "Quadric":
-        """The disc |X − X_o| ≤ radius: H = I, ϑ = −2 X_o, σ = |X_o|² − radius²."""
+    def ball(cls, center, radius: float = 0.0) -> "Quadric":
+        """|X − center|² − radius²: the disc (m = 2) or ball, the squared distance for radius 0."""
         c = np.asarray(center, dtype=float)
-        return cls(np.eye(2), -2.0 * c, float(c @ c - radius**2))
+        return cls(np.eye(len(c)), c, -float(radius) ** 2)
+
+    @classmethod
+    def general(cls, H, theta, sigma: float) -> "Quadric":
+        """XᵀHX + ϑᵀX + σ (the thesis's form) in centred form: c = −½H⁻¹ϑ, k = σ − cᵀHc."""
+        H = np.asarray(H, dtype=float)
+        c = -0.5 * np.linalg.solve(H, np.asarray(theta, dtype=float))
+        return cls(H, c, float(sigma - c @ H @ c))
 
     def value(self, X: np.ndarray) -> np.ndarray:
-        """S at each row of X (k, 2)."""
-        return np.einsum("kc,cd,kd->k", X, self.H, X) + X @ self.theta + self.sigma
-
-    def gradient(self, X: np.ndarray) -> np.ndarray:
-        """∇S = 2 H X + ϑ at each row of X (k, 2)."""
-        return 2.0 * X @ self.H.T + self.theta
+        """S at each row of X (k, m)."""
+        u = np.asarray(X, dtype=float) - self.center
+        return np.einsum("kc,cd,kd->k", u, self.A, u) + self.offset
 
 
-@dataclass(frozen=True)
-class LinkMinimum:
-    """A function of the point minimised along each link.
+class LinkMinimum(NamedTuple):
+    """A function of the point minimised along each link, with its derivatives in q.
 
     Attributes:
-        value: the minima (n,) (d [m] for :func:`euclidean`, d² [m²] for
-            :func:`squared_distance`, S* [m²] for :func:`pseudo`).
-        lam: λ* ∈ [0, 1] (n,); point: the critical points X(λ*) [m] (n, 2).
-        gradient: ∂value/∂q (n, nq); hessian: ∂²value/∂q² (n, nq, nq), or None.
+        value: the minima (L,) (S* [m²] for :func:`pseudo_distance`, d [m] for
+            :func:`euclidean`).
+        lam: λ* ∈ [0, 1] (L,) (clamped); raw: λ* before the clamp (L,);
+        point: the critical points X(λ*) [m] (L, m).
+        slope: ∇_X S at the critical points (L, m); edge: e = M2 − M1 (L, m);
+            edge_slope: 2A e (L, m); edge_curvature: f_λλ = eᵀ 2A e (L,) (floored at
+            :data:`CURVATURE_FLOOR`): the terms the derivatives reuse.
+        gradient: ∂value/∂q (L, n); hessian: ∂²value/∂q² (L, n, n);
+        curvature: vᵀ (∂²value/∂q²) v (L,) for the joint rates v of the links;
+        hessian_rate: the Hessian's rate along v (L, n, n) (:func:`pseudo_distance` only);
+        None where not asked for.
     """
 
     value: np.ndarray
     lam: np.ndarray
+    raw: np.ndarray
     point: np.ndarray
-    gradient: np.ndarray
-    hessian: np.ndarray | None
+    slope: np.ndarray
+    edge: np.ndarray
+    edge_slope: np.ndarray
+    edge_curvature: np.ndarray
+    gradient: np.ndarray | None = None
+    hessian: np.ndarray | None = None
+    curvature: np.ndarray | None = None
+    hessian_rate: np.ndarray | None = None
 
 
-class PlanarLinks:
-    """The link segments of a planar revolute arm whose joint axes are all ±y (the
-    planar PUMA), from its Pinocchio model.
+class ArmLinks:
+    """The link segments of a serial arm of revolute joints, from its Pinocchio model.
 
     Args:
-        model: a :class:`~puma_redundancy.robot.model.RobotModel`.
-        radii: capsule radius of each link [m]; default ``LINK_RADIUS``.
+        model: a :class:`~puma_redundancy.robot.model.RobotModel` (its task axes give the
+            coordinates, its tool frame the last link's end).
+        radii: capsule radius of each link [m] (one per joint); default ``LINK_RADIUS``
+            (the planar PUMA's).
     """
 
     def __init__(self, model, radii=P.LINK_RADIUS):
-        self.model = model
-        self.pmodel = model.model
-        self.data = self.pmodel.createData()  # own data: never disturbs the model's
-        n = self.pmodel.nq
-        if len(radii) != n:
-            raise ValueError(f"one capsule radius per link needed ({n}), got {len(radii)}")
-        self.radii = np.array(radii, dtype=float)
-        J6 = pin.computeFrameJacobian(self.pmodel, self.data, pin.neutral(self.pmodel), model.frame_id,
-                                      pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        axes = J6[3:, :]
-        if not (np.allclose(axes[[0, 2]], 0.0) and np.allclose(np.abs(axes[1]), 1.0)):
-            raise ValueError("PlanarLinks needs every joint axis along ±y (a planar arm in x-z)")
-        self.signs = np.sign(axes[1])
-        self.sign_list = self.signs.tolist()
-        #: the model's task is the (x, z) tool position, so kin.x and kin.J give the points
-        self.task_is_xz = tuple(model.task_axes) == (0, 2)
+        pm = model.model
+        n = pm.nq
+        serial = (pm.nv == n == pm.njoints - 1 and list(pm.parents)[1:] == list(range(n))
+                  and pm.frames[model.frame_id].parentJoint == n)
+        if not serial:
+            raise InvalidParameter("link distances need a serial chain of 1-DoF joints with the tool on "
+                                   "the last")
+        self.model, self.pmodel = model, pm
+        self.data = pm.createData()  # its own data: never disturbs the model's
+        J6 = pin.computeFrameJacobian(pm, self.data, pin.neutral(pm), model.frame_id, _LWA)
+        if not np.allclose(np.linalg.norm(J6[3:], axis=0), 1.0):
+            raise InvalidParameter("link distances need revolute joints")
+        try:
+            self.radii = np.array(radii, dtype=float).reshape(n)
+        except ValueError:
+            raise InvalidParameter(f"link_radius must give one capsule radius per link ({n}), "
+                                   f"got {radii!r}") from None
+        if not np.all(np.isfinite(self.radii) & (self.radii >= 0)):
+            raise InvalidParameter(f"link_radius must be finite and >= 0 [m], got {radii!r}")
+        self.axes_index = list(model.task_axes)
+        #: the translations of the joints' and the tool frame's placements in ``data``: views
+        #: of its memory, which every Pinocchio call below updates in place
+        self._origins = [self.data.oMi[j].translation for j in range(1, n + 1)] + [
+            self.data.oMf[model.frame_id].translation]
+        #: the task axes as an index: a slice (a view) where they are evenly spaced
+        ax = self.axes_index
+        steps = set(np.diff(ax).tolist())
+        self._ax = slice(ax[0], ax[-1] + 1, steps.pop()) if len(steps) == 1 and ax[1] > ax[0] else ax
         k = np.arange(n)
-        self._moves = k[None, :] < np.arange(n + 1)[:, None]  # point j moves with joints k < j
-        self._kl = np.maximum.outer(k, k)  # the later of joints k, l
-        self._both = self._moves[:, :, None] & self._moves[:, None, :]
-        self._ss = np.outer(self.signs, self.signs)
+        moves = k[None, :] < np.arange(n + 1)[:, None]  # point j moves with joints k < j
+        #: (n + 1)·n × (n + 1): row (j, k) takes p_j − o_k where point j moves with joint k, else 0
+        diff = np.zeros((n + 1, n, n + 1))
+        j_idx, k_idx = np.nonzero(moves)
+        diff[j_idx, k_idx, j_idx] += 1.0
+        diff[j_idx, k_idx, k_idx] -= 1.0
+        self._diff = diff.reshape((n + 1) * n, n + 1)
+        self._lo, self._hi = np.minimum.outer(k, k), np.maximum.outer(k, k)
 
-    def points(self, q) -> np.ndarray:
-        """(x, z) [m] of the joint origins and the tool point, (n + 1, 2)."""
-        data = self.data
-        pin.forwardKinematics(self.pmodel, data, np.asarray(q, dtype=float))
-        pin.updateFramePlacement(self.pmodel, data, self.model.frame_id)
-        pts = [data.oMi[j].translation for j in range(1, self.pmodel.njoints)]
-        return np.array([*pts, data.oMf[self.model.frame_id].translation])[:, ::2]
-
-    def point_list(self, q) -> list[tuple[float, float]]:
-        """:meth:`points` as a list of (x, z) float pairs, from one Pinocchio frame Jacobian
-        (:meth:`points_from`; ≈ 3 µs against ≈ 6 µs for :meth:`points`)."""
+    def pose(self, q) -> ArmPose:
+        """Joint origins, tool point and joint axes at q (one Pinocchio frame Jacobian)."""
         J6 = pin.computeFrameJacobian(self.pmodel, self.data, np.asarray(q, dtype=float), self.model.frame_id,
-                                      pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        px, _, pz = self.data.oMf[self.model.frame_id].translation.tolist()
-        return self.points_from((px, pz), J6[0:3:2])
+                                      _LWA)
+        return ArmPose(np.array(self._origins), J6[3:].T)
 
-    def points_from(self, x, J) -> list[tuple[float, float]]:
-        """The joint origins and the tool point (x, z) [m] from the tool point x (x, z) and the
-        (x, z) rows of the tool Jacobian J (2, n) at the same q: J_k = s_k R (p − o_k), so
-        o_k = p − s_k R⁻¹ J_k = (p_x + s_k J_zk, p_z − s_k J_xk). With the measured state's
-        kin.x and kin.J (task axes x, z) it needs no kinematics at all."""
-        px, pz = x.tolist() if isinstance(x, np.ndarray) else x
-        xs, zs = J.tolist()
-        pts = [(px + s * jz, pz - s * jx) for s, jx, jz in zip(self.sign_list, xs, zs)]
-        pts.append((px, pz))
-        return pts
+    def points(self, pose: ArmPose, order: int = 1, along=None) -> Points:
+        """The joint origins and the tool point in task coordinates (n + 1 points), with
+        Jacobians (order ≥ 1), Hessians (order 2) and, along the joint rates ``along``,
+        the rates of the Jacobians (and of the Hessians, order 2) (module doc)."""
+        ax, (N, n) = self._ax, (len(pose.points), len(pose.axes))
+        x = pose.points[:, ax]
+        if order < 1:
+            return Points(x)
+        K = _skew(pose.axes)
+        rel = (self._diff @ pose.points).reshape(N, n, 3)  # p_j − o_k (0 where p_j does not move with k)
+        J3 = np.swapaxes((K @ rel[..., None])[..., 0], 1, 2)  # (n + 1, 3, n): ω_k × (p_j − o_k)
+        H = dJ3 = dH = None
+        if order >= 2:
+            Kt, J3b = K[:, ax][self._lo], J3[:, :, self._hi]
+            H = np.einsum("klcd,jdkl->jckl", Kt, J3b)
+        if along is not None:
+            v = np.asarray(along, dtype=float)
+            wv = pose.axes * v[:, None]
+            parent = np.cumsum(wv, axis=0) - wv  # Ω_{k−1}, the angular velocity of joint k's parent body
+            K_dot = _skew(np.vecdot(_skew(parent), pose.axes[:, None, :]))  # K(ω̇_k), ω̇_k = Ω_{k−1} × ω_k
+            rel_dot = (self._diff @ (J3 @ v)).reshape(N, n, 3)
+            dJ3 = np.swapaxes((K_dot @ rel[..., None] + K @ rel_dot[..., None])[..., 0], 1, 2)
+            if order >= 2:
+                dH = (np.einsum("klcd,jdkl->jckl", K_dot[:, ax][self._lo], J3b)
+                      + np.einsum("klcd,jdkl->jckl", Kt, dJ3[:, :, self._hi]))
+        return Points(x, J3[:, ax], H, None if dJ3 is None else dJ3[:, ax], dH)
 
-    def points_at(self, q, kin=None) -> list[tuple[float, float]]:
-        """The joint origins and the tool point (x, z) [m] at q: from kin.x and kin.J (the
-        Kinematics at this q, task axes x, z: :meth:`points_from`, no kinematics call) when
-        given, else from one frame Jacobian (:meth:`point_list`)."""
-        if kin is not None and self.task_is_xz:
-            return self.points_from(kin.x, kin.J)
-        return self.point_list(q)
+    def links(self, points: Points, along=None) -> Links:
+        """The n links: from each joint origin to the next, the last to the tool point."""
+        return Links(points.take(slice(None, -1)), points.take(slice(1, None)), self.radii, along)
 
-    def at(self, q, hessians: bool = False) -> Links:
-        """The n links at q, with endpoint Jacobians (and Hessians if asked)."""
-        pts = self.points(q)
-        n = len(pts) - 1
-        rel = pts[:, None, :] - pts[None, :n, :]  # p_j − o_k (n + 1, n, 2)
-        sm = self.signs * self._moves
-        J = np.stack([sm * rel[:, :, 1], -sm * rel[:, :, 0]], axis=1)  # (n + 1, 2, n)
-        H = None
-        if hessians:  # ∂²p_j/∂q_k∂q_l = −s_k s_l (p_j − o_max(k,l)) for k, l < j
-            H = -np.moveaxis(rel[:, self._kl, :], 3, 1) * (self._ss * self._both)[:, None]
-        return Links(pts[:-1], pts[1:], J[:-1], J[1:], None if H is None else H[:-1],
-                     None if H is None else H[1:], self.radii)
-
-
-def _along(links: Links, lam, interior, grad_X, hess_X, hessian: bool):
-    """Gradient (n, nq) and Hessian (n, nq, nq) in q of f(X(λ*, q)) on each link, for f
-    with gradient ``grad_X`` (n, 2) and Hessian ``hess_X`` (2, 2) in X at the critical
-    points (module doc)."""
-    JX = links.point_jacobian(lam)
-    grad = np.einsum("nc,ncq->nq", grad_X, JX)
-    if not hessian:
-        return grad, None
-    w = lam[:, None, None, None]
-    HX = (1.0 - w) * links.Ha + w * links.Hb
-    H = np.swapaxes(JX, 1, 2) @ hess_X @ JX + np.einsum("nc,ncqr->nqr", grad_X, HX)
-    if np.any(interior):
-        e, Je = links.b - links.a, links.Jb - links.Ja
-        f_lq = np.einsum("nc,ncq->nq", e @ hess_X, JX) + np.einsum("nc,ncq->nq", grad_X, Je)
-        f_ll = np.einsum("nc,cd,nd->n", e, hess_X, e)
-        H = H - (interior / f_ll)[:, None, None] * f_lq[:, :, None] * f_lq[:, None, :]
-    return grad, 0.5 * (H + np.swapaxes(H, 1, 2))
+    def at(self, q, order: int = 1, along=None) -> Links:
+        """The n links at q with the derivatives of :meth:`points`."""
+        return self.links(self.points(self.pose(q), order, along), along)
 
 
-def _nearest(links: Links, center):
-    c = np.asarray(center, dtype=float)
-    e = links.b - links.a
-    raw = np.einsum("nc,nc->n", c - links.a, e) / np.einsum("nc,nc->n", e, e)
-    lam = np.clip(raw, 0.0, 1.0)
-    return c, lam, (raw > 0.0) & (raw < 1.0)
+#: The name the drawing of the planar PUMA's runs (app/plots.py) uses.
+PlanarLinks = ArmLinks
 
 
-def squared_distance(links: Links, center, hessian: bool = False) -> LinkMinimum:
-    """d² [m²] from ``center`` to each link's segment (its axis), smooth through d = 0."""
-    c, lam, interior = _nearest(links, center)
-    X = links.point(lam)
-    grad, hess = _along(links, lam, interior, 2.0 * (X - c), 2.0 * np.eye(2), hessian)
-    return LinkMinimum(np.einsum("nc,nc->n", X - c, X - c), lam, X, grad, hess)
+def nearest(a: np.ndarray, b: np.ndarray, quadric: Quadric) -> LinkMinimum:
+    """S* and λ* of ``quadric`` on the segments from the points a to the points b (L, m)
+    (a link's endpoints, :attr:`Points.x`), without derivatives (module doc)."""
+    ua = a - quadric.center
+    e = b - a
+    Ae = e @ quadric.A2
+    f_ll = np.maximum(np.vecdot(Ae, e), CURVATURE_FLOOR)  # eᵀ 2A e
+    raw = np.vecdot(Ae, ua) / -f_ll
+    lam = np.minimum(np.maximum(raw, 0.0), 1.0)
+    step = lam[:, None] * e
+    u = ua + step
+    g = u @ quadric.A2
+    return LinkMinimum(0.5 * np.vecdot(u, g) + quadric.offset, lam, raw, a + step, g, e, Ae, f_ll)
 
 
-def euclidean(links: Links, center, hessian: bool = False) -> LinkMinimum:
+def minimum_derivatives(m: LinkMinimum, links: Links, quadric: Quadric, order: int = 1) -> LinkMinimum:
+    """``m`` (:func:`nearest` on the endpoints of ``links``) with its gradient, its Hessian
+    (order 2) and, where the links carry rates along v, vᵀ Hess v and (order 2) the
+    Hessian's rate along v (module doc)."""
+    a, b = links.a, links.b
+    w = m.lam[:, None, None]
+    g, e, Ae = m.slope, m.edge, m.edge_slope
+    Je = b.J - a.J
+    JX = a.J + w * Je
+    grad = np.vecdot(g[:, :, None], JX, axis=1)
+    v = links.along
+    if order < 2 and v is None:
+        return m._replace(gradient=grad)
+    cut = ((m.raw > 0.0) & (m.raw < 1.0)) / m.edge_curvature  # 1/f_λλ where λ* is interior, else 0
+    hess = curvature = hess_rate = None
+    if v is not None:
+        X0, e_dot = JX @ v, Je @ v  # Ẋ at fixed λ, ė
+        f_lv = np.vecdot(Ae, X0) + np.vecdot(g, e_dot)  # f_qλ·v
+        dJX = a.dJ + w * (b.dJ - a.dJ)  # J_X's rate at fixed λ
+        curvature = np.vecdot(X0 @ quadric.A2, X0) + np.vecdot(g, dJX @ v) - cut * f_lv * f_lv
+    if order >= 2:
+        f_ql = np.vecdot(Ae[:, :, None], JX, axis=1) + np.vecdot(g[:, :, None], Je, axis=1)  # ∂²f/∂q∂λ
+        He = b.H - a.H
+        HX = a.H + w[..., None] * He
+        B = quadric.A2 @ JX
+        hess = (np.swapaxes(JX, 1, 2) @ B + np.vecdot(g[:, :, None, None], HX, axis=1)
+                - cut[:, None, None] * f_ql[:, :, None] * f_ql[:, None, :])
+        if v is not None:
+            lam_dot = -cut * f_lv  # λ̇*
+            lam_dot3 = lam_dot[:, None, None]
+            dJe = b.dJ - a.dJ
+            dJX_total = dJX + lam_dot3 * Je
+            g_dot = (X0 + lam_dot[:, None] * e) @ quadric.A2
+            M = np.swapaxes(dJX_total, 1, 2) @ B
+            dHX_total = a.dH + w[..., None] * (b.dH - a.dH) + lam_dot3[..., None] * He
+            d_fqq = (M + np.swapaxes(M, 1, 2) + np.vecdot(g_dot[:, :, None, None], HX, axis=1)
+                     + np.vecdot(g[:, :, None, None], dHX_total, axis=1))
+            d_fql = (np.vecdot(Ae[:, :, None], dJX_total, axis=1)
+                     + np.vecdot((e_dot @ quadric.A2)[:, :, None], JX, axis=1)
+                     + np.vecdot(g[:, :, None], dJe, axis=1) + np.vecdot(g_dot[:, :, None], Je, axis=1))
+            d_fll = 2.0 * np.vecdot(Ae, e_dot)
+            cross = d_fql[:, :, None] * f_ql[:, None, :]
+            hess_rate = (d_fqq - cut[:, None, None] * (cross + np.swapaxes(cross, 1, 2))
+                         + (cut * cut * d_fll)[:, None, None] * f_ql[:, :, None] * f_ql[:, None, :])
+    return m._replace(gradient=grad, hessian=hess, curvature=curvature, hessian_rate=hess_rate)
+
+
+def pseudo_distance(links: Links, quadric: Quadric, order: int = 1) -> LinkMinimum:
+    """S* = S(X(λ*)) [m²] of ``quadric`` on each link and λ*, with the derivatives of
+    :func:`minimum_derivatives` up to ``order`` (0: none)."""
+    m = nearest(links.a.x, links.b.x, quadric)
+    return m if order < 1 else minimum_derivatives(m, links, quadric, order)
+
+
+def distance_from_squared(sq: LinkMinimum, along=None) -> LinkMinimum:
+    """d = √f [m] from a squared distance f (:func:`pseudo_distance` of a ball with
+    k = 0), with ∇d = ∇f/(2d), Hess d = (Hess f − 2∇d∇dᵀ)/(2d) and
+    vᵀ Hess d v = (vᵀ Hess f v − 2 (∇d·v)²)/(2d) from those of f that are given, v = ``along``
+    (∇d = 0 where d = 0; no Hessian rate)."""
+    d = np.sqrt(np.maximum(sq.value, 0.0))
+    half = np.divide(0.5, d, out=np.zeros_like(d), where=d > 0)  # 1/(2d)
+    grad = hess = curvature = None
+    if sq.gradient is not None:
+        grad = sq.gradient * half[:, None]
+    if sq.hessian is not None:
+        hess = (sq.hessian - 2.0 * grad[:, :, None] * grad[:, None, :]) * half[:, None, None]
+    if sq.curvature is not None:
+        rate = grad @ along
+        curvature = (sq.curvature - 2.0 * rate * rate) * half
+    return sq._replace(value=d, gradient=grad, hessian=hess, curvature=curvature, hessian_rate=None)
+
+
+def euclidean(links: Links, center, order: int = 1) -> LinkMinimum:
     """Exact distance d [m] from ``center`` to each link's segment (its axis, not the
-    capsule surface), the nearest points, ∇d and Hess d (needs d > 0)."""
-    sq = squared_distance(links, center, hessian)
-    d = np.sqrt(sq.value)
-    safe = np.where(d > 0, d, 1.0)
-    grad = sq.gradient / (2.0 * safe)[:, None] * (d > 0)[:, None]
-    hess = None
-    if hessian:
-        hess = (sq.hessian - 2.0 * grad[:, :, None] * grad[:, None, :]) / (2.0 * safe)[:, None, None]
-    return LinkMinimum(d, sq.lam, sq.point, grad, hess)
+    capsule surface), the nearest points, ∇d, Hess d (order 2) and vᵀ Hess d v where the
+    links carry rates along v (needs d > 0)."""
+    return distance_from_squared(pseudo_distance(links, Quadric.ball(center), order), links.along)
 
 
-def pseudo(links: Links, quadric: Quadric, hessian: bool = False) -> LinkMinimum:
-    """Pseudo-distance S* = S(X(λ*)) [m²] of the quadric on each link, with
-    λ* = −∇S(M1)·e / (2 eᵀ H e) clamped to [0, 1] (the critical point), ∇S* and Hess S*."""
-    e = links.b - links.a
-    eHe = np.einsum("nc,cd,nd->n", e, quadric.H, e)
-    raw = -np.einsum("nc,nc->n", quadric.gradient(links.a), e) / (2.0 * eHe)
-    lam = np.clip(raw, 0.0, 1.0)
-    X = links.point(lam)
-    grad, hess = _along(links, lam, (raw > 0.0) & (raw < 1.0), quadric.gradient(X), 2.0 * quadric.H, hessian)
-    return LinkMinimum(quadric.value(X), lam, X, grad, hess)
-
-
-def point_distance(p, Jp, Hp, center, hessian: bool = False) -> LinkMinimum:
-    """Distance d [m] from ``center`` to points of the arm p (k, 2) with Jacobians
-    Jp (k, 2, nq) and Hessians Hp (k, 2, nq, nq): ∇d = n̂ᵀ Jp,
-    Hess d = Jpᵀ (I − n̂n̂ᵀ) Jp / d + Σ_c n̂_c Hp_c, n̂ = (p − center)/d (needs d > 0)."""
-    v = np.asarray(p, dtype=float) - np.asarray(center, dtype=float)
-    d = np.linalg.norm(v, axis=1)
-    nhat = v / d[:, None]
-    grad = np.einsum("kc,kcq->kq", nhat, Jp)
-    hess = None
-    if hessian:
-        proj = np.eye(2) - nhat[:, :, None] * nhat[:, None, :]
-        hess = (np.swapaxes(Jp, 1, 2) @ proj @ Jp) / d[:, None, None] + np.einsum("kc,kcqr->kqr", nhat, Hp)
-    return LinkMinimum(d, np.zeros(len(d)), np.asarray(p, dtype=float), grad, hess)
-
-
-def link_clearances(model, q, center, radius: float, links: PlanarLinks | None = None) -> np.ndarray:
+def link_clearances(model, q, center, radius: float, links: ArmLinks | None = None) -> np.ndarray:
     """MuJoCo-equivalent clearance d_i − r_i − r [m] of every link's capsule from the
-    cylinder (center [m], radius [m]) at q (negative: they overlap)."""
-    links = PlanarLinks(model) if links is None else links
-    at = links.at(q)
-    return euclidean(at, center).value - at.radius - radius
-
-
-# --------------------------------------------------------------------------------------
-# Planar fast path: one link at a time, in Python floats
-# --------------------------------------------------------------------------------------
-# The array functions above cost ≈ 60 µs (≈ 120 µs with Hessians) per control step for the
-# PUMA's three links (links.at alone ≈ 16 µs), nearly all of it numpy's per-call overhead
-# on (3, 2, 3) arrays; the task-priority and QP resolvers call these instead (≈ 0.5 µs per
-# link for a value, ≈ 1 µs with the derivatives along q̇), checked against the arrays in
-# tests/test_distance.py. The obstacle criterion's Hessian for the disc (A = I) is summed
-# over the links without per-link Hessians (:meth:`..criteria.obstacle.ObstacleAvoidance._evaluate`).
-#
-# A point X rigidly attached to link i (it moves with joints 0..i, like every point of the
-# link at a fixed λ) has, from the module doc's endpoint formulas with u_k = X − o_k,
-#     ∂X/∂q_k = s_k R u_k,   ∂²X/∂q_k∂q_l = −s_k s_l u_max(k,l)   (k, l ≤ i; 0 otherwise).
-
-
-class PlanarQuadratic:
-    r"""f(X) = (X − c)ᵀ A (X − c) + k in the x-z plane (A symmetric 2×2, c [m], k [m²]),
-    minimised along links of a planar arm: the squared distance to a point (A = I, k = 0)
-    and the pseudo-distance of a disc quadric (A = H = I, c its centre, k = −R²).
-
-    Args:
-        A: ((a00, a01), (a01, a11)); center: (cx, cz) [m]; offset: k [m²].
-    """
-
-    def __init__(self, A, center, offset: float = 0.0):
-        (self.a00, self.a01), (_, self.a11) = np.asarray(A, dtype=float).tolist()
-        self.cx, self.cz = (float(v) for v in center)
-        self.k = float(offset)
-
-    @classmethod
-    def squared_distance(cls, center) -> "PlanarQuadratic":
-        """|X − center|² [m²]."""
-        return cls(np.eye(2), center)
-
-    @classmethod
-    def from_quadric(cls, quadric: Quadric) -> "PlanarQuadratic":
-        """S(X) = XᵀHX + ϑᵀX + σ in centred form: c = −½H⁻¹ϑ, k = σ − cᵀHc (H invertible)."""
-        c = -0.5 * np.linalg.solve(quadric.H, quadric.theta)
-        return cls(quadric.H, c, quadric.sigma - c @ quadric.H @ c)
-
-    def value(self, x: float, z: float) -> float:
-        """f at X = (x, z)."""
-        ux, uz = x - self.cx, z - self.cz
-        return ux * (self.a00 * ux + self.a01 * uz) + uz * (self.a01 * ux + self.a11 * uz) + self.k
-
-    def gradient(self, x: float, z: float) -> tuple[float, float]:
-        """g = ∇_X f = 2A(X − c) at X = (x, z)."""
-        ux, uz = x - self.cx, z - self.cz
-        return 2.0 * (self.a00 * ux + self.a01 * uz), 2.0 * (self.a01 * ux + self.a11 * uz)
-
-    def nearest_on_link(self, points, i: int) -> tuple[float, float, float, bool]:
-        """λ* minimising f along link i (points[i] to points[i + 1]), clamped to [0, 1]:
-        (λ*, X(λ*) x, z, whether λ* is interior)."""
-        (ax, az), (bx, bz) = points[i], points[i + 1]
-        ex, ez = bx - ax, bz - az
-        Aex, Aez = self.a00 * ex + self.a01 * ez, self.a01 * ex + self.a11 * ez
-        raw = (Aex * (self.cx - ax) + Aez * (self.cz - az)) / (Aex * ex + Aez * ez)
-        lam = 0.0 if raw < 0.0 else 1.0 if raw > 1.0 else raw
-        return lam, ax + lam * ex, az + lam * ez, 0.0 < raw < 1.0
-
-    def link_clearances(self, points, surface) -> list[float]:
-        """√f* − sᵢ of every link, f* = f(X(λ*)) its minimum (:meth:`nearest_on_link` and
-        :meth:`value`, the same floats) and sᵢ = ``surface[i]`` [m]: the clearances for a squared distance
-        (f ≥ 0) and the radii sums sᵢ. A loop of its own that builds no tuples (it runs at
-        every control step of the obstacle resolvers)."""
-        a00, a01, a11, cx, cz, k = self.a00, self.a01, self.a11, self.cx, self.cz, self.k
-        out = []
-        ax, az = points[0]
-        for (bx, bz), s in zip(points[1:], surface):
-            ex, ez = bx - ax, bz - az
-            Aex, Aez = a00 * ex + a01 * ez, a01 * ex + a11 * ez
-            raw = (Aex * (cx - ax) + Aez * (cz - az)) / (Aex * ex + Aez * ez)
-            lam = 0.0 if raw < 0.0 else 1.0 if raw > 1.0 else raw
-            ux, uz = ax + lam * ex - cx, az + lam * ez - cz
-            out.append(math.sqrt(ux * (a00 * ux + a01 * uz) + uz * (a01 * ux + a11 * uz) + k) - s)
-            ax, az = bx, bz
-        return out
-
-    def at_point_along(self, points, signs, i: int, x: float, z: float, dq):
-        """(f, ∇f (list), q̇ᵀ Hess f q̇) at the point X = (x, z) attached to link i, for joint
-        rates q̇ (list): ∇f_k = g·∂X/∂q_k and the second derivative along q̇ without the
-        Hessian, 2 Ẋᵀ A Ẋ + g·(q̇ᵀ ∂²X/∂q² q̇), g = 2A(X − c) (≈ 1 µs against ≈ 4 µs for the
-        Hessian)."""
-        gx, gz = self.gradient(x, z)
-        grad, vx, vz, ax, az, _ = _rates_along(points, signs, i, x, z, gx, gz, dq)
-        f = self.value(x, z)
-        vAv = vx * (self.a00 * vx + self.a01 * vz) + vz * (self.a01 * vx + self.a11 * vz)
-        return f, grad, 2.0 * vAv + gx * ax + gz * az
-
-    def link_minimum_along(self, points, signs, i: int, dq):
-        """(f*, ∇f*, q̇ᵀ Hess f* q̇, λ*) of the minimum of f along link i, for joint rates q̇
-        (list): the minimum's Hessian (module doc: f_qq, less f_qλ f_λqᵀ / f_λλ where λ* is
-        interior) applied twice to q̇, without forming it."""
-        lam, x, z, interior = self.nearest_on_link(points, i)
-        gx, gz = self.gradient(x, z)
-        grad, vx, vz, ax, az, W = _rates_along(points, signs, i, x, z, gx, gz, dq)
-        f = self.value(x, z)
-        a00, a01, a11 = self.a00, self.a01, self.a11
-        curv = 2.0 * (vx * (a00 * vx + a01 * vz) + vz * (a01 * vx + a11 * vz)) + gx * ax + gz * az
-        if interior:  # − (f_λq·q̇)² / f_λλ, f_λq·q̇ = 2 (Ae)·Ẋ + W_i g·R e
-            (px, pz), (bx, bz) = points[i], points[i + 1]
-            ex, ez = bx - px, bz - pz
-            Aex, Aez = a00 * ex + a01 * ez, a01 * ex + a11 * ez
-            flq = 2.0 * (Aex * vx + Aez * vz) + W * (gx * ez - gz * ex)
-            curv -= flq * flq / (2.0 * (Aex * ex + Aez * ez))
-        return f, grad, curv, lam
-
-    def link_distance_along(self, points, signs, i: int, dq) -> tuple[list, float]:
-        """(∇d (list), q̇ᵀ Hess d q̇) of the distance d = √f* to link i (f* the minimum of
-        :meth:`link_minimum_along`) for joint rates q̇ (list): what the task priority's escape
-        law and the damper QP's rows need of a link."""
-        f, grad, curv, _ = self.link_minimum_along(points, signs, i, dq)
-        return distance_from_squared_along(f, grad, curv, dq)[1:]
-
-def _rates_along(points, signs, i, x, z, gx, gz, dq):
-    """For X = (x, z) attached to link i, g = ∇_X f = (gx, gz) and joint rates q̇ (list):
-    ∇f (n-list; g·∂X/∂q_k = s_k g·R u_k), the velocity Ẋ = Σ ∂X/∂q_k q̇_k = R Σ ω_k u_k
-    (ω_k = s_k q̇_k) and q̇ᵀ(∂²X/∂q²)q̇ = −Σ_m u_m (W_m² − W_{m−1}²), W_m = ω_0 + … + ω_m
-    (the Hessian's entries −s_k s_l u_max(k,l) summed over k, l). Returns
-    (∇f, Ẋ x, Ẋ z, that acceleration x, z, W_i)."""
-    grad = []
-    yx = yz = ax = az = W = 0.0
-    for s, (ox, oz), v in zip(signs[:i + 1], points, dq):
-        ux, uz = x - ox, z - oz
-        grad.append(s * (gx * uz - gz * ux))
-        om = s * v
-        yx, yz = yx + om * ux, yz + om * uz
-        dW2 = om * (om + 2.0 * W)  # W_m² − W_{m−1}²
-        ax, az = ax - dW2 * ux, az - dW2 * uz
-        W += om
-    grad += [0.0] * (len(signs) - i - 1)
-    return grad, yz, -yx, ax, az, W
-
-
-def distance_from_squared_along(f: float, grad: list, curvature: float, dq):
-    """d = √f [m], ∇d = ∇f/(2d) and the second derivative along q̇ (list),
-    q̇ᵀ Hess d q̇ = (q̇ᵀ Hess f q̇ − 2 (∇d·q̇)²)/(2d), from a squared distance f, its gradient
-    (list) and q̇ᵀ Hess f q̇ (∇d = 0 where d = 0, as :func:`euclidean`)."""
-    d = math.sqrt(f)
-    if not d > 0.0:
-        return d, [0.0] * len(grad), 0.5 * curvature
-    inv = 0.5 / d
-    g = [v * inv for v in grad]
-    rate = 0.0  # ∇d·q̇
-    for a, b in zip(g, dq):
-        rate += a * b
-    return d, g, (curvature - 2.0 * rate * rate) * inv
+    obstacle (center [m] in task coordinates, radius [m]) at q (negative: they overlap)."""
+    links = ArmLinks(model) if links is None else links
+    at = links.at(q, order=0)
+    return euclidean(at, center, order=0).value - at.radius - radius

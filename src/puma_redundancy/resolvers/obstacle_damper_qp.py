@@ -5,7 +5,7 @@ the joint limits, the torque limits and the obstacle together.
 **Velocity damper** (Faverjon & Tournassoud 1987), in the form of mink's
 ``CollisionAvoidanceLimit`` (−n̂ᵀJ Δq ≤ gain (d − d_min) per step of dt, i.e. a rate
 bound ξ = gain/dt; mink 1.3, ``mink/limits/collision_avoidance_limit.py``): for each link i
-whose clearance dᵢ (MuJoCo's capsule–cylinder distance, :func:`..distance.euclidean`
+whose clearance dᵢ (MuJoCo's capsule–cylinder distance, :func:`..numerics.distance.euclidean`
 minus the radii) is below the influence distance d_inf (default d_s + 40 mm),
 
     ḋᵢ ≥ −ξ (dᵢ − d_s),    ḋᵢ = n̂ᵢᵀ J_w,ᵢ q̇ = ∇dᵢ · q̇,
@@ -26,7 +26,7 @@ G q̈ ≤ h per active link with G = −∇dᵢᵀ and h = q̇ᵀ Hess dᵢ q̇ 
 
 What it does when the obstacle cannot be avoided without leaving the path (it sits on
 the circle): the damper rows are hard and the task equality is relaxed first
-(:class:`~..qp_solver.TaskRelaxingQP`), so the arm keeps its clearance and gives the
+(:class:`~..numerics.qp_backend.TaskRelaxingQP`), so the arm keeps its clearance and gives the
 task up (diagnostic ``relaxed`` = 1, the tracking error grows) instead of colliding.
 Only if the relaxed QP is infeasible too does the QP's fallback drop the damper rows
 (``fallback`` = 2).
@@ -36,100 +36,82 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..criteria.obstacle_penalty import DEFAULT_OBSTACLE, SAFETY_DISTANCE
-from ..numerics.distance import PlanarLinks, PlanarQuadratic, euclidean
+from ..criteria.obstacle_penalty import (DEFAULT_OBSTACLE, SAFETY_DISTANCE, check_center, check_distances,
+                                         check_gain, parse_obstacle)
+from ..numerics.distance import ArmLinks, Quadric, distance_from_squared, minimum_derivatives, nearest
 from ..numerics.qp_backend import SLACK_WEIGHT
+from ..robot import puma560 as P
 from .base import register_resolver
-from .obstacle_avoidance import _as_obstacle, _distances, _gain
 from .qp import POSTURE_DAMPING, POSTURE_STIFFNESS, AccelerationQP
-
-
-#: No damper rows on the planar arm: (G (0, 3), h (0,)), read-only, built once.
-_NO_ROWS = (np.zeros((0, 3)), np.zeros(0))
-for _a in _NO_ROWS:
-    _a.flags.writeable = False
 
 
 class ObstacleDamper:
     """Velocity-damper rows G q̈ ≤ h for :class:`~.qp.AccelerationQP` (module doc).
 
     Args:
-        obstacle: {"center": [x, z] m, "radius": m}, or None (no rows).
+        obstacle: {"center": task coordinates [m], "radius": m}, or None (no rows).
         safety_distance: d_s [m]; influence_distance: d_inf [m] (rows only below it;
             default d_s + 40 mm, the penalties' band); rate: ξ [1/s] (None: the task's
-            Kp/Kv); damping: k_v [1/s] (None: the task's Kv).
+            Kp/Kv); damping: k_v [1/s] (None: the task's Kv); link_radius: capsule radius
+            per link [m].
     """
 
     def __init__(self, obstacle=DEFAULT_OBSTACLE, safety_distance=SAFETY_DISTANCE, influence_distance=None,
-                 rate=None, damping=None):
-        self.obstacle = None if obstacle is None else _as_obstacle(obstacle)
-        self.safety_distance, self.influence_distance = _distances(safety_distance, "influence_distance",
-                                                                   influence_distance)
-        self.rate = None if rate is None else _gain("rate", rate, positive=True)
-        self.damping = None if damping is None else _gain("damping", damping, positive=True)
+                 rate=None, damping=None, link_radius=P.LINK_RADIUS):
+        self.obstacle = None if obstacle is None else parse_obstacle(obstacle)
+        self.safety_distance, self.influence_distance = check_distances(safety_distance, "influence_distance",
+                                                                        influence_distance)
+        self.rate = None if rate is None else check_gain("rate", rate, positive=True)
+        self.damping = None if damping is None else check_gain("damping", damping, positive=True)
+        self.link_radius = link_radius
         self.links = None
-        self._last = None  # (kin, clearances) of the last rows() call
+        self._last = None
 
     def reset(self, model, q0):
-        self.links = PlanarLinks(model)
-        self._last = None  # (kin, clearances) of the last rows() call
+        self.links = ArmLinks(model, self.link_radius)
+        n = model.nq
+        self._no_rows = (np.zeros((0, n)), np.zeros(0))  # read-only, shared by the steps without a row
+        for a in self._no_rows:
+            a.flags.writeable = False
+        #: (kin, every link's clearance [m]) of the last :meth:`rows` call: the clearance
+        #: diagnostic of the same step
+        self._last = None
         if self.obstacle is not None:
-            self._sq = PlanarQuadratic.squared_distance(self.obstacle["center"])
-            self._surface = (self.links.radii + self.obstacle["radius"]).tolist()  # clearance = d − rᵢ − r
+            self._ball = Quadric.ball(check_center(self.obstacle["center"], model))
+            self._surface = self.links.radii + self.obstacle["radius"]  # clearance = d − rᵢ − r
 
-    def distances(self, q, hessian: bool = False):
-        """(clearance dᵢ [m] (n,), ∇dᵢ (n, nq), Hess dᵢ (n, nq, nq) or None) of every link."""
-        at = self.links.at(q, hessian)
-        m = euclidean(at, self.obstacle["center"], hessian)
-        return m.value - at.radius - self.obstacle["radius"], m.gradient, m.hessian
+    def _nearest(self, q):
+        """(pose, the links' squared distances without derivatives, every clearance dᵢ [m])."""
+        pose = self.links.pose(q)
+        x = self.links.points(pose, 0).x
+        m = nearest(x[:-1], x[1:], self._ball)
+        return pose, m, np.sqrt(m.value) - self._surface
 
-    def clearances(self, kin) -> list[float]:
-        """Every link's clearance dᵢ [m] at the state of ``kin`` (floats; the one :meth:`rows`
+    def clearances(self, kin) -> np.ndarray:
+        """Every link's clearance dᵢ [m] at the state of ``kin`` (the ones :meth:`rows`
         computed for this ``kin`` when it has)."""
         if self._last is not None and self._last[0] is kin:
             return self._last[1]
-        return self._sq.link_clearances(self.links.points_at(kin.q, kin), self._surface)
+        return self._nearest(kin.q)[2]
 
     def rows(self, kin, task):
-        n = len(kin.q)
+        """(G, h): one row per link within the influence distance, G = −∇dᵢᵀ and
+        h = q̇ᵀ Hess dᵢ q̇ + k_v (ḋᵢ + ξ (dᵢ − d_s)) (module doc)."""
         if self.obstacle is None:
-            return np.zeros((0, n)), np.zeros(0)
-        if n == 3:
-            return self._rows_planar(kin, task)
-        d, grad, hess = self.distances(kin.q, hessian=True)
-        active = d < self.influence_distance
-        if not np.any(active):
-            return np.zeros((0, n)), np.zeros(0)
-        xi = task.kp_velocity if self.rate is None else self.rate
-        kv = task.kv if self.damping is None else self.damping
-        d, grad, hess = d[active], grad[active], hess[active]
-        rate = grad @ kin.dq
-        curvature = np.einsum("q,kqr,r->k", kin.dq, hess, kin.dq)  # J̇_w q̇ along the normal
-        return -grad, curvature + kv * (rate + xi * (d - self.safety_distance))
-
-    def _rows_planar(self, kin, task):
-        """:meth:`rows` in Python floats, with q̇ᵀ Hess dᵢ q̇ from
-        :meth:`..distance.PlanarQuadratic.link_minimum_along` (no Hessian formed; the array
-        form cost ≈ 110 µs per control step, this one ≈ 6 µs)."""
-        links, sq = self.links, self._sq
-        points = links.points_at(kin.q, kin)
-        clear = sq.link_clearances(points, self._surface)
+            return self._no_rows
+        pose, m, clear = self._nearest(kin.q)
         self._last = (kin, clear)
-        if min(clear) >= self.influence_distance:  # the common case, no row (≈ 0.3 µs less)
-            return _NO_ROWS
-        active = [i for i, d in enumerate(clear) if d < self.influence_distance]
-        if not active:
-            return _NO_ROWS
+        active = clear < self.influence_distance
+        if not active.any():
+            return self._no_rows
         xi = task.kp_velocity if self.rate is None else self.rate
         kv = task.kv if self.damping is None else self.damping
-        dq = kin.dq.tolist()
-        G, h = [], []
-        for i in active:
-            grad, curv = sq.link_distance_along(points, links.sign_list, i, dq)
-            rate = grad[0] * dq[0] + grad[1] * dq[1] + grad[2] * dq[2]
-            G.append([-v for v in grad])
-            h.append(curv + kv * (rate + xi * (clear[i] - self.safety_distance)))
-        return np.array(G), np.array(h)
+        dq = kin.dq
+        links = self.links.links(self.links.points(pose, 1, dq), dq)
+        d = distance_from_squared(minimum_derivatives(m, links, self._ball, 1), dq)
+        grad = d.gradient[active]
+        curvature = d.curvature[active]  # q̇ᵀ Hess dᵢ q̇, J̇_w q̇ along the normal
+        return -grad, curvature + kv * (grad @ dq + xi * (clear[active] - self.safety_distance))
 
 
 class ObstacleDamperQP(AccelerationQP):
@@ -145,10 +127,10 @@ class ObstacleDamperQP(AccelerationQP):
 
     def solve(self, kin, task):
         out = super().solve(kin, task)
-        # the QP's diagnostics are a fresh dict of this call (AccelerationQP._diag): completed
-        # in place, not copied into a second output (≈ 0.6 µs per step)
+        # the QP's diagnostics are a fresh dict of this call (AccelerationQP._diag): completed in place
         damper = self.damper
-        out.diagnostics["clearance"] = np.inf if damper.obstacle is None else min(damper.clearances(kin))
+        out.diagnostics["clearance"] = (np.inf if damper.obstacle is None
+                                        else float(damper.clearances(kin).min()))
         return out
 
 
@@ -156,9 +138,9 @@ class ObstacleDamperQP(AccelerationQP):
 def obstacle_damper_qp(obstacle=DEFAULT_OBSTACLE, safety_distance=SAFETY_DISTANCE, influence_distance=None,
                        rate=None, damping=None, ddq_max=None, posture_stiffness=POSTURE_STIFFNESS,
                        posture_damping=POSTURE_DAMPING, torque_limits=True, slack_weight=SLACK_WEIGHT,
-                       backend="proxsuite"):
+                       backend="proxsuite", link_radius=P.LINK_RADIUS):
     """Acceleration QP (task, joint bounds, torque limits) + obstacle velocity damper."""
-    damper = ObstacleDamper(obstacle, safety_distance, influence_distance, rate, damping)
+    damper = ObstacleDamper(obstacle, safety_distance, influence_distance, rate, damping, link_radius)
     return ObstacleDamperQP(damper, ddq_max=ddq_max, posture_stiffness=posture_stiffness,
                             damping=posture_damping, torque_limits=torque_limits, slack_weight=slack_weight,
                             backend=backend)
