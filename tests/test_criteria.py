@@ -12,6 +12,7 @@ import pytest
 
 from puma_redundancy.criteria import CRITERIA, Criterion, make_criterion
 from puma_redundancy.criteria.base import Derivatives
+from puma_redundancy.criteria.check import check_criterion
 
 #: Random states per criterion and robot.
 N_STATES = 10
@@ -59,30 +60,27 @@ def test_registry_is_not_empty():
 
 
 @pytest.mark.parametrize("name", CRITERIA.names())
-def test_derivatives_against_finite_differences(name, robot, rng, sample_state, fd):
-    """Gradient and Hessian against central differences of the value and of the gradient;
-    the Hessian symmetric; order 1, order 2 and order 2 along v give the same value and a
-    gradient that matches the difference of the value (what the resolvers rely on when they
-    ask one order or the other)."""
-    crit = _criterion(name, robot)
-    assert isinstance(crit, Criterion)
-    assert crit.variable in ("q", "dq"), f"{name}: variable must be 'q' or 'dq', got {crit.variable!r}"
-    for _ in range(N_STATES):
-        q, dq = sample_state(robot, rng)
-        x, ev = _at(crit, q, dq)
-        v = rng.normal(size=len(x))
-        first, second, along = ev(x), ev(x, order=2), ev(x, order=2, along=v)
-        for d in (first, second, along):
-            assert isinstance(d, Derivatives)
-        assert np.isfinite(first.value), f"{name}: h = {first.value} at q = {q}, dq = {dq}"
-        numeric_grad = fd(lambda y: np.array(ev(y).value), x, H)
-        for d, what in ((first, "order 1"), (second, "order 2"), (along, "order 2 along v")):
-            assert d.value == pytest.approx(first.value, rel=1e-12, abs=1e-300), f"{name} {what} value"
-            _close(d.gradient, numeric_grad, f"{name} {what} gradient")
-        hess = np.asarray(second.hessian, dtype=float)
-        _close(hess, fd(lambda y: ev(y).gradient, x, H), f"{name} Hessian")
-        np.testing.assert_allclose(hess, hess.T, rtol=0, atol=1e-12 * max(1.0, np.abs(hess).max()))
-        np.testing.assert_allclose(along.hessian, hess, rtol=0, atol=1e-12 * max(1.0, np.abs(hess).max()))
+def test_derivatives_against_finite_differences(name, robot):
+    """check_criterion: gradient (orders 1, 2 and 2 along v, the same value), Hessian and its
+    symmetry, Hessian rate, each against central differences."""
+    report = check_criterion(_criterion(name, robot), robot, states=N_STATES)
+    assert report.ok, f"{name}: " + "; ".join(report.failures)
+    assert {"gradient (order 1)", "Hessian", "Hessian rate"} <= set(report.errors)
+
+
+def test_the_checker_catches_a_wrong_derivative(puma):
+    """A criterion whose Hessian rate is off by 1 % fails the check, and only there."""
+    good = make_criterion("joint_limits_h2", puma)
+
+    class Skewed(Criterion):
+        def evaluate(self, q, dq, order=1, along=None):
+            d = good.evaluate(q, dq, order, along)
+            rate = None if d.hessian_rate is None else 1.01 * d.hessian_rate
+            return Derivatives(d.value, d.gradient, d.hessian, rate)
+
+    assert check_criterion(good, puma).ok
+    report = check_criterion(Skewed(), puma)
+    assert report.failures and all(f.startswith("Hessian rate") for f in report.failures)
 
 
 @pytest.mark.parametrize("name", CRITERIA.names())

@@ -268,7 +268,7 @@ def test_z_level_self_motion_points_to_the_manifold(model):
         n = null_space_minors(kin.J)[:, 0]
         n /= np.linalg.norm(n)
         ddq = r.solve(kin, TaskCommand(0.0, DT, ref, ref, np.zeros(2), KP, KV)).ddq
-        return n @ ddq, n @ h1.gradient(q, q)
+        return n @ ddq, n @ h1.evaluate(q, q).gradient
 
     on = project_onto_optimality(model, h1, "minors", Q_START)
     assert abs(null_part(on)[0]) < 1e-12  # at rest on Nᵀ∇h1 = 0: no self-motion

@@ -185,7 +185,9 @@ def test_self_motion_does_not_move_the_tool(name, robot, rng, sample_state):
         out = with_sm.solve(kin, task)
         delta = out.ddq - without.solve(kin, task).ddq
         assert np.linalg.norm(delta) > 1e-3  # the self-motion term is really there
-        assert np.linalg.norm(kin.J @ delta) <= 1e-12 * np.linalg.norm(delta) * np.linalg.norm(kin.J)
+        # δ is the difference of two solves of size |q̈|: its round-off is relative to |q̈|
+        scale = max(np.linalg.norm(delta), np.linalg.norm(out.ddq))
+        assert np.linalg.norm(kin.J @ delta) <= 1e-12 * scale * np.linalg.norm(kin.J)
         # with h = Σ q̇² and α < 0 the term descends h: δᵀ∇h = α ‖P∇h‖² < 0
         assert delta @ (2 * kin.dq) < 0
         assert out.diagnostics["h"] == pytest.approx(dq @ dq)

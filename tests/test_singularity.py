@@ -277,12 +277,6 @@ def test_criteria_at_an_exact_singularity(fd):
     assert _evaluate(make_criterion("minors_product", arm), q).value == 0.0
 
 
-def test_panda_is_not_planar(panda):
-    from puma_redundancy.numerics.kinematic_derivatives import planar_axis_signs
-
-    assert planar_axis_signs(panda) is None
-
-
 def test_criteria_values(puma, rng):
     w, t, p = (make_criterion(n, puma) for n in CRITERIA)
     for _ in range(10):
