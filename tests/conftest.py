@@ -7,20 +7,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from puma_redundancy.criteria.check import random_state
 from puma_redundancy.robot.model import RobotModel
 from puma_redundancy.control.trajectory import TrapezoidalCircle
 
 #: Start configuration of the runs [rad] (the scenarios' default): elbow
 #: bent, tool well inside the workspace, far from singular J and from the joint limits.
 Q0_DEG = (-30.0, 100.0, -30.0)
-
-#: Fraction of each joint range random configurations are drawn from (centred): keeps
-#: criteria that blow up at the limits (barrier functions) in their smooth region.
-RANGE_FRACTION = 0.8
-
-#: Smallest singular value of J [m/rad] a random state may have: below it J⁺ amplifies
-#: round-off by 1/σ and the exactness checks would measure conditioning, not code.
-SIGMA_MIN = 0.05
 
 #: The Panda's "ready" pose [rad] (Franka's default): non-singular, inside the limits.
 PANDA_Q0 = (0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4)
@@ -58,18 +51,6 @@ def robot(request) -> RobotModel:
 def rng() -> np.random.Generator:
     """A seeded generator (the same draws on every run)."""
     return np.random.default_rng(20240611)
-
-
-def random_state(model: RobotModel, rng: np.random.Generator, sigma_min: float = SIGMA_MIN):
-    """(q, q̇): q uniform in the central RANGE_FRACTION of each joint range with
-    σ_min(J) ≥ ``sigma_min``, q̇ uniform in ±qdot_max."""
-    mid = (model.q_min + model.q_max) / 2
-    half = RANGE_FRACTION * (model.q_max - model.q_min) / 2
-    for _ in range(1000):
-        q = mid + half * rng.uniform(-1, 1, model.nq)
-        if np.linalg.svd(model.jacobian(q), compute_uv=False).min() >= sigma_min:
-            return q, model.qdot_max * rng.uniform(-1, 1, model.nq)
-    raise RuntimeError("no well-conditioned configuration found")  # pragma: no cover
 
 
 @pytest.fixture
