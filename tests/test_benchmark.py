@@ -25,14 +25,19 @@ def test_markdown_table_has_one_row_per_resolver_with_its_ratios(bench, tmp_path
     assert bench.main(["transpose", "qp_velocity", "--no-panda", "--markdown", str(out)]) == 0
     text = out.read_text(encoding="utf-8")
     floor = float(re.search(r"^\| \(floor: q̈ = 0\) \| pinv \| ([\d.]+) \|", text, re.M).group(1))
-    peer = min(float(m.group(1)) for m in re.finditer(r"^\| (?:mink|pink) \| ([\d.]+) \|$", text, re.M))
-    row = re.compile(r"^\| `(\w+)` \| (\w+) \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \| ([^|]+) \| ([^|]+) \|$",
+    peers = [float(m.group(1)) for m in re.finditer(r"^\| (?:mink|pink) \| ([\d.]+) \|$", text, re.M)]
+    peer = min(peers) if peers else None  # the optional extra "bench" may not be installed
+    row = re.compile(r"^\| `(\w+)` \| (\w+) \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \| ([\d.]+|–) \| ([^|]+) \| ([^|]+) \|$",
                      re.M)
     rows = {m.group(1): m for m in row.finditer(text)}
     assert set(rows) == {"transpose", "qp_velocity"}
     for m in rows.values():  # the ratios and "met" say what the figures say
         step, solve = float(m.group(3)), float(m.group(5))
-        assert abs(float(m.group(4)) - step / floor) <= 0.006 and abs(float(m.group(6)) - solve / peer) <= 0.006
+        assert abs(float(m.group(4)) - step / floor) <= 0.006
+        if peer is None:
+            assert m.group(6) == "–" and "not installed" in text
+            continue
+        assert abs(float(m.group(6)) - solve / peer) <= 0.006
         if min(abs(step - 2 * floor), abs(solve - peer / 3)) > 0.2:  # the table's figures are rounded
             met = step <= 2 * floor and solve <= peer / 3
             assert (m.group(7).strip() == "yes") == met, m.group(0)
