@@ -7,10 +7,13 @@ import re
 import numpy as np
 import pytest
 
+from puma_redundancy.analysis.metrics import compute_metrics
 from puma_redundancy.control.loop import Payload, Record, run
+from puma_redundancy.errors import InvalidParameter
 from puma_redundancy.robot.model import RobotModel
 from puma_redundancy.robot.plant import Plant
 from puma_redundancy.resolvers import Resolver, ResolverOutput, make_resolver
+from puma_redundancy.resolvers.base import Reference
 
 #: The project's gains [1/s², 1/s] (critically damped, 20 rad/s) and step [s].
 KP, KV, DT = 400.0, 40.0, 1e-3
@@ -184,3 +187,25 @@ def test_non_finite_command_stops_before_stepping(puma, circle, q0):
 def test_control_step_must_match_the_plant(puma, circle, q0):
     with pytest.raises(ValueError, match="differs from the plant"):
         run(puma, Plant(None, dt=2e-3), make_resolver("pinv"), circle, q0, kp=KP, kv=KV, dt=1e-3)
+
+
+def test_a_model_of_another_robot_than_the_plant_is_refused(panda, circle, panda_q0):
+    with pytest.raises(InvalidParameter, match="model has 7 joints and the plant 3; valid: a model and a plant"):
+        run(panda, Plant(None), make_resolver("pinv"), circle, panda_q0, kp=KP, kv=KV, dt=1e-3)
+
+
+def test_a_path_of_another_size_than_the_task_is_refused(puma, q0):
+    class Path3D:
+        duration = 1.0
+
+        def __call__(self, t):
+            return Reference(np.zeros(3), np.zeros(3), np.zeros(3))
+
+    with pytest.raises(InvalidParameter, match="trajectory has 3 coordinates and the model's task 2"):
+        run(puma, Plant(None), make_resolver("pinv"), Path3D(), q0, kp=KP, kv=KV, dt=1e-3)
+
+
+def test_metrics_without_the_run_parameters_say_what_they_need(puma, circle, q0):
+    rec = _run(puma, Plant(None), circle, q0, duration=0.01)
+    with pytest.raises(InvalidParameter, match="needs the run's parameters with trajectory.period"):
+        compute_metrics(rec, {})

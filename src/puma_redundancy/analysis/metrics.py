@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from ..errors import InvalidParameter
 from .singular_set import run_singularity_metrics  # chapter IV: min √det(JJᵀ), min |Mn_i|
 
 #: Every key :func:`compute_metrics` returns, in order.
@@ -123,6 +125,9 @@ def constraint_metrics(record) -> dict:
 def compute_metrics(record, params: dict) -> dict:
     """All metrics of :data:`METRIC_KEYS` for a Record and its resolved parameter tree
     (needed: payload, obstacle, trajectory.period and revolutions)."""
+    if not isinstance(params.get("trajectory"), dict) or not {"period", "revolutions"} <= set(params["trajectory"]):
+        raise InvalidParameter("compute_metrics needs the run's parameters with trajectory.period and "
+                               "trajectory.revolutions (a resolved tree: resolve_params, or the Result's params)")
     e = tracking_error_mm(record)
     N = record.steps
     payload = params.get("payload") or {}

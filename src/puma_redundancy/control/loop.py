@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import InvalidParameter
 from ..robot.model import RobotModel
 from ..robot.plant import Plant
 from ..resolvers.base import Resolver, TaskCommand
@@ -39,7 +40,7 @@ class Payload:
 @dataclass
 class Record:
     """Everything a run measured. Arrays have one row per step k = 0..N−1 (t = k dt);
-    ``q_end``, ``dq_end``, ``x_end`` are the plant's state after the last step."""
+    ``q_end`` and ``dq_end`` are the plant's state after the last step."""
 
     t: np.ndarray
     q: np.ndarray
@@ -88,7 +89,13 @@ def run(model: RobotModel, plant: Plant, resolver: Resolver, trajectory, q0, *, 
         measure_clearance: compute link–obstacle distances every step.
     """
     if abs(dt - plant.dt) > 1e-15:
-        raise ValueError(f"control step {dt} s differs from the plant's {plant.dt} s")
+        raise InvalidParameter(f"control step {dt} s differs from the plant's {plant.dt} s; valid: dt = plant.dt")
+    if model.nq != plant.nq:
+        raise InvalidParameter(f"the controller's model has {model.nq} joints and the plant {plant.nq}; "
+                               "valid: a model and a plant of the same robot")
+    if len(trajectory(0.0).x) != model.m:
+        raise InvalidParameter(f"the trajectory has {len(trajectory(0.0).x)} coordinates and the model's task "
+                               f"{model.m} (axes {list(model.task_axes)}); valid: a path in the task's coordinates")
     duration = trajectory.duration if duration is None else duration
     N = int(round(duration / dt))
     n, m = model.nq, model.m
