@@ -141,4 +141,6 @@ def make_resolver(name: str, **params) -> Resolver:
         valid = [p for p in signature.parameters if p != "self"]
         raise InvalidParameter(
             f"bad parameters for resolver {name!r} ({exc}); valid: {', '.join(valid) or 'none'}") from None
-    return factory(**params)
+    resolver = factory(**params)
+    resolver.registered_name = name  # the instance knows its registry name (e.g. for its run's record)
+    return resolver

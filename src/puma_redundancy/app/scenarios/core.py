@@ -28,7 +28,7 @@ from ...analysis.metrics import compute_metrics
 from ...control.loop import Payload, run
 from ...control.trajectory import TrapezoidalCircle
 from ...numerics.distance import link_clearances
-from ...resolvers import RESOLVERS, make_resolver
+from ...resolvers import RESOLVERS, Resolver, make_resolver
 from ...robot.model import RobotModel
 from ...robot.plant import LINK_GEOMS, Obstacle, Plant
 from ..thesis import thesis_row
@@ -399,6 +399,14 @@ def resolve_params(name: str, overrides=()) -> dict:
         tree["resolver_params"] = {}  # the scenario's parameters belong to its own resolver
     for key, value in overrides:
         apply_override(tree, key, value)
+    return resolve_tree(tree)
+
+
+def resolve_tree(tree: dict, resolver=None) -> dict:
+    """Check a parameter tree built from :data:`DEFAULTS` by :func:`apply_override` and
+    project its start configuration (``initial.q0_deg``); the tree, completed. ``resolver``
+    (a Resolver instance) stands for ``tree["resolver"]`` where given. The one path of
+    :func:`resolve_params` (named scenarios) and :func:`simulate` (objects)."""
     tr, obs, sim = tree["trajectory"], tree["obstacle"], tree["sim"]
     if tr["accel_time"] > tr["period"] / 2:
         raise InvalidParameter(f"trajectory.accel_time must be in (0, period/2 = {tr['period'] / 2:g}] s, "
@@ -425,8 +433,9 @@ def resolve_params(name: str, overrides=()) -> dict:
                 f"{obs['radius']:g} m; valid: radius < distance from the origin"
             )
     model = RobotModel.planar_puma()
-    _pass_obstacle(tree)
-    resolver = make_resolver(tree["resolver"], **tree["resolver_params"])
+    if resolver is None:
+        _pass_obstacle(tree)
+        resolver = make_resolver(tree["resolver"], **tree["resolver_params"])
     seed = np.deg2rad(tree["initial"]["q_deg"])
     check = tree["initial"]["check_limits"]
     if check:
@@ -463,15 +472,17 @@ class Result:
     metrics: dict
 
 
-def run_params(params: dict):
-    """Simulate a resolved parameter tree (from :func:`resolve_params`); the Record."""
+def run_params(params: dict, resolver=None):
+    """Simulate a resolved parameter tree (from :func:`resolve_params`); the Record.
+    ``resolver`` (a Resolver instance) stands for ``params["resolver"]`` where given."""
 
     tr, obs, sim, ctl = params["trajectory"], params["obstacle"], params["sim"], params["controller"]
     model = RobotModel.planar_puma()
     plant = Plant(None if obs is None else Obstacle(tuple(obs["center"]), obs["radius"]), dt=sim["dt"])
     traj = TrapezoidalCircle(tuple(tr["center"]), tr["radius"], tr["period"], tr["revolutions"],
                              tr["accel_time"], math.radians(tr["start_angle_deg"]), tr["direction"])
-    resolver = make_resolver(params["resolver"], **params["resolver_params"])
+    if resolver is None:
+        resolver = make_resolver(params["resolver"], **params["resolver_params"])
     return run(model, plant, resolver, traj, np.deg2rad(params["initial"]["q0_deg"]), kp=ctl["kp"],
                kv=ctl["kv"], dt=sim["dt"], duration=sim["duration"],
                payload=Payload(params["payload"]["mass"], params["payload"]["time"]))
@@ -483,3 +494,61 @@ def run_scenario(name: str, overrides=()) -> Result:
     params = resolve_params(name, overrides)
     record = run_params(params)
     return Result(name, record, params, compute_metrics(record, params))
+
+
+def simulate(resolver="pinv", trajectory: TrapezoidalCircle | None = None, q0=None, *, kp: float | None = None,
+             kv: float | None = None, dt: float | None = None, duration: float | None = None,
+             obstacle: Obstacle | None = None, payload: Payload | None = None, check_limits: bool = True,
+             resolver_params: dict | None = None) -> Result:
+    """One run from objects, with the scenarios' defaults and checks (:func:`resolve_tree`).
+
+    Args:
+        resolver: a :class:`~puma_redundancy.resolvers.Resolver` instance, or a registered
+            name built with ``resolver_params``.
+        trajectory: the desired circle; default the nominal circle of :data:`DEFAULTS`.
+        q0: the seed of the start configuration [rad] (n,), default the nominal seed; the run
+            starts at the nearest configuration with the tool on the path's start point (and
+            on the resolver's own manifold, e.g. the extended Jacobian's g = 0).
+        kp, kv: task PD gains [1/s², 1/s]; default 400 and 40.
+        dt: control and plant step [s], default 1e-3; duration [s], default the path's.
+        obstacle: a disc obstacle in the plant, default none. An obstacle-aware resolver
+            given by name is told of it; an instance keeps its own.
+        payload: a point mass at the tool attached at a time, default none.
+        check_limits: refuse a start outside the joint ranges.
+
+    Returns the :class:`Result` (``scenario`` "simulate"): record, resolved parameters and
+    metrics. Bad input raises InvalidParameter with one line, before anything runs."""
+    tree = copy.deepcopy(DEFAULTS)
+    given = {"controller.kp": kp, "controller.kv": kv, "sim.dt": dt, "sim.duration": duration,
+             "initial.check_limits": check_limits}
+    if trajectory is not None:
+        if not isinstance(trajectory, TrapezoidalCircle):
+            raise InvalidParameter(f"trajectory must be a TrapezoidalCircle, got {type(trajectory).__name__}")
+        given.update({"trajectory.center": list(trajectory.center), "trajectory.radius": trajectory.radius,
+                      "trajectory.period": trajectory.period, "trajectory.revolutions": trajectory.revolutions,
+                      "trajectory.accel_time": trajectory.accel_time,
+                      "trajectory.start_angle_deg": math.degrees(trajectory.start_angle),
+                      "trajectory.direction": trajectory.direction})
+    if q0 is not None:
+        given["initial.q_deg"] = np.rad2deg(np.asarray(q0, dtype=float)).tolist()
+    if obstacle is not None:
+        given["obstacle"] = {"center": list(obstacle.center), "radius": obstacle.radius}
+    if payload is not None:
+        given.update({"payload.mass": payload.mass, "payload.time": payload.time})
+    for key, value in given.items():
+        if value is not None:
+            apply_override(tree, key, value)
+    if isinstance(resolver, str):
+        apply_override(tree, "resolver", resolver)
+        apply_override(tree, "resolver_params", dict(resolver_params or {}))
+        instance = None
+    elif isinstance(resolver, Resolver):
+        if resolver_params:
+            raise InvalidParameter("resolver_params go with a resolver name; an instance carries its own")
+        tree["resolver"] = getattr(resolver, "registered_name", type(resolver).__name__)
+        instance = resolver
+    else:
+        raise InvalidParameter(f"resolver must be a Resolver instance or a registered name, got {resolver!r}")
+    params = resolve_tree(tree, instance)
+    record = run_params(params, instance)
+    return Result("simulate", record, params, compute_metrics(record, params))
