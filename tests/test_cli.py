@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from puma_redundancy.analysis.metrics import METRIC_KEYS
+from puma_redundancy.app.cli import default_out_dir
 from puma_redundancy.app.plots import FIGURE_NAMES
 from puma_redundancy.app.scenarios import SCENARIOS
 
@@ -41,7 +42,7 @@ def test_describe(tmp_path):
 def test_short_run_writes_json_and_figures(tmp_path):
     r = cli("obstacle_pinv", *SHORT, "--json", "copy.json", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
-    out = tmp_path / "out" / "obstacle_pinv"
+    out = tmp_path / default_out_dir("obstacle_pinv", SHORT[1::2])
     doc = json.loads((out / "metrics.json").read_text())
     assert doc == json.loads((tmp_path / "copy.json").read_text())
     assert doc["scenario"] == "obstacle_pinv" and doc["resolver"] == "pinv"
@@ -82,6 +83,12 @@ def test_no_plots_and_out(tmp_path):
     (["obstacle_priority_links", "--set", "resolver_params.safety_distance=-0.01"],
      "safety_distance must be a number > 0, got -0.01"),
     (["pinv", "--bogus"], "unrecognized arguments: --bogus"),
+    (["pinv", "--out", "/proc/x"], "--out /proc/x cannot be written; valid: a folder you can write to"),
+    (["pinv", "--json", "/proc/x.json"], "--json /proc/x.json cannot be written"),
+    (["pinv", "--set", "sim.dt=1e-9"], "the run would take 4e+09 steps (sim.duration 4 s / sim.dt 1e-09 s); "
+                                       "valid: at most 10,000,000 steps"),
+    (["pinv", "--set", "trajectory.radius=0.1", "--set", "trajectory.radius=0.12"],
+     "trajectory.radius is set twice (0.1 and 0.12); valid: each key once"),
 ])
 def test_bad_input_exits_2_one_line_no_files(tmp_path, args, message):
     r = cli(*args, cwd=tmp_path)
@@ -98,12 +105,13 @@ def test_divergence_exits_1_and_keeps_the_record(tmp_path):
     r = cli("pinv", "--set", "payload.mass=1e5", "--set", "payload.time=0.1", "--set", "sim.duration=1.0",
             cwd=tmp_path)
     assert r.returncode == 1, r.stderr
-    doc = json.loads((tmp_path / "out" / "pinv" / "metrics.json").read_text())
+    out = tmp_path / default_out_dir("pinv", ["payload.mass=1e5", "payload.time=0.1", "sim.duration=1.0"])
+    doc = json.loads((out / "metrics.json").read_text())
     status = doc["metrics"]["status"]
     assert status.startswith("diverged at step") and ("MuJoCo" in status or "joint speed above" in status)
     assert 100 < doc["metrics"]["steps"] < 1000  # what was recorded before it stopped
     assert f"status     {status}" in r.stdout
-    assert all((tmp_path / "out" / "pinv" / n).exists() for n in FIGURE_NAMES)
+    assert all((out / n).exists() for n in FIGURE_NAMES)
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
 
 
@@ -116,3 +124,15 @@ def test_identical_runs_identical_metrics(tmp_path):
     for d in docs:
         del d["metrics"]["wall_s"], d["metrics"]["steps_per_s"]
     assert docs[0] == docs[1]
+
+
+def test_a_run_with_overrides_gets_its_own_folder(tmp_path):
+    """The default run writes out/NAME, a run with overrides out/NAME-HASH: neither
+    overwrites the other."""
+    plain = cli("pinv", "--no-plots", cwd=tmp_path)
+    short = cli("pinv", *SHORT, "--no-plots", cwd=tmp_path)
+    assert plain.returncode == 0 and short.returncode == 0, plain.stderr + short.stderr
+    folders = sorted(p.name for p in (tmp_path / "out").iterdir())
+    assert folders == sorted(["pinv", default_out_dir("pinv", ["sim.duration=0.3"]).name])
+    assert json.loads((tmp_path / "out" / "pinv" / "metrics.json").read_text())["metrics"]["steps"] == 4000
+    assert f"output     {default_out_dir('pinv', ['sim.duration=0.3'])}/" in short.stdout

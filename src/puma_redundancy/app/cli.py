@@ -17,10 +17,12 @@ file or folder written.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import importlib
 import importlib.util
 import json
 import sys
+import tempfile
 from importlib.metadata import entry_points
 from pathlib import Path
 
@@ -78,7 +80,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("name", nargs="?", help="scenario name (see --list)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a parameter, e.g. trajectory.radius=0.1 (value parsed as JSON)")
-    p.add_argument("--out", type=Path, help="output folder (default out/NAME)")
+    p.add_argument("--out", type=Path, help="output folder (default out/NAME, or out/NAME-HASH with overrides)")
     p.add_argument("--json", type=Path, help="also write the JSON to this file")
     p.add_argument("--no-plots", action="store_true", help="do not draw the figures")
     p.add_argument("--plugin", action="append", default=[], metavar="MODULE",
@@ -139,9 +141,28 @@ def summary(result, shown_text: str, out_dir: Path | None, figures: int) -> str:
     return "\n".join(lines)
 
 
+def _writable_folder(folder: Path) -> bool:
+    """Whether files can be made in ``folder``, or in the nearest existing folder above it
+    (where it would be created)."""
+    while not folder.exists():
+        if folder.parent == folder:
+            return False
+        folder = folder.parent
+    if not folder.is_dir():
+        return False
+    try:  # an unnamed temporary file, gone when closed: the one test that holds as root too
+        with tempfile.TemporaryFile(dir=folder):
+            return True
+    except OSError:
+        return False
+
+
 def _check_outputs(out_dir: Path, json_file: Path | None) -> None:
+    """Refuse outputs that cannot be written, before anything is simulated or written."""
     if out_dir.exists() and not out_dir.is_dir():
         raise InvalidParameter(f"--out {out_dir} exists and is not a folder; valid: a folder or a new path")
+    if not _writable_folder(out_dir):
+        raise InvalidParameter(f"--out {out_dir} cannot be written; valid: a folder you can write to")
     if json_file is not None:
         if json_file.is_dir():
             raise InvalidParameter(f"--json {json_file} is a folder; valid: a file path")
@@ -149,6 +170,18 @@ def _check_outputs(out_dir: Path, json_file: Path | None) -> None:
         if not parent.is_dir() and parent.resolve() != out_dir.resolve():
             raise InvalidParameter(
                 f"--json {json_file}: folder {parent} does not exist; valid: a file in an existing folder")
+        if parent.is_dir() and not _writable_folder(parent):
+            raise InvalidParameter(f"--json {json_file} cannot be written; valid: a file in a folder you can write to")
+
+
+def default_out_dir(name: str, overrides) -> Path:
+    """``out/NAME`` for a scenario as registered; ``out/NAME-HASH`` with the first 8 hex
+    digits of the overrides' SHA-1 for a run with overrides, so that it does not overwrite
+    the default run's outputs (the summary prints the folder)."""
+    if not overrides:
+        return Path("out") / name
+    digest = hashlib.sha1(json.dumps(list(overrides)).encode()).hexdigest()[:8]
+    return Path("out") / f"{name}-{digest}"
 
 
 def main(argv=None) -> int:
@@ -181,7 +214,7 @@ def _main(argv) -> int:
         raise InvalidParameter(
             "no scenario given; valid: a scenario name (see --list), --list or --describe NAME")
     scenario = S.get_scenario(args.name)
-    out_dir = args.out if args.out is not None else Path("out") / args.name
+    out_dir = args.out if args.out is not None else default_out_dir(args.name, args.overrides)
     _check_outputs(out_dir, args.json)
     params = S.resolve_params(args.name, args.overrides)  # every check happens here, before the run
 

@@ -94,6 +94,12 @@ REACH = P.A2 + math.hypot(P.A3, P.D4) + P.TOOL_LENGTH
 #: farthest point is 9 mm inside, and the singularity scenario needs to come close.
 REACH_MARGIN = 0.005
 
+#: Most steps a run may take: its record keeps ≈ :data:`RECORD_BYTES_PER_STEP` bytes per
+#: step (q, q̇, q̈, τ commanded and applied, tool and reference positions, clearances,
+#: diagnostics), so 10 million steps (10,000 s at 1 kHz) stay near 2 GiB.
+MAX_STEPS = 10_000_000
+RECORD_BYTES_PER_STEP = 8 * 30
+
 #: Start-point projection: Gauss–Newton with minimum-norm steps, stopped below
 #: IK_TOL [m] (far below the ≈1e-5 m tracking error of the loop) or after IK_ITERS.
 IK_TOL = 1e-9
@@ -395,6 +401,12 @@ def resolve_params(name: str, overrides=()) -> dict:
     for key, value in scenario.params.items():
         apply_override(tree, key, value)
     overrides = parse_overrides(overrides)
+    seen: dict = {}
+    for key, value in overrides:
+        if key in seen:
+            raise InvalidParameter(f"{key} is set twice ({json.dumps(seen[key])} and {json.dumps(value)}); "
+                                   "valid: each key once")
+        seen[key] = value
     if any(key == "resolver" and value != tree["resolver"] for key, value in overrides):
         tree["resolver_params"] = {}  # the scenario's parameters belong to its own resolver
     for key, value in overrides:
@@ -415,6 +427,11 @@ def resolve_tree(tree: dict, resolver=None) -> dict:
     if duration < sim["dt"]:
         raise InvalidParameter(
             f"sim.duration must be at least one step (sim.dt = {sim['dt']:g} s), got {duration:g}")
+    if duration / sim["dt"] > MAX_STEPS:
+        raise InvalidParameter(
+            f"the run would take {duration / sim['dt']:.3g} steps (sim.duration {duration:g} s / sim.dt "
+            f"{sim['dt']:g} s); valid: at most {MAX_STEPS:,} steps, whose record takes about "
+            f"{MAX_STEPS * RECORD_BYTES_PER_STEP / 2**30:.1f} GiB")
     cx, cz = tr["center"]
     far = math.hypot(cx, cz) + tr["radius"]
     if far > REACH - REACH_MARGIN:
