@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from puma_redundancy.numerics.distance import (ArmLinks, Links, PlanarLinks, Quadric, euclidean,
+from puma_redundancy.numerics.distance import (CURVATURE_FLOOR, ArmLinks, PlanarLinks, Quadric, euclidean,
                                                link_clearances, pseudo_distance)
 from puma_redundancy.robot import puma560 as P
 from puma_redundancy.robot.plant import Obstacle, Plant
@@ -54,7 +54,7 @@ def _states(rng, model, linkset, n=N_STATES):
     """(q, v, a centre near a random point of the arm)."""
     for _ in range(n):
         q = rng.uniform(model.q_min, model.q_max)
-        pts = linkset.points(linkset.pose(q), 0).x
+        pts = linkset.points(linkset.pose(q)).x
         center = pts[rng.integers(1, len(pts))] + rng.uniform(-0.15, 0.15, model.m)
         yield q, rng.uniform(-1, 1, model.nq), center
 
@@ -70,6 +70,113 @@ def _along(f, q, v, h=H):
     return (np.asarray(f(q + h * v)) - np.asarray(f(q - h * v))) / (2 * h)
 
 
+# -- the numpy form of the compiled kernel (numerics.distance.link_minima), its reference --
+
+#: (ω @ SKEW).reshape(k, 3, 3) is K(ω) with K(ω) x = ω × x, for k axes ω at once.
+SKEW = np.zeros((3, 3, 3))
+SKEW[2, 1, 0] = SKEW[0, 2, 1] = SKEW[1, 0, 2] = 1.0
+SKEW[1, 2, 0] = SKEW[2, 0, 1] = SKEW[0, 1, 2] = -1.0
+SKEW = SKEW.reshape(3, 9)
+
+
+def _skew(w):
+    """K(ω) (k, 3, 3) of the rows of w (k, 3): K(ω) x = ω × x."""
+    return (w @ SKEW).reshape(-1, 3, 3)
+
+
+def reference_points(linkset, pose, order=1, along=None):
+    """(x, J, H, dJ, dH) of the joint origins and the tool point in task coordinates (None:
+    not asked): ∂p/∂q_l = ω_l × (p − o_l), ∂²p/∂q_k∂q_l = ω_a × ∂p/∂q_b and their rates
+    along v (the module doc of numerics.distance), in numpy."""
+    ax, (N, n) = linkset.rows, (len(pose.points), len(pose.axes))
+    k = np.arange(n)
+    moves = k[None, :] < np.arange(N)[:, None]  # point j moves with joints k < j
+    diff = np.zeros((N, n, N))
+    j_idx, k_idx = np.nonzero(moves)
+    diff[j_idx, k_idx, j_idx] += 1.0
+    diff[j_idx, k_idx, k_idx] -= 1.0
+    diff = diff.reshape(N * n, N)
+    lo, hi = np.minimum.outer(k, k), np.maximum.outer(k, k)
+    x = pose.points[:, ax]
+    K = _skew(pose.axes)
+    rel = (diff @ pose.points).reshape(N, n, 3)
+    J3 = np.swapaxes((K @ rel[..., None])[..., 0], 1, 2)
+    H = dJ3 = dH = None
+    if order >= 2:
+        Kt, J3b = K[:, ax][lo], J3[:, :, hi]
+        H = np.einsum("klcd,jdkl->jckl", Kt, J3b)
+    if along is not None:
+        v = np.asarray(along, dtype=float)
+        wv = pose.axes * v[:, None]
+        parent = np.cumsum(wv, axis=0) - wv
+        K_dot = _skew(np.cross(parent, pose.axes))
+        rel_dot = (diff @ (J3 @ v)).reshape(N, n, 3)
+        dJ3 = np.swapaxes((K_dot @ rel[..., None] + K @ rel_dot[..., None])[..., 0], 1, 2)
+        if order >= 2:
+            dH = (np.einsum("klcd,jdkl->jckl", K_dot[:, ax][lo], J3b)
+                  + np.einsum("klcd,jdkl->jckl", Kt, dJ3[:, :, hi]))
+    return x, J3[:, ax], H, None if dJ3 is None else dJ3[:, ax], dH
+
+
+def reference_minimum(points, start, end, quadric, order, along=None):
+    """(value, λ*, X(λ*), gradient, Hessian, vᵀ Hess v, Hessian rate) of ``quadric``'s
+    minimum along the segments from points ``start`` to ``end`` (``points`` from
+    :func:`reference_points`), in numpy (the module doc of numerics.distance)."""
+    x, J, H, dJ, dH = points
+    xa, xb = x[start], x[end]
+    ua = xa - quadric.center
+    e = xb - xa
+    Ae = e @ quadric.A2
+    f_ll = np.maximum(np.einsum("lc,lc->l", Ae, e), CURVATURE_FLOOR)
+    raw = np.einsum("lc,lc->l", Ae, ua) / -f_ll
+    lam = np.minimum(np.maximum(raw, 0.0), 1.0)
+    step = lam[:, None] * e
+    u = ua + step
+    g = u @ quadric.A2
+    value = 0.5 * np.einsum("lc,lc->l", u, g) + quadric.offset
+    out = [value, lam, xa + step, None, None, None, None]
+    if order < 1:
+        return out
+    v = along
+    w = lam[:, None, None]
+    Ja, Jb = J[start], J[end]
+    Je = Jb - Ja
+    JX = Ja + w * Je
+    out[3] = np.einsum("lc,lcq->lq", g, JX)
+    cut = ((raw > 0.0) & (raw < 1.0)) / f_ll
+    if v is not None:
+        X0, e_dot = JX @ v, Je @ v
+        f_lv = np.einsum("lc,lc->l", Ae, X0) + np.einsum("lc,lc->l", g, e_dot)
+        dJX = dJ[start] + w * (dJ[end] - dJ[start])
+        out[5] = (np.einsum("lc,lc->l", X0 @ quadric.A2, X0) + np.einsum("lc,lc->l", g, dJX @ v)
+                  - cut * f_lv * f_lv)
+    if order >= 2:
+        Ha, Hb = H[start], H[end]
+        f_ql = np.einsum("lc,lcq->lq", Ae, JX) + np.einsum("lc,lcq->lq", g, Je)
+        He = Hb - Ha
+        HX = Ha + w[..., None] * He
+        B = quadric.A2 @ JX
+        out[4] = (np.swapaxes(JX, 1, 2) @ B + np.einsum("lc,lcqr->lqr", g, HX)
+                  - cut[:, None, None] * f_ql[:, :, None] * f_ql[:, None, :])
+        if v is not None:
+            lam_dot = -cut * f_lv
+            lam_dot3 = lam_dot[:, None, None]
+            dJe = dJ[end] - dJ[start]
+            dJX_total = dJX + lam_dot3 * Je
+            g_dot = (X0 + lam_dot[:, None] * e) @ quadric.A2
+            M = np.swapaxes(dJX_total, 1, 2) @ B
+            dHX_total = dH[start] + w[..., None] * (dH[end] - dH[start]) + lam_dot3[..., None] * He
+            d_fqq = (M + np.swapaxes(M, 1, 2) + np.einsum("lc,lcqr->lqr", g_dot, HX)
+                     + np.einsum("lc,lcqr->lqr", g, dHX_total))
+            d_fql = (np.einsum("lc,lcq->lq", Ae, dJX_total) + np.einsum("lc,lcq->lq", e_dot @ quadric.A2, JX)
+                     + np.einsum("lc,lcq->lq", g, dJe) + np.einsum("lc,lcq->lq", g_dot, Je))
+            d_fll = 2.0 * np.einsum("lc,lc->l", Ae, e_dot)
+            cross = d_fql[:, :, None] * f_ql[:, None, :]
+            out[6] = (d_fqq - cut[:, None, None] * (cross + np.swapaxes(cross, 1, 2))
+                      + (cut * cut * d_fll)[:, None, None] * f_ql[:, :, None] * f_ql[:, None, :])
+    return out
+
+
 def test_link_points_are_the_models_joints_and_tool(links, model, rng):
     for _ in range(10):
         q = rng.uniform(model.q_min, model.q_max)
@@ -83,24 +190,56 @@ def test_link_points_are_the_models_joints_and_tool(links, model, rng):
 
 
 def test_endpoint_derivatives(arm, rng, fd):
-    """The tool point against Pinocchio's task Jacobian and kinematic Hessian; every point's
-    Jacobian, Hessian and their rates along v against finite differences."""
+    """The reference's points: the tool point against Pinocchio's task Jacobian and
+    kinematic Hessian; every point's Jacobian, Hessian and their rates along v against
+    finite differences."""
     model, linkset = arm
 
     def points(q, order=0):
-        return linkset.points(linkset.pose(q), order)
+        return reference_points(linkset, linkset.pose(q), order)
 
     for _ in range(10):
         q, v = rng.uniform(model.q_min, model.q_max), rng.uniform(-1, 1, model.nq)
-        p = linkset.points(linkset.pose(q), 2, v)
-        np.testing.assert_allclose(p.x[-1], model.tool_position(q), atol=1e-14)
-        np.testing.assert_allclose(p.J[-1], model.jacobian(q), atol=1e-12)
-        np.testing.assert_allclose(p.H[-1], model.jacobian_hessian(q), atol=1e-12)
-        _close(p.J, fd(lambda u: points(u).x, q, H), "point Jacobians")
-        _close(p.H, fd(lambda u: points(u, 1).J, q, H), "point Hessians")
-        _close(p.dJ, _along(lambda u: points(u, 1).J, q, v), "Jacobians' rate")
-        _close(p.dH, _along(lambda u: points(u, 2).H, q, v), "Hessians' rate")
-        np.testing.assert_array_equal(p.J[0], 0.0)  # the first joint's origin does not move
+        x, J, Hp, dJ, dH = reference_points(linkset, linkset.pose(q), 2, v)
+        np.testing.assert_allclose(x, linkset.points(linkset.pose(q)).x, rtol=0, atol=0)
+        np.testing.assert_allclose(x[-1], model.tool_position(q), atol=1e-14)
+        np.testing.assert_allclose(J[-1], model.jacobian(q), atol=1e-12)
+        np.testing.assert_allclose(Hp[-1], model.jacobian_hessian(q), atol=1e-12)
+        _close(J, fd(lambda u: points(u)[0], q, H), "point Jacobians")
+        _close(Hp, fd(lambda u: points(u, 1)[1], q, H), "point Hessians")
+        _close(dJ, _along(lambda u: points(u, 1)[1], q, v), "Jacobians' rate")
+        _close(dH, _along(lambda u: points(u, 2)[2], q, v), "Hessians' rate")
+        np.testing.assert_array_equal(J[0], 0.0)  # the first joint's origin does not move
+
+
+@pytest.mark.parametrize("kind", ["ball", "disc", "ellipse", "joints"])
+def test_kernel_matches_its_numpy_reference(kind, arm, rng):
+    """link_minima (compiled) against :func:`reference_minimum` (numpy): every output at
+    every order, with and without joint rates, on links and on points (a = b)."""
+    model, linkset = arm
+    n = model.nq
+    for q, v, c in _states(rng, model, linkset, 20):
+        quad = {"ball": Quadric.ball(c), "disc": Quadric.ball(c, 0.08)}.get(kind, _ellipsoid(model.m))
+        pose = linkset.pose(q)
+        for along in (None, v):
+            if kind == "joints":
+                index = np.arange(1, n + 1)
+                links, start, end = linkset.joints(pose, index, 0.0, along), index, index
+            else:
+                links, start, end = linkset.links(pose, along), linkset.start, linkset.end
+            for order in (0, 1, 2):
+                ours = pseudo_distance(links, quad, order)
+                ref = reference_minimum(reference_points(linkset, pose, order, along), start, end, quad, order,
+                                        along)
+                for name, a, b in zip(("value", "lam", "point", "gradient", "hessian", "curvature",
+                                       "hessian_rate"), ours, ref):
+                    if b is None:
+                        assert a is None, name
+                        continue
+                    scale = max(1.0, np.abs(b).max())
+                    np.testing.assert_allclose(a, b, rtol=0, atol=1e-13 * scale, err_msg=f"{name} order {order}")
+            rate = pseudo_distance(links, quad, 2, curvature=False)
+            assert rate.curvature is None and (along is None) == (rate.hessian_rate is None)
 
 
 def test_hand_case_point_to_segment(links):
@@ -117,7 +256,7 @@ def test_hand_case_point_to_segment(links):
 def test_hand_case_zero_length_link(panda):
     """The Panda's first link (joint 1 to joint 2, one point): its distance is the
     distance to that point, λ* = 0."""
-    at = ArmLinks(panda, PANDA_RADII).at(np.zeros(7), 2)
+    at = ArmLinks(panda, PANDA_RADII).at(np.zeros(7))
     np.testing.assert_array_equal(at.a.x[0], at.b.x[0])
     c = at.a.x[0] + [0.3, 0.0, 0.4]
     m = euclidean(at, c, order=2)
@@ -141,19 +280,19 @@ def test_distance_derivatives_against_finite_differences(kind, arm, rng, fd):
 
             def f(links, order=0):
                 return pseudo_distance(links, quad, order)
-        m = f(linkset.at(q, 2, v), 2)
+        m = f(linkset.at(q, v), 2)
         interior += int(np.sum((m.lam > 0) & (m.lam < 1)))
         clamped += int(np.sum((m.lam == 0) | (m.lam == 1)))
-        _close(m.gradient, fd(lambda u: f(linkset.at(u, 0)).value, q, H), f"{kind} gradient")
+        _close(m.gradient, fd(lambda u: f(linkset.at(u)).value, q, H), f"{kind} gradient")
         _close(m.hessian, fd(lambda u: f(linkset.at(u), 1).gradient, q, H), f"{kind} Hessian")
         np.testing.assert_allclose(m.hessian, np.swapaxes(m.hessian, 1, 2), atol=1e-12)
         scale = max(1.0, np.abs(m.hessian).max())
         np.testing.assert_allclose(m.curvature, np.einsum("lqr,q,r->l", m.hessian, v, v), rtol=0,
                                    atol=1e-12 * scale)
-        np.testing.assert_allclose(f(linkset.at(q, 1, v), 1).curvature, m.curvature, rtol=0,
+        np.testing.assert_allclose(f(linkset.at(q, v), 1).curvature, m.curvature, rtol=0,
                                    atol=1e-12 * scale)
         if kind != "euclidean":
-            _close(m.hessian_rate, _along(lambda u: f(linkset.at(u, 2), 2).hessian, q, v),
+            _close(m.hessian_rate, _along(lambda u: f(linkset.at(u), 2).hessian, q, v),
                    f"{kind} Hessian rate")
     assert interior > 10 and clamped > 10, (interior, clamped)  # both branches were checked
 
@@ -164,8 +303,7 @@ def test_point_distance_derivatives(arm, rng, fd):
     model, linkset = arm
 
     def joints(u, order=1, v=None):
-        p = linkset.points(linkset.pose(u), order, v).take(slice(1, None))
-        return Links(p, p, np.zeros(len(p.x)), v)
+        return linkset.joints(linkset.pose(u), np.arange(1, model.nq + 1), 0.0, v)
 
     for q, v, c in _states(rng, model, linkset, 20):
         m = euclidean(joints(q, 2, v), c, 2)
@@ -179,7 +317,7 @@ def test_point_distance_derivatives(arm, rng, fd):
 def test_pseudo_distance_of_a_disc_is_the_squared_distance_less_r2(arm, rng):
     model, linkset = arm
     for q, v, c in _states(rng, model, linkset):
-        at = linkset.at(q, 2)
+        at = linkset.at(q)
         e, s = euclidean(at, c, 2), pseudo_distance(at, Quadric.ball(c, 0.08), 2)
         np.testing.assert_allclose(s.value, e.value**2 - 0.08**2, atol=1e-14)
         np.testing.assert_allclose(s.lam, e.lam, atol=1e-12)
@@ -194,7 +332,7 @@ def test_pseudo_critical_point_minimises_the_quadric_along_the_link(arm, rng):
     lam = np.linspace(0.0, 1.0, 20001)
     differs = False
     for q, _, _ in _states(rng, model, linkset, 20):
-        at = linkset.at(q, 0)
+        at = linkset.at(q)
         m = pseudo_distance(at, quad, 0)
         for i in range(len(at.a.x)):
             X = at.a.x[i] + lam[:, None] * (at.b.x[i] - at.a.x[i])

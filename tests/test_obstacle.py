@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from puma_redundancy.criteria.obstacle_penalty import (DEFAULT_OBSTACLE, SAFETY_DISTANCE, BoundedExternalPenalty,
                                                        ExternalPenalty, InternalPenalty, ObstacleAvoidance)
-from puma_redundancy.numerics.distance import ArmLinks, Links, euclidean, link_clearances
+from puma_redundancy.numerics.distance import ArmLinks, euclidean, link_clearances
 from puma_redundancy.robot import puma560 as P
 from puma_redundancy.errors import InvalidParameter
 from puma_redundancy.robot.model import RobotModel
@@ -300,12 +300,12 @@ def _critical_reference(model, radii, obstacle, critical, q):
     """(d, ∇d, Hess d) of the critical point from the distance functions at order 2."""
     linkset = ArmLinks(model, radii)
     c, R = np.asarray(obstacle["center"]), obstacle["radius"]
-    points = linkset.points(linkset.pose(q), 2)
+    pose = linkset.pose(q)
     if critical == "links":
-        segments, radius = linkset.links(points), linkset.radii
+        segments, radius = linkset.links(pose), linkset.radii
     else:  # the joints the self-motion moves, as points
-        joints = points.take(slice(1, -1))
-        segments, radius = Links(joints, joints, None), np.maximum(linkset.radii[:-1], linkset.radii[1:])
+        radius = np.maximum(linkset.radii[:-1], linkset.radii[1:])
+        segments = linkset.joints(pose, np.arange(1, model.nq), radius)
     m = euclidean(segments, c, order=2)
     i = int(np.argmin(m.value - radius - R))
     return m.value[i] - radius[i] - R, m.gradient[i], m.hessian[i]
@@ -350,7 +350,7 @@ def test_task_priority_realises_the_escape_acceleration(arm, rng, critical):
 def _damper_reference(model, radii, obstacle, q, dq, kv, xi, ds):
     """(active, G, h, d, ∇d, Hess d) of the damper rows from the distances' Hessians."""
     linkset = ArmLinks(model, radii)
-    m = euclidean(linkset.at(q, 2), obstacle["center"], order=2)
+    m = euclidean(linkset.at(q), obstacle["center"], order=2)
     d = m.value - linkset.radii - obstacle["radius"]
     active = d < ds + 0.04
     grad, hess = m.gradient[active], m.hessian[active]

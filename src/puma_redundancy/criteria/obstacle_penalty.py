@@ -55,7 +55,7 @@ import numpy as np
 
 from ..checks import number
 from ..errors import InvalidParameter
-from ..numerics.distance import ArmLinks, Quadric, minimum_derivatives, nearest
+from ..numerics.distance import ArmLinks, Quadric, pseudo_distance
 from ..robot import puma560 as P
 from ..robot.model import RobotModel
 from .base import Criterion, Derivatives, register_criterion
@@ -257,6 +257,9 @@ class ObstacleAvoidance(Criterion):
         self._w_scale, self._w_scale2 = -self.weight * self._scale, self.weight * self._scale**2
         self._D0 = np.ones(n) if distance == "euclidean" else self._scale * (self.margin_sq + self.grow)
         self._surface = ri + r  # clearance = d − rᵢ − r
+        #: (q, clearances) of the last :meth:`evaluate`: a resolver's clearance diagnostic
+        #: of the same step
+        self._last = None
 
     @staticmethod
     def _penalty(name, Ds, band):
@@ -266,36 +269,37 @@ class ObstacleAvoidance(Criterion):
             return InternalPenalty()
         return BoundedExternalPenalty(1.0 - ((Ds + band) / Ds) ** 2)
 
-    def _nearest(self, q):
-        """(pose, the links' minima of the quadric without derivatives, Dᵢ (n,), clearances (n,))."""
-        pose = self.links.pose(q)
-        x = self.links.points(pose, 0).x
-        m = nearest(x[:-1], x[1:], self.quadric)
+    def _minima(self, q, order=0, along=None):
+        """(the links' minima of the quadric with their derivatives up to ``order``
+        (:func:`~..numerics.distance.pseudo_distance`), Dᵢ (n,), clearances (n,))."""
+        m = pseudo_distance(self.links.links(self.links.pose(q), along), self.quadric, order, curvature=False)
         clearance = np.sqrt(np.maximum(m.value - self.quadric.offset, 0.0)) - self._surface
-        return pose, m, self._D0 - self._scale * m.value, clearance
+        return m, self._D0 - self._scale * m.value, clearance
 
     def constraints(self, q) -> np.ndarray:
         """Dᵢ = 1 − dᵢ²/D_s,ᵢ² of every link (n,) at q."""
-        return self._nearest(q)[2]
+        return self._minima(q)[1]
 
     def clearances(self, q) -> np.ndarray:
-        """Every link's clearance d − rᵢ − r [m] (n,) at q."""
-        return self._nearest(q)[3]
+        """Every link's clearance d − rᵢ − r [m] (n,) at q (those of the last
+        :meth:`evaluate` when it was at this very ``q`` array)."""
+        if self._last is not None and self._last[0] is q:
+            return self._last[1]
+        return self._minima(q)[2]
 
     def evaluate(self, q, dq=None, order=1, along=None) -> ObstacleDerivatives:
         """h, ∇h, Hess h (order 2) and its exact rate along ``along`` (order 2), with the
         clearances (module doc). Where every link's penalty is flat (P′ = P″ = 0) the
-        derivatives are zero without the links' Jacobians."""
-        pose, m, D, clearance = self._nearest(q)
+        derivatives are exactly zero."""
+        v = None if along is None or order < 2 else np.asarray(along, dtype=float)
+        m, D, clearance = self._minima(q, max(order, 1), v)
+        self._last = (q, clearance)
         p, dp, ddp = self.penalty_function(D)
         n = len(q)
         value = float(self.weight @ p)
-        v = None if along is None or order < 2 else np.asarray(along, dtype=float)
         if not (dp.any() or ddp.any()):
             zero = np.zeros((n, n)) if order >= 2 else None
             return ObstacleDerivatives(value, np.zeros(n), zero, None if v is None else zero, clearance)
-        links = self.links.links(self.links.points(pose, order, v), v)
-        m = minimum_derivatives(m, links, self.quadric, order)
         G = m.gradient
         c1 = self._w_scale * dp  # −ρ P′/D_s²
         grad = c1 @ G

@@ -18,7 +18,9 @@ which is what ``mj_geomDistance`` returns (checked against the plant's clearance
 MuJoCo's convex solver returns the penetration depth to its own tolerance).
 
 Every function works on all the links at once (arrays with the links along the first
-axis: points (links, m), Jacobians (links, m, n), Hessians (links, m, n, n)).
+axis: points (links, m), gradients (links, n), Hessians (links, n, n)). The points'
+derivatives and the chain rule below are one compiled kernel, :func:`link_minima`, from
+the arm's pose (joint origins and axes) to each link's minimum and its derivatives.
 
 **Minimum of a quadric along a link** (:func:`pseudo_distance`): a quadric
 S(X) = (X − c)ᵀ A (X − c) + k (A symmetric positive definite) minimised along the segment
@@ -55,6 +57,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
+import numba
 import numpy as np
 import pinocchio as pin
 
@@ -68,18 +71,6 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: λ* = 0 and the interior-point term vanishes instead of 0/0.
 CURVATURE_FLOOR = 1e-300
 
-#: (ω @ SKEW).reshape(k, 3, 3) is K(ω) with K(ω) x = ω × x, for k axes ω at once.
-SKEW = np.zeros((3, 3, 3))
-SKEW[2, 1, 0] = SKEW[0, 2, 1] = SKEW[1, 0, 2] = 1.0
-SKEW[1, 2, 0] = SKEW[2, 0, 1] = SKEW[0, 1, 2] = -1.0
-SKEW = SKEW.reshape(3, 9)
-
-
-def _skew(w: np.ndarray) -> np.ndarray:
-    """K(ω) (k, 3, 3) of the rows of w (k, 3): K(ω) x = ω × x."""
-    return (w @ SKEW).reshape(-1, 3, 3)
-
-
 class ArmPose(NamedTuple):
     """The joint origins and the tool point (n + 1, 3) [m], and the joint axes (n, 3), in
     world coordinates at one configuration."""
@@ -89,34 +80,33 @@ class ArmPose(NamedTuple):
 
 
 class Points(NamedTuple):
-    """Points of the arm in task coordinates with their derivatives in q (None: not asked).
-
-    Attributes:
-        x: positions (k, m) [m]; J: ∂x/∂q (k, m, n) [m/rad]; H: ∂²x/∂q² (k, m, n, n)
-        [m/rad²]; dJ, dH: the rates of J and H along the joint rates of
-        :attr:`Links.along` (d/ds at q + s v: J's is H v).
-    """
+    """Points of the arm in task coordinates: positions (k, m) [m]."""
 
     x: np.ndarray
-    J: np.ndarray | None = None
-    H: np.ndarray | None = None
-    dJ: np.ndarray | None = None
-    dH: np.ndarray | None = None
-
-    def take(self, index) -> "Points":
-        """The points ``index`` (a slice or index array) with their derivatives."""
-        return Points(*[None if a is None else a[index] for a in self])
 
 
 class Links(NamedTuple):
-    """Segments from the points ``a`` to the points ``b`` (a capsule of ``radius`` [m] each;
-    a = b: a ball around a point), their derivatives taken along the joint rates ``along``
-    (n,) where given."""
+    """Segments of an arm at one pose, from point ``start`` to point ``end`` of the pose
+    (indices (L,) into its joint origins and tool point; start = end: a ball around a
+    point), a capsule of ``radius`` [m] each; their derivatives are taken along the joint
+    rates ``along`` (n,) where given."""
 
-    a: Points
-    b: Points
+    arm: "ArmLinks"
+    pose: ArmPose
+    start: np.ndarray
+    end: np.ndarray
     radius: np.ndarray
     along: np.ndarray | None = None
+
+    @property
+    def a(self) -> Points:
+        """The segments' first endpoints in task coordinates (L, m) [m]."""
+        return Points(self.pose.points[self.start][:, self.arm.rows])
+
+    @property
+    def b(self) -> Points:
+        """The segments' second endpoints in task coordinates (L, m) [m]."""
+        return Points(self.pose.points[self.end][:, self.arm.rows])
 
 
 @dataclass(frozen=True)
@@ -161,11 +151,8 @@ class LinkMinimum(NamedTuple):
     Attributes:
         value: the minima (L,) (S* [m²] for :func:`pseudo_distance`, d [m] for
             :func:`euclidean`).
-        lam: λ* ∈ [0, 1] (L,) (clamped); raw: λ* before the clamp (L,);
+        lam: λ* ∈ [0, 1] (L,) (clamped);
         point: the critical points X(λ*) [m] (L, m).
-        slope: ∇_X S at the critical points (L, m); edge: e = M2 − M1 (L, m);
-            edge_slope: 2A e (L, m); edge_curvature: f_λλ = eᵀ 2A e (L,) (floored at
-            :data:`CURVATURE_FLOOR`): the terms the derivatives reuse.
         gradient: ∂value/∂q (L, n); hessian: ∂²value/∂q² (L, n, n);
         curvature: vᵀ (∂²value/∂q²) v (L,) for the joint rates v of the links;
         hessian_rate: the Hessian's rate along v (L, n, n) (:func:`pseudo_distance` only);
@@ -174,16 +161,231 @@ class LinkMinimum(NamedTuple):
 
     value: np.ndarray
     lam: np.ndarray
-    raw: np.ndarray
     point: np.ndarray
-    slope: np.ndarray
-    edge: np.ndarray
-    edge_slope: np.ndarray
-    edge_curvature: np.ndarray
     gradient: np.ndarray | None = None
     hessian: np.ndarray | None = None
     curvature: np.ndarray | None = None
     hessian_rate: np.ndarray | None = None
+
+
+@numba.njit(cache=True)
+def _cross(out, a, b):
+    """out[:] = a × b (3-vectors)."""
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+
+
+@numba.njit(cache=True)
+def link_minima(points, axes, rows, start, end, A2, center, offset, along, value, lam, point, gradient, hessian,
+                curvature, rate):
+    """The minimum of S(X) = ½ (X − c)ᵀ A2 (X − c) + k along each segment of an arm's
+    points, with its derivatives in q (module doc), written into the output arrays.
+
+    Args: the joint origins and tool point (N, 3) [m] and the joint axes (n, 3) in world
+    coordinates (point j moves with the joints k < j); the task ``rows`` (m,); the
+    segments' endpoint indices ``start``, ``end`` (L,); A2 = 2A (m, m), c (m,), k; the
+    joint rates v = ``along`` (n,), or an empty array (none).
+
+    Outputs: the minima ``value`` (L,), λ* (L,), X(λ*) (L, m), and where they have L rows
+    (an empty array: not asked for) the ``gradient`` (L, n), the ``hessian`` (L, n, n),
+    vᵀ Hess v (L,) and the Hessian's rate along v (L, n, n) (both need v; the Hessian's
+    rate needs the Hessian).
+
+    The one compiled kernel of this module: the points' Jacobians, Hessians and their
+    rates and the segments' chain rule are a few hundred multiply-adds over an arm's
+    links and joints, which numpy spreads over some hundred array calls whose overhead
+    dominates the control step. Its numpy form is the reference of tests/test_distance.py."""
+    N, n, m, L = points.shape[0], axes.shape[0], rows.shape[0], start.shape[0]
+    order = 2 if hessian.shape[0] == L > 0 else 1 if gradient.shape[0] == L > 0 else 0
+    with_rate = along.shape[0] == n
+    with_curvature = with_rate and curvature.shape[0] == L > 0
+    with_hessian_rate = with_rate and order == 2 and rate.shape[0] == L > 0
+    x = np.empty((N, m))
+    for j in range(N):
+        for r in range(m):
+            x[j, r] = points[j, rows[r]]
+    raw = np.empty(L)
+    g, e, Ae, f_ll = np.empty((L, m)), np.empty((L, m)), np.empty((L, m)), np.empty(L)
+    for i in range(L):
+        a, b = start[i], end[i]
+        for r in range(m):
+            e[i, r] = x[b, r] - x[a, r]
+        s_ee, s_eu = 0.0, 0.0
+        for c in range(m):
+            t = 0.0
+            for r in range(m):
+                t += e[i, r] * A2[r, c]
+            Ae[i, c] = t
+            s_ee += t * e[i, c]
+            s_eu += t * (x[a, c] - center[c])
+        f_ll[i] = max(s_ee, CURVATURE_FLOOR)  # eᵀ 2A e
+        raw[i] = s_eu / -f_ll[i]
+        lam[i] = min(max(raw[i], 0.0), 1.0)
+        u = np.empty(m)
+        for r in range(m):
+            point[i, r] = x[a, r] + lam[i] * e[i, r]
+            u[r] = x[a, r] - center[r] + lam[i] * e[i, r]
+        s = 0.0
+        for c in range(m):
+            t = 0.0
+            for r in range(m):
+                t += u[r] * A2[r, c]
+            g[i, c] = t
+            s += u[c] * t
+        value[i] = 0.5 * s + offset
+    if order < 1:
+        return
+    # the points' derivatives (module doc), in world coordinates
+    J3 = np.zeros((N, 3, n))
+    rel = np.empty((N, n, 3))  # p_j − o_k
+    for j in range(N):
+        for k in range(min(j, n)):
+            for c in range(3):
+                rel[j, k, c] = points[j, c] - points[k, c]
+            _cross(J3[j, :, k], axes[k], rel[j, k])
+    dJ3 = np.zeros((N, 3, n))
+    w_dot = np.zeros((n, 3))
+    if with_curvature or with_hessian_rate:
+        omega = np.zeros(3)  # Ω_{k−1}, the angular velocity of joint k's parent body
+        for k in range(n):
+            _cross(w_dot[k], omega, axes[k])  # ω̇_k = Ω_{k−1} × ω_k
+            for c in range(3):
+                omega[c] += along[k] * axes[k, c]
+        p_dot = np.zeros((N, 3))
+        for j in range(N):
+            for k in range(n):
+                for c in range(3):
+                    p_dot[j, c] += J3[j, c, k] * along[k]
+        t1, t2, rel_dot = np.empty(3), np.empty(3), np.empty(3)
+        for j in range(N):
+            for k in range(min(j, n)):
+                for c in range(3):
+                    rel_dot[c] = p_dot[j, c] - p_dot[k, c]
+                _cross(t1, w_dot[k], rel[j, k])
+                _cross(t2, axes[k], rel_dot)
+                for c in range(3):
+                    dJ3[j, c, k] = t1[c] + t2[c]
+    H3 = np.zeros((N, 3, n, n))
+    dH3 = np.zeros((N, 3, n, n))
+    if order >= 2:
+        t1, t2 = np.empty(3), np.empty(3)
+        for j in range(N):
+            for k in range(n):
+                for l in range(n):
+                    lo, hi = min(k, l), max(k, l)
+                    if hi >= j:
+                        continue  # J_j[:, hi] = 0
+                    _cross(H3[j, :, k, l], axes[lo], J3[j, :, hi])
+                    if with_hessian_rate:
+                        _cross(t1, w_dot[lo], J3[j, :, hi])
+                        _cross(t2, axes[lo], dJ3[j, :, hi])
+                        for c in range(3):
+                            dH3[j, c, k, l] = t1[c] + t2[c]
+    # the segments' chain rule
+    grad, hess = gradient, hessian
+    JX, Je = np.empty((m, n)), np.empty((m, n))
+    dJX, dJe = np.empty((m, n)), np.empty((m, n))
+    X0, e_dot, dJXv = np.empty(m), np.empty(m), np.empty(m)
+    B, f_ql = np.empty((m, n)), np.empty(n)
+    HX, He = np.empty((m, n, n)), np.empty((m, n, n))
+    for i in range(L):
+        a, b, w = start[i], end[i], lam[i]
+        for r in range(m):
+            R = rows[r]
+            for k in range(n):
+                Je[r, k] = J3[b, R, k] - J3[a, R, k]
+                JX[r, k] = J3[a, R, k] + w * Je[r, k]
+                dJe[r, k] = dJ3[b, R, k] - dJ3[a, R, k]
+                dJX[r, k] = dJ3[a, R, k] + w * dJe[r, k]
+        for k in range(n):
+            t = 0.0
+            for r in range(m):
+                t += g[i, r] * JX[r, k]
+            grad[i, k] = t
+        interior = 1.0 if 0.0 < raw[i] < 1.0 else 0.0
+        cut = interior / f_ll[i]  # 1/f_λλ where λ* is interior, else 0
+        f_lv = 0.0
+        if with_curvature or with_hessian_rate:
+            for r in range(m):
+                s0, s1, s2 = 0.0, 0.0, 0.0
+                for k in range(n):
+                    s0 += JX[r, k] * along[k]
+                    s1 += Je[r, k] * along[k]
+                    s2 += dJX[r, k] * along[k]
+                X0[r], e_dot[r], dJXv[r] = s0, s1, s2  # Ẋ at fixed λ, ė, J_X's rate times v
+            s = 0.0
+            for r in range(m):
+                f_lv += Ae[i, r] * X0[r] + g[i, r] * e_dot[r]  # f_qλ·v
+                s += g[i, r] * dJXv[r]
+                for c in range(m):
+                    s += X0[r] * A2[r, c] * X0[c]
+            if with_curvature:
+                curvature[i] = s - cut * f_lv * f_lv
+        if order < 2:
+            continue
+        for k in range(n):
+            t = 0.0
+            for r in range(m):
+                t += Ae[i, r] * JX[r, k] + g[i, r] * Je[r, k]
+            f_ql[k] = t  # ∂²f/∂q∂λ
+        for r in range(m):
+            R = rows[r]
+            for k in range(n):
+                t = 0.0
+                for c in range(m):
+                    t += A2[r, c] * JX[c, k]
+                B[r, k] = t
+                for l in range(n):
+                    He[r, k, l] = H3[b, R, k, l] - H3[a, R, k, l]
+                    HX[r, k, l] = H3[a, R, k, l] + w * He[r, k, l]
+        for k in range(n):
+            for l in range(n):
+                t = 0.0
+                for r in range(m):
+                    t += JX[r, k] * B[r, l] + g[i, r] * HX[r, k, l]
+                hess[i, k, l] = t - cut * f_ql[k] * f_ql[l]
+        if not with_hessian_rate:
+            continue
+        lam_dot = -cut * f_lv  # λ̇*
+        g_dot, Ae_dot = np.empty(m), np.empty(m)
+        for c in range(m):
+            s0, s1 = 0.0, 0.0
+            for r in range(m):
+                s0 += (X0[r] + lam_dot * e[i, r]) * A2[r, c]
+                s1 += e_dot[r] * A2[r, c]
+            g_dot[c], Ae_dot[c] = s0, s1
+        d_fll = 0.0
+        for r in range(m):
+            d_fll += 2.0 * Ae[i, r] * e_dot[r]
+        dJXt = dJX + lam_dot * Je  # J_X's total rate
+        d_fql = np.zeros(n)
+        for k in range(n):
+            t = 0.0
+            for r in range(m):
+                t += (Ae[i, r] * dJXt[r, k] + Ae_dot[r] * JX[r, k] + g[i, r] * dJe[r, k]
+                      + g_dot[r] * Je[r, k])
+            d_fql[k] = t
+        M = np.zeros((n, n))
+        for k in range(n):
+            for l in range(n):
+                t = 0.0
+                for r in range(m):
+                    t += dJXt[r, k] * B[r, l]
+                M[k, l] = t
+        for k in range(n):
+            for l in range(n):
+                t = M[k, l] + M[l, k]
+                for r in range(m):
+                    R = rows[r]
+                    dHX = dH3[a, R, k, l] + w * (dH3[b, R, k, l] - dH3[a, R, k, l]) + lam_dot * He[r, k, l]
+                    t += g_dot[r] * HX[r, k, l] + g[i, r] * dHX
+                rate[i, k, l] = (t - cut * (d_fql[k] * f_ql[l] + f_ql[k] * d_fql[l])
+                                 + cut * cut * d_fll * f_ql[k] * f_ql[l])
+
+
+#: outputs not asked for (1, 2 and 3 axes), or no joint rates
+_NONE, _NONE2, _NONE3 = np.zeros(0), np.zeros((0, 0)), np.zeros((0, 0, 0))
 
 
 class ArmLinks:
@@ -216,138 +418,61 @@ class ArmLinks:
                                    f"got {radii!r}") from None
         if not np.all(np.isfinite(self.radii) & (self.radii >= 0)):
             raise InvalidParameter(f"link_radius must be finite and >= 0 [m], got {radii!r}")
-        self.axes_index = list(model.task_axes)
+        #: the task axes (m,), an index into world coordinates
+        self.rows = np.array(model.task_axes, dtype=np.int64)
         #: the translations of the joints' and the tool frame's placements in ``data``: views
         #: of its memory, which every Pinocchio call below updates in place
         self._origins = [self.data.oMi[j].translation for j in range(1, n + 1)] + [
             self.data.oMf[model.frame_id].translation]
-        #: the task axes as an index: a slice (a view) where they are evenly spaced
-        ax = self.axes_index
-        steps = set(np.diff(ax).tolist())
-        self._ax = slice(ax[0], ax[-1] + 1, steps.pop()) if len(steps) == 1 and ax[1] > ax[0] else ax
-        k = np.arange(n)
-        moves = k[None, :] < np.arange(n + 1)[:, None]  # point j moves with joints k < j
-        #: (n + 1)·n × (n + 1): row (j, k) takes p_j − o_k where point j moves with joint k, else 0
-        diff = np.zeros((n + 1, n, n + 1))
-        j_idx, k_idx = np.nonzero(moves)
-        diff[j_idx, k_idx, j_idx] += 1.0
-        diff[j_idx, k_idx, k_idx] -= 1.0
-        self._diff = diff.reshape((n + 1) * n, n + 1)
-        self._lo, self._hi = np.minimum.outer(k, k), np.maximum.outer(k, k)
+        #: the links' endpoints: joint origin k to k + 1, the last to the tool point
+        self.start, self.end = np.arange(n), np.arange(1, n + 1)
 
     def pose(self, q) -> ArmPose:
         """Joint origins, tool point and joint axes at q (one Pinocchio frame Jacobian)."""
         J6 = pin.computeFrameJacobian(self.pmodel, self.data, np.asarray(q, dtype=float), self.model.frame_id,
                                       _LWA)
-        return ArmPose(np.array(self._origins), J6[3:].T)
+        return ArmPose(np.array(self._origins), np.ascontiguousarray(J6[3:].T))
 
-    def points(self, pose: ArmPose, order: int = 1, along=None) -> Points:
-        """The joint origins and the tool point in task coordinates (n + 1 points), with
-        Jacobians (order ≥ 1), Hessians (order 2) and, along the joint rates ``along``,
-        the rates of the Jacobians (and of the Hessians, order 2) (module doc)."""
-        ax, (N, n) = self._ax, (len(pose.points), len(pose.axes))
-        x = pose.points[:, ax]
-        if order < 1:
-            return Points(x)
-        K = _skew(pose.axes)
-        rel = (self._diff @ pose.points).reshape(N, n, 3)  # p_j − o_k (0 where p_j does not move with k)
-        J3 = np.swapaxes((K @ rel[..., None])[..., 0], 1, 2)  # (n + 1, 3, n): ω_k × (p_j − o_k)
-        H = dJ3 = dH = None
-        if order >= 2:
-            Kt, J3b = K[:, ax][self._lo], J3[:, :, self._hi]
-            H = np.einsum("klcd,jdkl->jckl", Kt, J3b)
-        if along is not None:
-            v = np.asarray(along, dtype=float)
-            wv = pose.axes * v[:, None]
-            parent = np.cumsum(wv, axis=0) - wv  # Ω_{k−1}, the angular velocity of joint k's parent body
-            K_dot = _skew(np.vecdot(_skew(parent), pose.axes[:, None, :]))  # K(ω̇_k), ω̇_k = Ω_{k−1} × ω_k
-            rel_dot = (self._diff @ (J3 @ v)).reshape(N, n, 3)
-            dJ3 = np.swapaxes((K_dot @ rel[..., None] + K @ rel_dot[..., None])[..., 0], 1, 2)
-            if order >= 2:
-                dH = (np.einsum("klcd,jdkl->jckl", K_dot[:, ax][self._lo], J3b)
-                      + np.einsum("klcd,jdkl->jckl", Kt, dJ3[:, :, self._hi]))
-        return Points(x, J3[:, ax], H, None if dJ3 is None else dJ3[:, ax], dH)
+    def points(self, pose: ArmPose) -> Points:
+        """The joint origins and the tool point in task coordinates (n + 1 points)."""
+        return Points(pose.points[:, self.rows])
 
-    def links(self, points: Points, along=None) -> Links:
+    def links(self, pose: ArmPose, along=None) -> Links:
         """The n links: from each joint origin to the next, the last to the tool point."""
-        return Links(points.take(slice(None, -1)), points.take(slice(1, None)), self.radii, along)
+        return Links(self, pose, self.start, self.end, self.radii, along)
 
-    def at(self, q, order: int = 1, along=None) -> Links:
-        """The n links at q with the derivatives of :meth:`points`."""
-        return self.links(self.points(self.pose(q), order, along), along)
+    def joints(self, pose: ArmPose, index, radius, along=None) -> Links:
+        """The points ``index`` (indices into the joint origins and the tool point) as
+        links of zero length (a = b), balls of ``radius`` [m]."""
+        index = np.asarray(index, dtype=np.int64)
+        return Links(self, pose, index, index, np.broadcast_to(np.asarray(radius, dtype=float), index.shape),
+                     along)
+
+    def at(self, q, along=None) -> Links:
+        """The n links at q, their derivatives taken along ``along``."""
+        return self.links(self.pose(q), along)
 
 
 #: The name the drawing of the planar PUMA's runs (app/plots.py) uses.
 PlanarLinks = ArmLinks
 
 
-def nearest(a: np.ndarray, b: np.ndarray, quadric: Quadric) -> LinkMinimum:
-    """S* and λ* of ``quadric`` on the segments from the points a to the points b (L, m)
-    (a link's endpoints, :attr:`Points.x`), without derivatives (module doc)."""
-    ua = a - quadric.center
-    e = b - a
-    Ae = e @ quadric.A2
-    f_ll = np.maximum(np.vecdot(Ae, e), CURVATURE_FLOOR)  # eᵀ 2A e
-    raw = np.vecdot(Ae, ua) / -f_ll
-    lam = np.minimum(np.maximum(raw, 0.0), 1.0)
-    step = lam[:, None] * e
-    u = ua + step
-    g = u @ quadric.A2
-    return LinkMinimum(0.5 * np.vecdot(u, g) + quadric.offset, lam, raw, a + step, g, e, Ae, f_ll)
-
-
-def minimum_derivatives(m: LinkMinimum, links: Links, quadric: Quadric, order: int = 1) -> LinkMinimum:
-    """``m`` (:func:`nearest` on the endpoints of ``links``) with its gradient, its Hessian
-    (order 2) and, where the links carry rates along v, vᵀ Hess v and (order 2) the
-    Hessian's rate along v (module doc)."""
-    a, b = links.a, links.b
-    w = m.lam[:, None, None]
-    g, e, Ae = m.slope, m.edge, m.edge_slope
-    Je = b.J - a.J
-    JX = a.J + w * Je
-    grad = np.vecdot(g[:, :, None], JX, axis=1)
-    v = links.along
-    if order < 2 and v is None:
-        return m._replace(gradient=grad)
-    cut = ((m.raw > 0.0) & (m.raw < 1.0)) / m.edge_curvature  # 1/f_λλ where λ* is interior, else 0
-    hess = curvature = hess_rate = None
-    if v is not None:
-        X0, e_dot = JX @ v, Je @ v  # Ẋ at fixed λ, ė
-        f_lv = np.vecdot(Ae, X0) + np.vecdot(g, e_dot)  # f_qλ·v
-        dJX = a.dJ + w * (b.dJ - a.dJ)  # J_X's rate at fixed λ
-        curvature = np.vecdot(X0 @ quadric.A2, X0) + np.vecdot(g, dJX @ v) - cut * f_lv * f_lv
-    if order >= 2:
-        f_ql = np.vecdot(Ae[:, :, None], JX, axis=1) + np.vecdot(g[:, :, None], Je, axis=1)  # ∂²f/∂q∂λ
-        He = b.H - a.H
-        HX = a.H + w[..., None] * He
-        B = quadric.A2 @ JX
-        hess = (np.swapaxes(JX, 1, 2) @ B + np.vecdot(g[:, :, None, None], HX, axis=1)
-                - cut[:, None, None] * f_ql[:, :, None] * f_ql[:, None, :])
-        if v is not None:
-            lam_dot = -cut * f_lv  # λ̇*
-            lam_dot3 = lam_dot[:, None, None]
-            dJe = b.dJ - a.dJ
-            dJX_total = dJX + lam_dot3 * Je
-            g_dot = (X0 + lam_dot[:, None] * e) @ quadric.A2
-            M = np.swapaxes(dJX_total, 1, 2) @ B
-            dHX_total = a.dH + w[..., None] * (b.dH - a.dH) + lam_dot3[..., None] * He
-            d_fqq = (M + np.swapaxes(M, 1, 2) + np.vecdot(g_dot[:, :, None, None], HX, axis=1)
-                     + np.vecdot(g[:, :, None, None], dHX_total, axis=1))
-            d_fql = (np.vecdot(Ae[:, :, None], dJX_total, axis=1)
-                     + np.vecdot((e_dot @ quadric.A2)[:, :, None], JX, axis=1)
-                     + np.vecdot(g[:, :, None], dJe, axis=1) + np.vecdot(g_dot[:, :, None], Je, axis=1))
-            d_fll = 2.0 * np.vecdot(Ae, e_dot)
-            cross = d_fql[:, :, None] * f_ql[:, None, :]
-            hess_rate = (d_fqq - cut[:, None, None] * (cross + np.swapaxes(cross, 1, 2))
-                         + (cut * cut * d_fll)[:, None, None] * f_ql[:, :, None] * f_ql[:, None, :])
-    return m._replace(gradient=grad, hessian=hess, curvature=curvature, hessian_rate=hess_rate)
-
-
-def pseudo_distance(links: Links, quadric: Quadric, order: int = 1) -> LinkMinimum:
-    """S* = S(X(λ*)) [m²] of ``quadric`` on each link and λ*, with the derivatives of
-    :func:`minimum_derivatives` up to ``order`` (0: none)."""
-    m = nearest(links.a.x, links.b.x, quadric)
-    return m if order < 1 else minimum_derivatives(m, links, quadric, order)
+def pseudo_distance(links: Links, quadric: Quadric, order: int = 1, curvature: bool = True) -> LinkMinimum:
+    """S* = S(X(λ*)) [m²] of ``quadric`` on each link, λ* and X(λ*), with its gradient
+    (order ≥ 1), its Hessian (order 2) and, where the links carry rates along v,
+    vᵀ Hess v (order ≥ 1, unless ``curvature`` is False) and the Hessian's rate along v
+    (order 2) (module doc; :func:`link_minima`)."""
+    pose, v, L = links.pose, links.along, len(links.start)
+    n = len(pose.axes)
+    value, lam, point = np.empty(L), np.empty(L), np.empty((L, len(quadric.center)))
+    grad = np.empty((L, n)) if order >= 1 else _NONE2
+    hess = np.empty((L, n, n)) if order >= 2 else _NONE3
+    curv = np.empty(L) if order >= 1 and curvature and v is not None else _NONE
+    rate = np.empty((L, n, n)) if order >= 2 and v is not None else _NONE3
+    link_minima(pose.points, pose.axes, links.arm.rows, links.start, links.end, quadric.A2, quadric.center,
+                quadric.offset, _NONE if v is None else v, value, lam, point, grad, hess, curv, rate)
+    return LinkMinimum(value, lam, point, grad if order >= 1 else None, hess if order >= 2 else None,
+                       None if curv is _NONE else curv, None if rate is _NONE3 else rate)
 
 
 def distance_from_squared(sq: LinkMinimum, along=None) -> LinkMinimum:
@@ -379,5 +504,5 @@ def link_clearances(model, q, center, radius: float, links: ArmLinks | None = No
     """MuJoCo-equivalent clearance d_i − r_i − r [m] of every link's capsule from the
     obstacle (center [m] in task coordinates, radius [m]) at q (negative: they overlap)."""
     links = ArmLinks(model) if links is None else links
-    at = links.at(q, order=0)
+    at = links.at(q)
     return euclidean(at, center, order=0).value - at.radius - radius

@@ -126,8 +126,8 @@ class ObstacleExtendedJacobian(ExtendedJacobian):
 
     def reset(self, model, q0):
         super().reset(model, q0)
-        #: the penalty alone, for the clearance diagnostic
-        self.penalty = obstacle_criterion(model, self.obstacle, **self.criterion_params)
+        #: the penalty term of the criterion, whose last evaluation gives the clearance diagnostic
+        self.penalty = self.criterion.terms[1]
 
     def diagnostic_names(self):
         return (*super().diagnostic_names(), "clearance")

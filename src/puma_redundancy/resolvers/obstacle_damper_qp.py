@@ -38,7 +38,7 @@ import numpy as np
 
 from ..criteria.obstacle_penalty import (DEFAULT_OBSTACLE, SAFETY_DISTANCE, check_center, check_distances,
                                          check_gain, parse_obstacle)
-from ..numerics.distance import ArmLinks, Quadric, distance_from_squared, minimum_derivatives, nearest
+from ..numerics.distance import ArmLinks, Quadric, distance_from_squared, pseudo_distance
 from ..numerics.qp_backend import SLACK_WEIGHT
 from ..robot import puma560 as P
 from .base import register_resolver
@@ -80,35 +80,33 @@ class ObstacleDamper:
             self._ball = Quadric.ball(check_center(self.obstacle["center"], model))
             self._surface = self.links.radii + self.obstacle["radius"]  # clearance = d − rᵢ − r
 
-    def _nearest(self, q):
-        """(pose, the links' squared distances without derivatives, every clearance dᵢ [m])."""
-        pose = self.links.pose(q)
-        x = self.links.points(pose, 0).x
-        m = nearest(x[:-1], x[1:], self._ball)
-        return pose, m, np.sqrt(m.value) - self._surface
+    def _minima(self, q, dq=None):
+        """(the links' squared distances, with their gradients and q̇ᵀ Hess q̇ where the
+        joint rates ``dq`` are given, every clearance dᵢ [m])."""
+        m = pseudo_distance(self.links.links(self.links.pose(q), dq), self._ball, 0 if dq is None else 1)
+        return m, np.sqrt(m.value) - self._surface
 
     def clearances(self, kin) -> np.ndarray:
         """Every link's clearance dᵢ [m] at the state of ``kin`` (the ones :meth:`rows`
         computed for this ``kin`` when it has)."""
         if self._last is not None and self._last[0] is kin:
             return self._last[1]
-        return self._nearest(kin.q)[2]
+        return self._minima(kin.q)[1]
 
     def rows(self, kin, task):
         """(G, h): one row per link within the influence distance, G = −∇dᵢᵀ and
         h = q̇ᵀ Hess dᵢ q̇ + k_v (ḋᵢ + ξ (dᵢ − d_s)) (module doc)."""
         if self.obstacle is None:
             return self._no_rows
-        pose, m, clear = self._nearest(kin.q)
+        dq = kin.dq
+        m, clear = self._minima(kin.q, dq)
         self._last = (kin, clear)
         active = clear < self.influence_distance
         if not active.any():
             return self._no_rows
         xi = task.kp_velocity if self.rate is None else self.rate
         kv = task.kv if self.damping is None else self.damping
-        dq = kin.dq
-        links = self.links.links(self.links.points(pose, 1, dq), dq)
-        d = distance_from_squared(minimum_derivatives(m, links, self._ball, 1), dq)
+        d = distance_from_squared(m, dq)
         grad = d.gradient[active]
         curvature = d.curvature[active]  # q̇ᵀ Hess dᵢ q̇, J̇_w q̇ along the normal
         return -grad, curvature + kv * (grad @ dq + xi * (clear[active] - self.safety_distance))

@@ -44,7 +44,7 @@ import numpy as np
 from ..criteria.obstacle_penalty import (DEFAULT_OBSTACLE, SAFETY_DISTANCE, check_center, check_distances,
                                          check_gain, parse_obstacle)
 from ..errors import InvalidParameter
-from ..numerics.distance import ArmLinks, Links, Quadric, distance_from_squared, minimum_derivatives, nearest
+from ..numerics.distance import ArmLinks, Links, Quadric, distance_from_squared, pseudo_distance
 from ..numerics.linalg import null_component
 from ..robot import puma560 as P
 from .base import Resolver, ResolverOutput, register_resolver
@@ -129,6 +129,7 @@ class ObstacleTaskPriority(Resolver):
         r = self.links.radii
         #: capsule radius at each moving joint: the larger adjacent link's
         self.joint_radius = np.maximum(r[:-1], r[1:])
+        self._joint_index = np.arange(1, model.nq)  # the joint origins the self-motion moves
         self._no_gradient = np.zeros(model.nq)
         if self.obstacle is not None:
             self._ball = Quadric.ball(check_center(self.obstacle["center"], model))
@@ -138,54 +139,52 @@ class ObstacleTaskPriority(Resolver):
         link (version 2) or joint (version 1, 0 = the elbow on the planar PUMA); activation: α_h."""
         return ("clearance", "critical_index", "activation")
 
-    def _segments(self, points, along=None) -> Links:
+    def _segments(self, pose, along=None) -> Links:
         """The links (version 2), or the moving joints as points (version 1: the joint
         origins after the first, without the tool point, which is the task)."""
         if self.critical == "links":
-            return self.links.links(points, along)
-        joints = points.take(slice(1, -1))
-        return Links(joints, joints, self.joint_radius, along)
+            return self.links.links(pose, along)
+        return self.links.joints(pose, self._joint_index, self.joint_radius, along)
 
-    def _nearest(self, pose):
-        """(the critical candidates' squared distances without derivatives, d [m], index,
-        every link's clearance [m])."""
+    def _critical(self, pose, dq=None):
+        """(the critical candidates' squared distances, with their gradients and
+        q̇ᵀ Hess q̇ where the joint rates ``dq`` are given, d [m], index, every link's
+        clearance [m])."""
         R = self.obstacle["radius"]
-        x = self.links.points(pose, 0).x
-        m = nearest(x[:-1], x[1:], self._ball)
-        clear = np.sqrt(m.value) - self.links.radii - R
-        crit = clear
+        segments = self._segments(pose, dq)
+        m = pseudo_distance(segments, self._ball, 0 if dq is None else 1)
+        crit = np.sqrt(m.value) - segments.radius - R
+        clear = crit
         if self.critical == "joints":
-            m = nearest(x[1:-1], x[1:-1], self._ball)
-            crit = np.sqrt(m.value) - self.joint_radius - R
+            clear = np.sqrt(pseudo_distance(self.links.links(pose), self._ball, 0).value) - self.links.radii - R
         i = int(crit.argmin())
         return m, float(crit[i]), i, clear
 
-    def _derivatives(self, pose, m, i, dq):
-        """(∇d (n,), q̇ᵀ Hess d q̇) of critical point ``i`` at the joint rates q̇, from its
-        squared distance ``m`` (:meth:`_nearest`)."""
-        segments = self._segments(self.links.points(pose, 1, dq), dq)
-        d = distance_from_squared(minimum_derivatives(m, segments, self._ball, 1), dq)
+    @staticmethod
+    def _derivatives(m, i, dq):
+        """(∇d (n,), q̇ᵀ Hess d q̇) of critical point ``i`` at the joint rates q̇, from the
+        squared distances ``m`` with their derivatives along q̇ (:meth:`_critical`)."""
+        d = distance_from_squared(m, dq)
         return d.gradient[i], float(d.curvature[i])
 
     def critical_point(self, q, dq=None) -> CriticalPoint:
         """The critical point at (q, q̇): the point of the links (version 2) or the joint
         (version 1) nearest the obstacle's surface, with ∇d and q̇ᵀ Hess d q̇ where q̇ is given."""
-        pose = self.links.pose(q)
-        m, d, i, clear = self._nearest(pose)
+        dq = None if dq is None else np.asarray(dq, dtype=float)
+        m, d, i, clear = self._critical(self.links.pose(q), dq)
         if dq is None:
             return CriticalPoint(d, i, clear)
-        grad, curv = self._derivatives(pose, m, i, np.asarray(dq, dtype=float))
+        grad, curv = self._derivatives(m, i, dq)
         return CriticalPoint(d, i, clear, grad, curv)
 
     def solve(self, kin, task):
         ddq = damped_acceleration(kin, task, self._no_gradient, 0.0, self.damping)  # q̈₁
         if self.obstacle is None:
             return ResolverOutput(ddq, {"clearance": np.inf, "critical_index": np.nan, "activation": 0.0})
-        pose = self.links.pose(kin.q)
-        m, d, i, clear = self._nearest(pose)
+        m, d, i, clear = self._critical(self.links.pose(kin.q), kin.dq)
         a = smoothstep(d, self.safety_distance, self.activation_distance)
         if a > 0.0:  # the escape acts: the critical point's ∇d and q̇ᵀ Hess d q̇
-            Jo, curv = self._derivatives(pose, m, i, kin.dq)
+            Jo, curv = self._derivatives(m, i, kin.dq)
             ke = task.kp_velocity if self.escape_gain is None else self.escape_gain
             ko = task.kv if self.escape_damping is None else self.escape_damping
             escape = ke * (self.activation_distance - d)  # ẋ_o, the escape velocity [m/s]
