@@ -229,15 +229,16 @@ def test_kernel_matches_its_numpy_reference(kind, arm, rng):
                 links, start, end = linkset.links(pose, along), linkset.start, linkset.end
             for order in (0, 1, 2):
                 ours = pseudo_distance(links, quad, order)
-                ref = reference_minimum(reference_points(linkset, pose, order, along), start, end, quad, order,
-                                        along)
+                points = reference_points(linkset, pose, order, along)
+                ref = reference_minimum(points, start, end, quad, order, along)
                 for name, a, b in zip(("value", "lam", "point", "gradient", "hessian", "curvature",
                                        "hessian_rate"), ours, ref):
                     if b is None:
                         assert a is None, name
                         continue
                     scale = max(1.0, np.abs(b).max())
-                    np.testing.assert_allclose(a, b, rtol=0, atol=1e-13 * scale, err_msg=f"{name} order {order}")
+                    np.testing.assert_allclose(a, b, rtol=0, atol=1e-13 * scale,
+                                               err_msg=f"{name} order {order}")
             rate = pseudo_distance(links, quad, 2, curvature=False)
             assert rate.curvature is None and (along is None) == (rate.hessian_rate is None)
 

@@ -40,7 +40,10 @@ C¹). By the chain rule, with c₁ᵢ = −ρᵢP′ᵢ/D_s,ᵢ², c₂ᵢ = ρ�
     ∇h = Σ c₁ᵢ ∇fᵢ,   Hess h = Σ (c₂ᵢ ∇fᵢ∇fᵢᵀ + c₁ᵢ Hess fᵢ),
 
 and its rate along v (what the extended Jacobian's (d/dt ∂g/∂q) q̇ needs) differentiates
-every factor, Ḋᵢ = −∇fᵢ·v/D_s,ᵢ², with P‴ and the exact rates of ∇fᵢ and Hess fᵢ.
+every factor, ḟᵢ = ∇fᵢ·v, ċ₁ᵢ = c₂ᵢ ḟᵢ, ċ₂ᵢ = c₃ᵢ ḟᵢ with c₃ᵢ = −ρᵢP‴ᵢ/D_s,ᵢ⁶, and the
+exact rates of ∇fᵢ and Hess fᵢ:
+
+    Σ (c₃ᵢ ḟᵢ ∇fᵢ∇fᵢᵀ + c₂ᵢ (Hess fᵢ v ∇fᵢᵀ + ∇fᵢ vᵀ Hess fᵢ + ḟᵢ Hess fᵢ) + c₁ᵢ d/ds Hess fᵢ).
 Registered as ``obstacle_external``, ``obstacle_internal`` and
 ``obstacle_bounded_external``; built with defaults they use :data:`DEFAULT_OBSTACLE`,
 the ``obstacle_pinv`` scenario's cylinder, so that the generic finite-difference test
@@ -93,15 +96,19 @@ class ObstacleDerivatives(Derivatives):
 
 
 class Penalty:
-    """P(D) with P′ and P″ (:meth:`__call__`) and P‴ (:meth:`third`), element-wise on an
-    array of constraint values."""
+    """P(D) with P′ and P″ (:meth:`__call__`), and with P‴ too (:meth:`derivatives`),
+    element-wise on an array of constraint values."""
 
     def __call__(self, D: np.ndarray):  # pragma: no cover
         raise NotImplementedError
 
+    def derivatives(self, D: np.ndarray):
+        """(P, P′, P″, P‴): P‴ zero for the quadratic pieces of every penalty here."""
+        return (*self(D), np.zeros_like(D))
+
     def third(self, D: np.ndarray) -> np.ndarray:
-        """P‴: zero for the quadratic pieces of every penalty here."""
-        return np.zeros_like(D)
+        """P‴."""
+        return self.derivatives(D)[3]
 
 
 class ExternalPenalty(Penalty):
@@ -123,15 +130,16 @@ class InternalPenalty(Penalty):
         self.D0 = float(switch)
 
     def __call__(self, D):
-        inv = 1.0 / np.minimum(D, self.D0)  # 1/b
-        t = D - np.minimum(D, self.D0)  # 0 in the barrier
+        return self.derivatives(D)[:3]
+
+    def derivatives(self, D):
+        b = np.minimum(D, self.D0)
+        inv = 1.0 / b
+        t = D - b  # 0 in the barrier
         inv2 = inv * inv
         inv3 = inv2 * inv
-        return -inv + (inv2 - inv3 * t) * t, inv2 - 2.0 * inv3 * t, -2.0 * inv3
-
-    def third(self, D):
-        inv = 1.0 / np.minimum(D, self.D0)
-        return np.where(D <= self.D0, 6.0 * (inv * inv) ** 2, 0.0)
+        return (-inv + (inv2 - inv3 * t) * t, inv2 - 2.0 * inv3 * t, -2.0 * inv3,
+                6.0 * (inv2 * inv2) * (t == 0.0))
 
 
 class BoundedExternalPenalty(Penalty):
@@ -255,6 +263,7 @@ class ObstacleAvoidance(Criterion):
         self.quadric = Quadric.ball(self.center, r if distance == "pseudo" else 0.0)
         self._scale = 1.0 / Ds**2
         self._w_scale, self._w_scale2 = -self.weight * self._scale, self.weight * self._scale**2
+        self._w_scale3 = -self.weight * self._scale**3
         self._D0 = np.ones(n) if distance == "euclidean" else self._scale * (self.margin_sq + self.grow)
         self._surface = ri + r  # clearance = d − rᵢ − r
         #: (q, clearances) of the last :meth:`evaluate`: a resolver's clearance diagnostic
@@ -294,27 +303,28 @@ class ObstacleAvoidance(Criterion):
         v = None if along is None or order < 2 else np.asarray(along, dtype=float)
         m, D, clearance = self._minima(q, max(order, 1), v)
         self._last = (q, clearance)
-        p, dp, ddp = self.penalty_function(D)
+        penalty = self.penalty_function
+        p, dp, ddp, dddp = penalty.derivatives(D) if v is not None else (*penalty(D), None)
         n = len(q)
         value = float(self.weight @ p)
-        if not (dp.any() or ddp.any()):
+        if not (ddp.any() or dp.any()):
             zero = np.zeros((n, n)) if order >= 2 else None
             return ObstacleDerivatives(value, np.zeros(n), zero, None if v is None else zero, clearance)
         G = m.gradient
-        c1 = self._w_scale * dp  # −ρ P′/D_s²
+        c1 = self._w_scale * dp  # c₁ = −ρ P′/D_s²
         grad = c1 @ G
         if order < 2:
             return ObstacleDerivatives(value, grad, clearance=clearance)
-        c2 = self._w_scale2 * ddp  # ρ P″/D_s⁴
-        H = m.hessian.reshape(len(D), n * n)  # the links' Hessians as rows
+        c2 = self._w_scale2 * ddp  # c₂ = ρ P″/D_s⁴
+        L = len(D)
+        H = m.hessian.reshape(L, n * n)  # the links' Hessians as rows
         hess = (G.T * c2) @ G + (c1 @ H).reshape(n, n)
         rate = None
         if v is not None:
-            D_dot = -self._scale * (G @ v)
+            f_dot = G @ v
+            c3 = self._w_scale3 * dddp * f_dot  # c₃ ḟ, c₃ = −ρ P‴/D_s⁶
             M = ((m.hessian @ v).T * c2) @ G  # Σ c₂ (Hess f v) ∇fᵀ
-            c3 = self._w_scale2 * self.penalty_function.third(D) * D_dot
-            dc1 = self._w_scale * ddp * D_dot
-            flat = (dc1 @ H + c1 @ m.hessian_rate.reshape(len(D), n * n)).reshape(n, n)
+            flat = ((c2 * f_dot) @ H + c1 @ m.hessian_rate.reshape(L, n * n)).reshape(n, n)
             rate = (G.T * c3) @ G + M + M.T + flat
         return ObstacleDerivatives(value, grad, hess, rate, clearance)
 

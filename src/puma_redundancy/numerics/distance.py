@@ -177,8 +177,8 @@ def _cross(out, a, b):
 
 
 @numba.njit(cache=True)
-def link_minima(points, axes, rows, start, end, A2, center, offset, along, value, lam, point, gradient, hessian,
-                curvature, rate):
+def link_minima(points, axes, rows, start, end, A2, center, offset, along, value, lam, point, gradient,
+                hessian, curvature, rate):
     """The minimum of S(X) = ½ (X − c)ᵀ A2 (X − c) + k along each segment of an arm's
     points, with its derivatives in q (module doc), written into the output arrays.
 
@@ -384,6 +384,9 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, value
                                  + cut * cut * d_fll * f_ql[k] * f_ql[l])
 
 
+#: the smallest normal float: 0.5/_TINY is finite
+_TINY = np.finfo(float).tiny
+
 #: outputs not asked for (1, 2 and 3 axes), or no joint rates
 _NONE, _NONE2, _NONE3 = np.zeros(0), np.zeros((0, 0)), np.zeros((0, 0, 0))
 
@@ -481,7 +484,7 @@ def distance_from_squared(sq: LinkMinimum, along=None) -> LinkMinimum:
     vᵀ Hess d v = (vᵀ Hess f v − 2 (∇d·v)²)/(2d) from those of f that are given, v = ``along``
     (∇d = 0 where d = 0; no Hessian rate)."""
     d = np.sqrt(np.maximum(sq.value, 0.0))
-    half = np.divide(0.5, d, out=np.zeros_like(d), where=d > 0)  # 1/(2d)
+    half = 0.5 / np.maximum(d, _TINY) * (d > 0)  # 1/(2d), 0 where d = 0
     grad = hess = curvature = None
     if sq.gradient is not None:
         grad = sq.gradient * half[:, None]
@@ -490,7 +493,7 @@ def distance_from_squared(sq: LinkMinimum, along=None) -> LinkMinimum:
     if sq.curvature is not None:
         rate = grad @ along
         curvature = (sq.curvature - 2.0 * rate * rate) * half
-    return sq._replace(value=d, gradient=grad, hessian=hess, curvature=curvature, hessian_rate=None)
+    return LinkMinimum(d, sq.lam, sq.point, grad, hess, curvature)
 
 
 def euclidean(links: Links, center, order: int = 1) -> LinkMinimum:

@@ -156,7 +156,8 @@ class ObstacleTaskPriority(Resolver):
         crit = np.sqrt(m.value) - segments.radius - R
         clear = crit
         if self.critical == "joints":
-            clear = np.sqrt(pseudo_distance(self.links.links(pose), self._ball, 0).value) - self.links.radii - R
+            links = pseudo_distance(self.links.links(pose), self._ball, 0)
+            clear = np.sqrt(links.value) - self.links.radii - R
         i = int(crit.argmin())
         return m, float(crit[i]), i, clear
 
