@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from puma_redundancy.numerics.distance import (CURVATURE_FLOOR, ArmLinks, PlanarLinks, Quadric, euclidean,
-                                               link_clearances, pseudo_distance)
+from puma_redundancy.numerics.distance import (CURVATURE_FLOOR, ArmLinks, PlanarLinks, Quadric, ball_distance,
+                                               euclidean, link_clearances, pseudo_distance)
 from puma_redundancy.robot import puma560 as P
 from puma_redundancy.robot.plant import Obstacle, Plant
 
@@ -177,6 +177,23 @@ def reference_minimum(points, start, end, quadric, order, along=None):
     return out
 
 
+def reference_root(out, along=None):
+    """(d, λ*, X(λ*), ∇d, Hess d, vᵀ Hess d v, None) from the outputs of
+    :func:`reference_minimum` of a ball of radius 0 (d = √f), in numpy."""
+    value, lam, point, grad_f, hess_f, curv_f, _ = out
+    d = np.sqrt(np.maximum(value, 0.0))
+    half = np.divide(0.5, d, out=np.zeros_like(d), where=d > 0)  # 1/(2d)
+    grad = hess = curvature = None
+    if grad_f is not None:
+        grad = grad_f * half[:, None]
+    if hess_f is not None:
+        hess = (hess_f - 2.0 * grad[:, :, None] * grad[:, None, :]) * half[:, None, None]
+    if curv_f is not None:
+        rate = grad @ along
+        curvature = (curv_f - 2.0 * rate * rate) * half
+    return [d, lam, point, grad, hess, curvature, None]
+
+
 def test_link_points_are_the_models_joints_and_tool(links, model, rng):
     for _ in range(10):
         q = rng.uniform(model.q_min, model.q_max)
@@ -212,32 +229,39 @@ def test_endpoint_derivatives(arm, rng, fd):
         np.testing.assert_array_equal(J[0], 0.0)  # the first joint's origin does not move
 
 
-@pytest.mark.parametrize("kind", ["ball", "disc", "ellipse", "joints"])
+@pytest.mark.parametrize("kind", ["ball", "disc", "ellipse", "joints", "distance", "joint_distance"])
 def test_kernel_matches_its_numpy_reference(kind, arm, rng):
-    """link_minima (compiled) against :func:`reference_minimum` (numpy): every output at
-    every order, with and without joint rates, on links and on points (a = b)."""
+    """link_minima (compiled) against :func:`reference_minimum` and :func:`reference_root`
+    (numpy): every output at every order, with and without joint rates, on links and on
+    points (a = b), of S* and of d = √S* (:func:`ball_distance`)."""
     model, linkset = arm
     n = model.nq
     for q, v, c in _states(rng, model, linkset, 20):
-        quad = {"ball": Quadric.ball(c), "disc": Quadric.ball(c, 0.08)}.get(kind, _ellipsoid(model.m))
+        quad = {"disc": Quadric.ball(c, 0.08), "ellipse": _ellipsoid(model.m), "joints": _ellipsoid(model.m)
+                }.get(kind, Quadric.ball(c))
         pose = linkset.pose(q)
         for along in (None, v):
-            if kind == "joints":
+            if kind in ("joints", "joint_distance"):
                 index = np.arange(1, n + 1)
                 links, start, end = linkset.joints(pose, index, 0.0, along), index, index
             else:
                 links, start, end = linkset.links(pose, along), linkset.start, linkset.end
             for order in (0, 1, 2):
-                ours = pseudo_distance(links, quad, order)
                 points = reference_points(linkset, pose, order, along)
                 ref = reference_minimum(points, start, end, quad, order, along)
+                gain = 1.0  # d = √f divides f's rounding by 2d
+                if kind.endswith("distance"):
+                    ours, ref = ball_distance(links, quad, order), reference_root(ref, along)
+                    gain = max(1.0, 0.5 / ref[0].min())
+                else:
+                    ours = pseudo_distance(links, quad, order)
                 for name, a, b in zip(("value", "lam", "point", "gradient", "hessian", "curvature",
                                        "hessian_rate"), ours, ref):
                     if b is None:
                         assert a is None, name
                         continue
                     scale = max(1.0, np.abs(b).max())
-                    np.testing.assert_allclose(a, b, rtol=0, atol=1e-13 * scale,
+                    np.testing.assert_allclose(a, b, rtol=0, atol=1e-13 * scale * gain,
                                                err_msg=f"{name} order {order}")
             rate = pseudo_distance(links, quad, 2, curvature=False)
             assert rate.curvature is None and (along is None) == (rate.hessian_rate is None)

@@ -177,7 +177,31 @@ def _cross(out, a, b):
 
 
 @numba.njit(cache=True)
-def link_minima(points, axes, rows, start, end, A2, center, offset, along, value, lam, point, gradient,
+def _square_root(value, gradient, hessian, curvature, along, order, with_curvature):
+    """f → d = √f in place, with ∇d = ∇f/(2d), Hess d = (Hess f − 2∇d∇dᵀ)/(2d) and
+    vᵀ Hess d v = (vᵀ Hess f v − 2 (∇d·v)²)/(2d) (∇d = 0 where d = 0)."""
+    L, n = value.shape[0], gradient.shape[1]
+    for i in range(L):
+        d = np.sqrt(max(value[i], 0.0))
+        half = 0.5 / d if d > 0.0 else 0.0  # 1/(2d)
+        value[i] = d
+        if order < 1:
+            continue
+        s = 0.0
+        for k in range(n):
+            gradient[i, k] *= half
+            if with_curvature:
+                s += gradient[i, k] * along[k]
+        if with_curvature:
+            curvature[i] = (curvature[i] - 2.0 * s * s) * half
+        if order >= 2:
+            for k in range(n):
+                for l in range(n):
+                    hessian[i, k, l] = (hessian[i, k, l] - 2.0 * gradient[i, k] * gradient[i, l]) * half
+
+
+@numba.njit(cache=True)
+def link_minima(points, axes, rows, start, end, A2, center, offset, along, root, value, lam, point, gradient,
                 hessian, curvature, rate):
     """The minimum of S(X) = ½ (X − c)ᵀ A2 (X − c) + k along each segment of an arm's
     points, with its derivatives in q (module doc), written into the output arrays.
@@ -185,7 +209,8 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, value
     Args: the joint origins and tool point (N, 3) [m] and the joint axes (n, 3) in world
     coordinates (point j moves with the joints k < j); the task ``rows`` (m,); the
     segments' endpoint indices ``start``, ``end`` (L,); A2 = 2A (m, m), c (m,), k; the
-    joint rates v = ``along`` (n,), or an empty array (none).
+    joint rates v = ``along`` (n,), or an empty array (none); ``root``: the outputs are
+    those of d = √S* (the Euclidean distance of a ball with k = 0), without Hessian rate.
 
     Outputs: the minima ``value`` (L,), λ* (L,), X(λ*) (L, m), and where they have L rows
     (an empty array: not asked for) the ``gradient`` (L, n), the ``hessian`` (L, n, n),
@@ -235,6 +260,8 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, value
             s += u[c] * t
         value[i] = 0.5 * s + offset
     if order < 1:
+        if root:
+            _square_root(value, gradient, hessian, curvature, along, order, with_curvature)
         return
     # the points' derivatives (module doc), in world coordinates
     J3 = np.zeros((N, 3, n))
@@ -382,10 +409,9 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, value
                     t += g_dot[r] * HX[r, k, l] + g[i, r] * dHX
                 rate[i, k, l] = (t - cut * (d_fql[k] * f_ql[l] + f_ql[k] * d_fql[l])
                                  + cut * cut * d_fll * f_ql[k] * f_ql[l])
+    if root:
+        _square_root(value, gradient, hessian, curvature, along, order, with_curvature)
 
-
-#: the smallest normal float: 0.5/_TINY is finite
-_TINY = np.finfo(float).tiny
 
 #: outputs not asked for (1, 2 and 3 axes), or no joint rates
 _NONE, _NONE2, _NONE3 = np.zeros(0), np.zeros((0, 0)), np.zeros((0, 0, 0))
@@ -460,47 +486,41 @@ class ArmLinks:
 PlanarLinks = ArmLinks
 
 
-def pseudo_distance(links: Links, quadric: Quadric, order: int = 1, curvature: bool = True) -> LinkMinimum:
-    """S* = S(X(λ*)) [m²] of ``quadric`` on each link, λ* and X(λ*), with its gradient
-    (order ≥ 1), its Hessian (order 2) and, where the links carry rates along v,
-    vᵀ Hess v (order ≥ 1, unless ``curvature`` is False) and the Hessian's rate along v
-    (order 2) (module doc; :func:`link_minima`)."""
+def _minimum(links: Links, quadric: Quadric, order: int, curvature: bool, root: bool) -> LinkMinimum:
+    """:func:`link_minima` on ``links``: S* (or d = √S* with ``root``) and its derivatives."""
     pose, v, L = links.pose, links.along, len(links.start)
     n = len(pose.axes)
     value, lam, point = np.empty(L), np.empty(L), np.empty((L, len(quadric.center)))
     grad = np.empty((L, n)) if order >= 1 else _NONE2
     hess = np.empty((L, n, n)) if order >= 2 else _NONE3
     curv = np.empty(L) if order >= 1 and curvature and v is not None else _NONE
-    rate = np.empty((L, n, n)) if order >= 2 and v is not None else _NONE3
+    rate = np.empty((L, n, n)) if order >= 2 and v is not None and not root else _NONE3
     link_minima(pose.points, pose.axes, links.arm.rows, links.start, links.end, quadric.A2, quadric.center,
-                quadric.offset, _NONE if v is None else v, value, lam, point, grad, hess, curv, rate)
+                quadric.offset, _NONE if v is None else v, root, value, lam, point, grad, hess, curv, rate)
     return LinkMinimum(value, lam, point, grad if order >= 1 else None, hess if order >= 2 else None,
                        None if curv is _NONE else curv, None if rate is _NONE3 else rate)
 
 
-def distance_from_squared(sq: LinkMinimum, along=None) -> LinkMinimum:
-    """d = √f [m] from a squared distance f (:func:`pseudo_distance` of a ball with
-    k = 0), with ∇d = ∇f/(2d), Hess d = (Hess f − 2∇d∇dᵀ)/(2d) and
-    vᵀ Hess d v = (vᵀ Hess f v − 2 (∇d·v)²)/(2d) from those of f that are given, v = ``along``
+def pseudo_distance(links: Links, quadric: Quadric, order: int = 1, curvature: bool = True) -> LinkMinimum:
+    """S* = S(X(λ*)) [m²] of ``quadric`` on each link, λ* and X(λ*), with its gradient
+    (order ≥ 1), its Hessian (order 2) and, where the links carry rates along v,
+    vᵀ Hess v (order ≥ 1, unless ``curvature`` is False) and the Hessian's rate along v
+    (order 2) (module doc; :func:`link_minima`)."""
+    return _minimum(links, quadric, order, curvature, False)
+
+
+def ball_distance(links: Links, ball: Quadric, order: int = 1) -> LinkMinimum:
+    """Exact distance d = √S* [m] from the centre of ``ball`` (a :meth:`Quadric.ball` of
+    radius 0) to each link's segment (its axis, not the capsule surface), the nearest
+    points, ∇d = ∇S*/(2d), Hess d = (Hess S* − 2∇d∇dᵀ)/(2d) (order 2) and
+    vᵀ Hess d v = (vᵀ Hess S* v − 2 (∇d·v)²)/(2d) where the links carry rates along v
     (∇d = 0 where d = 0; no Hessian rate)."""
-    d = np.sqrt(np.maximum(sq.value, 0.0))
-    half = 0.5 / np.maximum(d, _TINY) * (d > 0)  # 1/(2d), 0 where d = 0
-    grad = hess = curvature = None
-    if sq.gradient is not None:
-        grad = sq.gradient * half[:, None]
-    if sq.hessian is not None:
-        hess = (sq.hessian - 2.0 * grad[:, :, None] * grad[:, None, :]) * half[:, None, None]
-    if sq.curvature is not None:
-        rate = grad @ along
-        curvature = (sq.curvature - 2.0 * rate * rate) * half
-    return LinkMinimum(d, sq.lam, sq.point, grad, hess, curvature)
+    return _minimum(links, ball, order, True, True)
 
 
 def euclidean(links: Links, center, order: int = 1) -> LinkMinimum:
-    """Exact distance d [m] from ``center`` to each link's segment (its axis, not the
-    capsule surface), the nearest points, ∇d, Hess d (order 2) and vᵀ Hess d v where the
-    links carry rates along v (needs d > 0)."""
-    return distance_from_squared(pseudo_distance(links, Quadric.ball(center), order), links.along)
+    """:func:`ball_distance` from ``center`` [m] (task coordinates)."""
+    return ball_distance(links, Quadric.ball(center), order)
 
 
 def link_clearances(model, q, center, radius: float, links: ArmLinks | None = None) -> np.ndarray:

@@ -38,7 +38,7 @@ import numpy as np
 
 from ..criteria.obstacle_penalty import (DEFAULT_OBSTACLE, SAFETY_DISTANCE, check_center, check_distances,
                                          check_gain, parse_obstacle)
-from ..numerics.distance import ArmLinks, Quadric, distance_from_squared, pseudo_distance
+from ..numerics.distance import ArmLinks, Quadric, ball_distance
 from ..numerics.qp_backend import SLACK_WEIGHT
 from ..robot import puma560 as P
 from .base import register_resolver
@@ -81,10 +81,10 @@ class ObstacleDamper:
             self._surface = self.links.radii + self.obstacle["radius"]  # clearance = d − rᵢ − r
 
     def _minima(self, q, dq=None):
-        """(the links' squared distances, with their gradients and q̇ᵀ Hess q̇ where the
-        joint rates ``dq`` are given, every clearance dᵢ [m])."""
-        m = pseudo_distance(self.links.links(self.links.pose(q), dq), self._ball, 0 if dq is None else 1)
-        return m, np.sqrt(m.value) - self._surface
+        """(the links' distances [m], with their gradients and q̇ᵀ Hess q̇ where the joint
+        rates ``dq`` are given, every clearance dᵢ [m])."""
+        m = ball_distance(self.links.links(self.links.pose(q), dq), self._ball, 0 if dq is None else 1)
+        return m, m.value - self._surface
 
     def clearances(self, kin) -> np.ndarray:
         """Every link's clearance dᵢ [m] at the state of ``kin`` (the ones :meth:`rows`
@@ -106,9 +106,8 @@ class ObstacleDamper:
             return self._no_rows
         xi = task.kp_velocity if self.rate is None else self.rate
         kv = task.kv if self.damping is None else self.damping
-        d = distance_from_squared(m, dq)
-        grad = d.gradient[active]
-        curvature = d.curvature[active]  # q̇ᵀ Hess dᵢ q̇, J̇_w q̇ along the normal
+        grad = m.gradient[active]
+        curvature = m.curvature[active]  # q̇ᵀ Hess dᵢ q̇, J̇_w q̇ along the normal
         return -grad, curvature + kv * (grad @ dq + xi * (clear[active] - self.safety_distance))
 
 

@@ -44,7 +44,7 @@ import numpy as np
 from ..criteria.obstacle_penalty import (DEFAULT_OBSTACLE, SAFETY_DISTANCE, check_center, check_distances,
                                          check_gain, parse_obstacle)
 from ..errors import InvalidParameter
-from ..numerics.distance import ArmLinks, Links, Quadric, distance_from_squared, pseudo_distance
+from ..numerics.distance import ArmLinks, Links, Quadric, ball_distance
 from ..numerics.linalg import null_component
 from ..robot import puma560 as P
 from .base import Resolver, ResolverOutput, register_resolver
@@ -147,26 +147,17 @@ class ObstacleTaskPriority(Resolver):
         return self.links.joints(pose, self._joint_index, self.joint_radius, along)
 
     def _critical(self, pose, dq=None):
-        """(the critical candidates' squared distances, with their gradients and
-        q̇ᵀ Hess q̇ where the joint rates ``dq`` are given, d [m], index, every link's
-        clearance [m])."""
+        """(the critical candidates' distances [m], with their gradients and q̇ᵀ Hess q̇
+        where the joint rates ``dq`` are given, d [m], index, every link's clearance [m])."""
         R = self.obstacle["radius"]
         segments = self._segments(pose, dq)
-        m = pseudo_distance(segments, self._ball, 0 if dq is None else 1)
-        crit = np.sqrt(m.value) - segments.radius - R
+        m = ball_distance(segments, self._ball, 0 if dq is None else 1)
+        crit = m.value - segments.radius - R
         clear = crit
         if self.critical == "joints":
-            links = pseudo_distance(self.links.links(pose), self._ball, 0)
-            clear = np.sqrt(links.value) - self.links.radii - R
+            clear = ball_distance(self.links.links(pose), self._ball, 0).value - self.links.radii - R
         i = int(crit.argmin())
         return m, float(crit[i]), i, clear
-
-    @staticmethod
-    def _derivatives(m, i, dq):
-        """(∇d (n,), q̇ᵀ Hess d q̇) of critical point ``i`` at the joint rates q̇, from the
-        squared distances ``m`` with their derivatives along q̇ (:meth:`_critical`)."""
-        d = distance_from_squared(m, dq)
-        return d.gradient[i], float(d.curvature[i])
 
     def critical_point(self, q, dq=None) -> CriticalPoint:
         """The critical point at (q, q̇): the point of the links (version 2) or the joint
@@ -175,8 +166,7 @@ class ObstacleTaskPriority(Resolver):
         m, d, i, clear = self._critical(self.links.pose(q), dq)
         if dq is None:
             return CriticalPoint(d, i, clear)
-        grad, curv = self._derivatives(m, i, dq)
-        return CriticalPoint(d, i, clear, grad, curv)
+        return CriticalPoint(d, i, clear, m.gradient[i], float(m.curvature[i]))
 
     def solve(self, kin, task):
         ddq = damped_acceleration(kin, task, self._no_gradient, 0.0, self.damping)  # q̈₁
@@ -185,7 +175,7 @@ class ObstacleTaskPriority(Resolver):
         m, d, i, clear = self._critical(self.links.pose(kin.q), kin.dq)
         a = smoothstep(d, self.safety_distance, self.activation_distance)
         if a > 0.0:  # the escape acts: the critical point's ∇d and q̇ᵀ Hess d q̇
-            Jo, curv = self._derivatives(m, i, kin.dq)
+            Jo, curv = m.gradient[i], m.curvature[i]
             ke = task.kp_velocity if self.escape_gain is None else self.escape_gain
             ko = task.kv if self.escape_damping is None else self.escape_damping
             escape = ke * (self.activation_distance - d)  # ẋ_o, the escape velocity [m/s]
