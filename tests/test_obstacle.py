@@ -14,7 +14,8 @@ from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 from puma_redundancy.criteria.obstacle_penalty import (DEFAULT_OBSTACLE, SAFETY_DISTANCE, BoundedExternalPenalty,
-                                                       ExternalPenalty, InternalPenalty, ObstacleAvoidance)
+                                                       ExternalPenalty, InternalPenalty, ObstacleAvoidance,
+                                                       chain_rule)
 from puma_redundancy.numerics.distance import ArmLinks, euclidean, link_clearances
 from puma_redundancy.robot import puma560 as P
 from puma_redundancy.errors import InvalidParameter
@@ -105,6 +106,37 @@ def test_penalty_third_derivative(penalty):
     D = D[(np.abs(D) > 1e-3) & (np.abs(D + 0.5) > 1e-3)
           & (np.abs(D - getattr(penalty, "D0", 1.0)) > 1e-3)]  # away from the pieces' joins
     _close(penalty.third(D), (penalty(D + H)[2] - penalty(D - H)[2]) / (2 * H), "P‴")
+
+
+def reference_chain_rule(c1, c2, c3, G, Hf, Rf=None, v=None):
+    """(Hess h, its rate along v or None) of h = Σ φᵢ(fᵢ) from the coefficients and the
+    links' derivatives, in numpy: the reference of the compiled chain_rule."""
+    L, n = G.shape
+    H = Hf.reshape(L, n * n)
+    hess = (G.T * c2) @ G + (c1 @ H).reshape(n, n)
+    if v is None:
+        return hess, None
+    f_dot = G @ v
+    M = ((Hf @ v).T * c2) @ G  # Σ c₂ (Hess f v) ∇fᵀ
+    flat = ((c2 * f_dot) @ H + c1 @ Rf.reshape(L, n * n)).reshape(n, n)
+    return hess, (G.T * (c3 * f_dot)) @ G + M + M.T + flat
+
+
+@pytest.mark.parametrize("n", [3, 7])
+def test_chain_rule_kernel_matches_its_numpy_reference(n, rng):
+    for _ in range(20):
+        c1, c2, c3 = rng.normal(size=(3, n))
+        G, v = rng.normal(size=(n, n)), rng.normal(size=n)
+        Hf, Rf = rng.normal(size=(2, n, n, n))
+        Hf, Rf = Hf + np.swapaxes(Hf, 1, 2), Rf + np.swapaxes(Rf, 1, 2)
+        ref_hess, ref_rate = reference_chain_rule(c1, c2, c3, G, Hf, Rf, v)
+        hess, rate = np.empty((n, n)), np.empty((n, n))
+        chain_rule(c1, c2, c3, G, Hf, Rf, v, hess, rate)
+        np.testing.assert_allclose(hess, ref_hess, rtol=0, atol=1e-12 * np.abs(ref_hess).max())
+        np.testing.assert_allclose(rate, ref_rate, rtol=0, atol=1e-12 * np.abs(ref_rate).max())
+        hess_only = np.empty((n, n))
+        chain_rule(c1, c2, np.zeros(0), G, Hf, np.zeros((0, 0, 0)), np.zeros(0), hess_only, np.zeros((0, 0)))
+        np.testing.assert_array_equal(hess_only, hess)
 
 
 def test_penalty_shapes():

@@ -54,6 +54,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from ..checks import number
@@ -218,6 +219,45 @@ def check_center(center, model) -> np.ndarray:
     return c
 
 
+@numba.njit(cache=True)
+def chain_rule(c1, c2, c3, G, Hf, Rf, v, hess, rate):
+    r"""Hess h = Σᵢ (c₂ᵢ ∇fᵢ∇fᵢᵀ + c₁ᵢ Hess fᵢ) into ``hess`` (n, n) and, where ``rate`` is
+    (n, n), its rate along v,
+    Σᵢ (c₃ᵢ ḟᵢ ∇fᵢ∇fᵢᵀ + c₂ᵢ (Hess fᵢ v ∇fᵢᵀ + ∇fᵢ vᵀ Hess fᵢ + ḟᵢ Hess fᵢ) + c₁ᵢ d/ds Hess fᵢ),
+    ḟᵢ = ∇fᵢ·v (module doc), from the coefficients c₁, c₂, c₃ (L,), the links' gradients
+    G (L, n), Hessians Hf (L, n, n) and their rates Rf (L, n, n) along v (n,).
+
+    The one compiled kernel of this module: the sums over links of outer products are
+    some twenty small array calls in numpy, whose overhead exceeds the arithmetic for an
+    arm's few links; the numpy form is the reference of tests/test_obstacle.py."""
+    L, n = G.shape
+    with_rate = rate.shape[0] == n
+    Hv = np.empty(n)
+    hess[:, :] = 0.0
+    if with_rate:
+        rate[:, :] = 0.0
+    for i in range(L):
+        f_dot = 0.0
+        if with_rate:
+            for k in range(n):
+                f_dot += G[i, k] * v[k]
+                t = 0.0
+                for l in range(n):
+                    t += Hf[i, k, l] * v[l]
+                Hv[k] = t
+        for k in range(n):
+            for l in range(n):
+                gg = G[i, k] * G[i, l]
+                hess[k, l] += c2[i] * gg + c1[i] * Hf[i, k, l]
+                if with_rate:
+                    rate[k, l] += (c3[i] * f_dot * gg
+                                   + c2[i] * (Hv[k] * G[i, l] + G[i, k] * Hv[l] + f_dot * Hf[i, k, l])
+                                   + c1[i] * Rf[i, k, l])
+
+
+_NONE, _NONE2, _NONE3 = np.zeros(0), np.zeros((0, 0)), np.zeros((0, 0, 0))
+
+
 class ObstacleAvoidance(Criterion):
     r"""h(q) = Σᵢ ρᵢ P(Dᵢ(q)) (module doc); a criterion of q.
 
@@ -316,16 +356,13 @@ class ObstacleAvoidance(Criterion):
         if order < 2:
             return ObstacleDerivatives(value, grad, clearance=clearance)
         c2 = self._w_scale2 * ddp  # c₂ = ρ P″/D_s⁴
-        L = len(D)
-        H = m.hessian.reshape(L, n * n)  # the links' Hessians as rows
-        hess = (G.T * c2) @ G + (c1 @ H).reshape(n, n)
-        rate = None
-        if v is not None:
-            f_dot = G @ v
-            c3 = self._w_scale3 * dddp * f_dot  # c₃ ḟ, c₃ = −ρ P‴/D_s⁶
-            M = ((m.hessian @ v).T * c2) @ G  # Σ c₂ (Hess f v) ∇fᵀ
-            flat = ((c2 * f_dot) @ H + c1 @ m.hessian_rate.reshape(L, n * n)).reshape(n, n)
-            rate = (G.T * c3) @ G + M + M.T + flat
+        hess = np.empty((n, n))
+        if v is None:
+            chain_rule(c1, c2, _NONE, G, m.hessian, _NONE3, _NONE, hess, _NONE2)
+            return ObstacleDerivatives(value, grad, hess, None, clearance)
+        rate = np.empty((n, n))
+        c3 = self._w_scale3 * dddp  # c₃ = −ρ P‴/D_s⁶
+        chain_rule(c1, c2, c3, G, m.hessian, m.hessian_rate, v, hess, rate)
         return ObstacleDerivatives(value, grad, hess, rate, clearance)
 
 
