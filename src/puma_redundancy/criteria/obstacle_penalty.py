@@ -131,16 +131,21 @@ class InternalPenalty(Penalty):
         self.D0 = float(switch)
 
     def __call__(self, D):
-        return self.derivatives(D)[:3]
+        return self._pieces(D)[:3]
 
     def derivatives(self, D):
+        *p, inv2, t = self._pieces(D)
+        return (*p, 6.0 * (inv2 * inv2) * (t == 0.0))
+
+    def _pieces(self, D):
+        """(P, P′, P″, 1/b², t)."""
         b = np.minimum(D, self.D0)
         inv = 1.0 / b
         t = D - b  # 0 in the barrier
         inv2 = inv * inv
         inv3 = inv2 * inv
-        return (-inv + (inv2 - inv3 * t) * t, inv2 - 2.0 * inv3 * t, -2.0 * inv3,
-                6.0 * (inv2 * inv2) * (t == 0.0))
+        u = inv3 * t
+        return (inv2 - u) * t - inv, inv2 - 2.0 * u, -2.0 * inv3, inv2, t
 
 
 class BoundedExternalPenalty(Penalty):
