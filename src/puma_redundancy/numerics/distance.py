@@ -71,6 +71,7 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: λ* = 0 and the interior-point term vanishes instead of 0/0.
 CURVATURE_FLOOR = 1e-300
 
+
 class ArmPose(NamedTuple):
     """The joint origins and the tool point (n + 1, 3) [m], and the joint axes (n, 3), in
     world coordinates at one configuration."""
