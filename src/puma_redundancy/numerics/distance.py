@@ -418,6 +418,11 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
 _NONE, _NONE2, _NONE3 = np.zeros(0), np.zeros((0, 0)), np.zeros((0, 0, 0))
 
 
+def _rates(along):
+    """Joint rates as a float array (None: none)."""
+    return None if along is None else np.asarray(along, dtype=float)
+
+
 class ArmLinks:
     """The link segments of a serial arm of revolute joints, from its Pinocchio model.
 
@@ -469,14 +474,14 @@ class ArmLinks:
 
     def links(self, pose: ArmPose, along=None) -> Links:
         """The n links: from each joint origin to the next, the last to the tool point."""
-        return Links(self, pose, self.start, self.end, self.radii, along)
+        return Links(self, pose, self.start, self.end, self.radii, _rates(along))
 
     def joints(self, pose: ArmPose, index, radius, along=None) -> Links:
         """The points ``index`` (indices into the joint origins and the tool point) as
         links of zero length (a = b), balls of ``radius`` [m]."""
         index = np.asarray(index, dtype=np.int64)
         return Links(self, pose, index, index, np.broadcast_to(np.asarray(radius, dtype=float), index.shape),
-                     along)
+                     _rates(along))
 
     def at(self, q, along=None) -> Links:
         """The n links at q, their derivatives taken along ``along``."""
