@@ -129,7 +129,16 @@ class ObstacleTaskPriority(Resolver):
         r = self.links.radii
         #: capsule radius at each moving joint: the larger adjacent link's
         self.joint_radius = np.maximum(r[:-1], r[1:])
-        self._joint_index = np.arange(1, model.nq)  # the joint origins the self-motion moves
+        #: the segments measured each step: the links, then (version 1) the joint origins the
+        #: self-motion moves as points (after the first, without the tool point, which is
+        #: the task); the critical candidates are the rows from ``_first`` on
+        n, links = model.nq, self.links
+        if self.critical == "links":
+            self._start, self._end, self._radius, self._first = links.start, links.end, r, 0
+        else:
+            joints = np.arange(1, n)
+            self._start, self._end = np.concatenate([links.start, joints]), np.concatenate([links.end, joints])
+            self._radius, self._first = np.concatenate([r, self.joint_radius]), n
         self._no_gradient = np.zeros(model.nq)
         if self.obstacle is not None:
             self._ball = Quadric.ball(check_center(self.obstacle["center"], model))
@@ -139,43 +148,34 @@ class ObstacleTaskPriority(Resolver):
         link (version 2) or joint (version 1, 0 = the elbow on the planar PUMA); activation: α_h."""
         return ("clearance", "critical_index", "activation")
 
-    def _segments(self, pose, along=None) -> Links:
-        """The links (version 2), or the moving joints as points (version 1: the joint
-        origins after the first, without the tool point, which is the task)."""
-        if self.critical == "links":
-            return self.links.links(pose, along)
-        return self.links.joints(pose, self._joint_index, self.joint_radius, along)
-
     def _critical(self, pose, dq=None):
-        """(the critical candidates' distances [m], with their gradients and q̇ᵀ Hess q̇
-        where the joint rates ``dq`` are given, d [m], index, every link's clearance [m])."""
-        R = self.obstacle["radius"]
-        segments = self._segments(pose, dq)
-        m = ball_distance(segments, self._ball, 0 if dq is None else 1)
-        crit = m.value - segments.radius - R
-        clear = crit
-        if self.critical == "joints":
-            clear = ball_distance(self.links.links(pose), self._ball, 0).value - self.links.radii - R
+        """(the segments' distances [m], with their gradients and q̇ᵀ Hess q̇ where the
+        joint rates ``dq`` are given, d [m], the critical point's row in them, its index
+        among the candidates, every link's clearance [m])."""
+        m = ball_distance(Links(self.links, pose, self._start, self._end, self._radius, dq), self._ball,
+                          0 if dq is None else 1)
+        gap = m.value - self._radius - self.obstacle["radius"]
+        crit = gap[self._first:]
         i = int(crit.argmin())
-        return m, float(crit[i]), i, clear
+        return m, float(crit[i]), self._first + i, i, gap[:len(self.links.radii)]
 
     def critical_point(self, q, dq=None) -> CriticalPoint:
         """The critical point at (q, q̇): the point of the links (version 2) or the joint
         (version 1) nearest the obstacle's surface, with ∇d and q̇ᵀ Hess d q̇ where q̇ is given."""
         dq = None if dq is None else np.asarray(dq, dtype=float)
-        m, d, i, clear = self._critical(self.links.pose(q), dq)
+        m, d, row, i, clear = self._critical(self.links.pose(q), dq)
         if dq is None:
             return CriticalPoint(d, i, clear)
-        return CriticalPoint(d, i, clear, m.gradient[i], float(m.curvature[i]))
+        return CriticalPoint(d, i, clear, m.gradient[row], float(m.curvature[row]))
 
     def solve(self, kin, task):
         ddq = damped_acceleration(kin, task, self._no_gradient, 0.0, self.damping)  # q̈₁
         if self.obstacle is None:
             return ResolverOutput(ddq, {"clearance": np.inf, "critical_index": np.nan, "activation": 0.0})
-        m, d, i, clear = self._critical(self.links.pose(kin.q), kin.dq)
+        m, d, row, i, clear = self._critical(self.links.pose(kin.q), kin.dq)
         a = smoothstep(d, self.safety_distance, self.activation_distance)
         if a > 0.0:  # the escape acts: the critical point's ∇d and q̇ᵀ Hess d q̇
-            Jo, curv = m.gradient[i], m.curvature[i]
+            Jo, curv = m.gradient[row], m.curvature[row]
             ke = task.kp_velocity if self.escape_gain is None else self.escape_gain
             ko = task.kv if self.escape_damping is None else self.escape_damping
             escape = ke * (self.activation_distance - d)  # ẋ_o, the escape velocity [m/s]
