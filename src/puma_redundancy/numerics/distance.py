@@ -233,6 +233,7 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
             x[j, r] = points[j, rows[r]]
     raw = np.empty(L)
     g, e, Ae, f_ll = np.empty((L, m)), np.empty((L, m)), np.empty((L, m)), np.empty(L)
+    u = np.empty(m)
     for i in range(L):
         a, b = start[i], end[i]
         for r in range(m):
@@ -248,7 +249,6 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
         f_ll[i] = max(s_ee, CURVATURE_FLOOR)  # eᵀ 2A e
         raw[i] = s_eu / -f_ll[i]
         lam[i] = min(max(raw[i], 0.0), 1.0)
-        u = np.empty(m)
         for r in range(m):
             point[i, r] = x[a, r] + lam[i] * e[i, r]
             u[r] = x[a, r] - center[r] + lam[i] * e[i, r]
@@ -272,9 +272,10 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
             for c in range(3):
                 rel[j, k, c] = points[j, c] - points[k, c]
             _cross(J3[j, :, k], axes[k], rel[j, k])
-    dJ3 = np.zeros((N, 3, n))
+    rates = with_curvature or with_hessian_rate
+    dJ3 = np.zeros((N if rates else 0, 3, n))
     w_dot = np.zeros((n, 3))
-    if with_curvature or with_hessian_rate:
+    if rates:
         omega = np.zeros(3)  # Ω_{k−1}, the angular velocity of joint k's parent body
         for k in range(n):
             _cross(w_dot[k], omega, axes[k])  # ω̇_k = Ω_{k−1} × ω_k
@@ -294,8 +295,8 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
                 _cross(t2, axes[k], rel_dot)
                 for c in range(3):
                     dJ3[j, c, k] = t1[c] + t2[c]
-    H3 = np.zeros((N, 3, n, n))
-    dH3 = np.zeros((N, 3, n, n))
+    H3 = np.zeros((N if order >= 2 else 0, 3, n, n))
+    dH3 = np.zeros((N if with_hessian_rate else 0, 3, n, n))
     if order >= 2:
         t1, t2 = np.empty(3), np.empty(3)
         for j in range(N):
@@ -317,6 +318,8 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
     X0, e_dot, dJXv = np.empty(m), np.empty(m), np.empty(m)
     B, f_ql = np.empty((m, n)), np.empty(n)
     HX, He = np.empty((m, n, n)), np.empty((m, n, n))
+    g_dot, Ae_dot, d_fql = np.empty(m), np.empty(m), np.empty(n)
+    dJXt, M = np.empty((m, n)), np.empty((n, n))
     for i in range(L):
         a, b, w = start[i], end[i], lam[i]
         for r in range(m):
@@ -324,8 +327,9 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
             for k in range(n):
                 Je[r, k] = J3[b, R, k] - J3[a, R, k]
                 JX[r, k] = J3[a, R, k] + w * Je[r, k]
-                dJe[r, k] = dJ3[b, R, k] - dJ3[a, R, k]
-                dJX[r, k] = dJ3[a, R, k] + w * dJe[r, k]
+                if rates:
+                    dJe[r, k] = dJ3[b, R, k] - dJ3[a, R, k]
+                    dJX[r, k] = dJ3[a, R, k] + w * dJe[r, k]
         for k in range(n):
             t = 0.0
             for r in range(m):
@@ -334,7 +338,7 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
         interior = 1.0 if 0.0 < raw[i] < 1.0 else 0.0
         cut = interior / f_ll[i]  # 1/f_λλ where λ* is interior, else 0
         f_lv = 0.0
-        if with_curvature or with_hessian_rate:
+        if rates:
             for r in range(m):
                 s0, s1, s2 = 0.0, 0.0, 0.0
                 for k in range(n):
@@ -376,7 +380,6 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
         if not with_hessian_rate:
             continue
         lam_dot = -cut * f_lv  # λ̇*
-        g_dot, Ae_dot = np.empty(m), np.empty(m)
         for c in range(m):
             s0, s1 = 0.0, 0.0
             for r in range(m):
@@ -386,15 +389,15 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
         d_fll = 0.0
         for r in range(m):
             d_fll += 2.0 * Ae[i, r] * e_dot[r]
-        dJXt = dJX + lam_dot * Je  # J_X's total rate
-        d_fql = np.zeros(n)
+        for r in range(m):
+            for k in range(n):
+                dJXt[r, k] = dJX[r, k] + lam_dot * Je[r, k]  # J_X's total rate
         for k in range(n):
             t = 0.0
             for r in range(m):
                 t += (Ae[i, r] * dJXt[r, k] + Ae_dot[r] * JX[r, k] + g[i, r] * dJe[r, k]
                       + g_dot[r] * Je[r, k])
             d_fql[k] = t
-        M = np.zeros((n, n))
         for k in range(n):
             for l in range(n):
                 t = 0.0
