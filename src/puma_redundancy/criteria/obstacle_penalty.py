@@ -40,7 +40,10 @@ C¹). By the chain rule, with c₁ᵢ = −ρᵢP′ᵢ/D_s,ᵢ², c₂ᵢ = ρ�
     ∇h = Σ c₁ᵢ ∇fᵢ,   Hess h = Σ (c₂ᵢ ∇fᵢ∇fᵢᵀ + c₁ᵢ Hess fᵢ),
 
 and its rate along v (what the extended Jacobian's (d/dt ∂g/∂q) q̇ needs) differentiates
-every factor, Ḋᵢ = −∇fᵢ·v/D_s,ᵢ², with P‴ and the exact rates of ∇fᵢ and Hess fᵢ.
+every factor, ḟᵢ = ∇fᵢ·v, ċ₁ᵢ = c₂ᵢ ḟᵢ, ċ₂ᵢ = c₃ᵢ ḟᵢ with c₃ᵢ = −ρᵢP‴ᵢ/D_s,ᵢ⁶, and the
+exact rates of ∇fᵢ and Hess fᵢ:
+
+    Σ (c₃ᵢ ḟᵢ ∇fᵢ∇fᵢᵀ + c₂ᵢ (Hess fᵢ v ∇fᵢᵀ + ∇fᵢ vᵀ Hess fᵢ + ḟᵢ Hess fᵢ) + c₁ᵢ d/ds Hess fᵢ).
 Registered as ``obstacle_external``, ``obstacle_internal`` and
 ``obstacle_bounded_external``; built with defaults they use :data:`DEFAULT_OBSTACLE`,
 the ``obstacle_pinv`` scenario's cylinder, so that the generic finite-difference test
@@ -51,11 +54,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from ..checks import number
 from ..errors import InvalidParameter
-from ..numerics.distance import ArmLinks, Quadric, minimum_derivatives, nearest
+from ..numerics.distance import ArmLinks, Quadric, pseudo_distance
 from ..robot import puma560 as P
 from ..robot.model import RobotModel
 from .base import Criterion, Derivatives, register_criterion
@@ -93,15 +97,19 @@ class ObstacleDerivatives(Derivatives):
 
 
 class Penalty:
-    """P(D) with P′ and P″ (:meth:`__call__`) and P‴ (:meth:`third`), element-wise on an
-    array of constraint values."""
+    """P(D) with P′ and P″ (:meth:`__call__`), and with P‴ too (:meth:`derivatives`),
+    element-wise on an array of constraint values."""
 
     def __call__(self, D: np.ndarray):  # pragma: no cover
         raise NotImplementedError
 
+    def derivatives(self, D: np.ndarray):
+        """(P, P′, P″, P‴): P‴ zero for the quadratic pieces of every penalty here."""
+        return (*self(D), np.zeros_like(D))
+
     def third(self, D: np.ndarray) -> np.ndarray:
-        """P‴: zero for the quadratic pieces of every penalty here."""
-        return np.zeros_like(D)
+        """P‴."""
+        return self.derivatives(D)[3]
 
 
 class ExternalPenalty(Penalty):
@@ -123,15 +131,21 @@ class InternalPenalty(Penalty):
         self.D0 = float(switch)
 
     def __call__(self, D):
-        inv = 1.0 / np.minimum(D, self.D0)  # 1/b
-        t = D - np.minimum(D, self.D0)  # 0 in the barrier
+        return self._pieces(D)[:3]
+
+    def derivatives(self, D):
+        *p, inv2, t = self._pieces(D)
+        return (*p, 6.0 * (inv2 * inv2) * (t == 0.0))
+
+    def _pieces(self, D):
+        """(P, P′, P″, 1/b², t)."""
+        b = np.minimum(D, self.D0)
+        inv = 1.0 / b
+        t = D - b  # 0 in the barrier
         inv2 = inv * inv
         inv3 = inv2 * inv
-        return -inv + (inv2 - inv3 * t) * t, inv2 - 2.0 * inv3 * t, -2.0 * inv3
-
-    def third(self, D):
-        inv = 1.0 / np.minimum(D, self.D0)
-        return np.where(D <= self.D0, 6.0 * (inv * inv) ** 2, 0.0)
+        u = inv3 * t
+        return (inv2 - u) * t - inv, inv2 - 2.0 * u, -2.0 * inv3, inv2, t
 
 
 class BoundedExternalPenalty(Penalty):
@@ -210,6 +224,45 @@ def check_center(center, model) -> np.ndarray:
     return c
 
 
+@numba.njit(cache=True)
+def chain_rule(c1, c2, c3, G, Hf, Rf, v, hess, rate):
+    r"""Hess h = Σᵢ (c₂ᵢ ∇fᵢ∇fᵢᵀ + c₁ᵢ Hess fᵢ) into ``hess`` (n, n) and, where ``rate`` is
+    (n, n), its rate along v,
+    Σᵢ (c₃ᵢ ḟᵢ ∇fᵢ∇fᵢᵀ + c₂ᵢ (Hess fᵢ v ∇fᵢᵀ + ∇fᵢ vᵀ Hess fᵢ + ḟᵢ Hess fᵢ) + c₁ᵢ d/ds Hess fᵢ),
+    ḟᵢ = ∇fᵢ·v (module doc), from the coefficients c₁, c₂, c₃ (L,), the links' gradients
+    G (L, n), Hessians Hf (L, n, n) and their rates Rf (L, n, n) along v (n,).
+
+    The one compiled kernel of this module: the sums over links of outer products are
+    some twenty small array calls in numpy, whose overhead exceeds the arithmetic for an
+    arm's few links; the numpy form is the reference of tests/test_obstacle.py."""
+    L, n = G.shape
+    with_rate = rate.shape[0] == n
+    Hv = np.empty(n)
+    hess[:, :] = 0.0
+    if with_rate:
+        rate[:, :] = 0.0
+    for i in range(L):
+        f_dot = 0.0
+        if with_rate:
+            for k in range(n):
+                f_dot += G[i, k] * v[k]
+                t = 0.0
+                for l in range(n):
+                    t += Hf[i, k, l] * v[l]
+                Hv[k] = t
+        for k in range(n):
+            for l in range(n):
+                gg = G[i, k] * G[i, l]
+                hess[k, l] += c2[i] * gg + c1[i] * Hf[i, k, l]
+                if with_rate:
+                    rate[k, l] += (c3[i] * f_dot * gg
+                                   + c2[i] * (Hv[k] * G[i, l] + G[i, k] * Hv[l] + f_dot * Hf[i, k, l])
+                                   + c1[i] * Rf[i, k, l])
+
+
+_NONE, _NONE2, _NONE3 = np.zeros(0), np.zeros((0, 0)), np.zeros((0, 0, 0))
+
+
 class ObstacleAvoidance(Criterion):
     r"""h(q) = Σᵢ ρᵢ P(Dᵢ(q)) (module doc); a criterion of q.
 
@@ -255,8 +308,12 @@ class ObstacleAvoidance(Criterion):
         self.quadric = Quadric.ball(self.center, r if distance == "pseudo" else 0.0)
         self._scale = 1.0 / Ds**2
         self._w_scale, self._w_scale2 = -self.weight * self._scale, self.weight * self._scale**2
+        self._w_scale3 = -self.weight * self._scale**3
         self._D0 = np.ones(n) if distance == "euclidean" else self._scale * (self.margin_sq + self.grow)
         self._surface = ri + r  # clearance = d − rᵢ − r
+        #: (q, clearances) of the last :meth:`evaluate`: a resolver's clearance diagnostic
+        #: of the same step
+        self._last = None
 
     @staticmethod
     def _penalty(name, Ds, band):
@@ -266,52 +323,51 @@ class ObstacleAvoidance(Criterion):
             return InternalPenalty()
         return BoundedExternalPenalty(1.0 - ((Ds + band) / Ds) ** 2)
 
-    def _nearest(self, q):
-        """(pose, the links' minima of the quadric without derivatives, Dᵢ (n,), clearances (n,))."""
-        pose = self.links.pose(q)
-        x = self.links.points(pose, 0).x
-        m = nearest(x[:-1], x[1:], self.quadric)
+    def _minima(self, q, order=0, along=None):
+        """(the links' minima of the quadric with their derivatives up to ``order``
+        (:func:`~..numerics.distance.pseudo_distance`), Dᵢ (n,), clearances (n,))."""
+        m = pseudo_distance(self.links.links(self.links.pose(q), along), self.quadric, order, curvature=False)
         clearance = np.sqrt(np.maximum(m.value - self.quadric.offset, 0.0)) - self._surface
-        return pose, m, self._D0 - self._scale * m.value, clearance
+        return m, self._D0 - self._scale * m.value, clearance
 
     def constraints(self, q) -> np.ndarray:
         """Dᵢ = 1 − dᵢ²/D_s,ᵢ² of every link (n,) at q."""
-        return self._nearest(q)[2]
+        return self._minima(q)[1]
 
     def clearances(self, q) -> np.ndarray:
-        """Every link's clearance d − rᵢ − r [m] (n,) at q."""
-        return self._nearest(q)[3]
+        """Every link's clearance d − rᵢ − r [m] (n,) at q (those of the last
+        :meth:`evaluate` when it was at this very ``q`` array)."""
+        if self._last is not None and self._last[0] is q:
+            return self._last[1]
+        return self._minima(q)[2]
 
     def evaluate(self, q, dq=None, order=1, along=None) -> ObstacleDerivatives:
         """h, ∇h, Hess h (order 2) and its exact rate along ``along`` (order 2), with the
         clearances (module doc). Where every link's penalty is flat (P′ = P″ = 0) the
-        derivatives are zero without the links' Jacobians."""
-        pose, m, D, clearance = self._nearest(q)
-        p, dp, ddp = self.penalty_function(D)
+        derivatives are exactly zero."""
+        v = None if along is None or order < 2 else np.asarray(along, dtype=float)
+        m, D, clearance = self._minima(q, max(order, 1), v)
+        self._last = (q, clearance)
+        penalty = self.penalty_function
+        p, dp, ddp, dddp = penalty.derivatives(D) if v is not None else (*penalty(D), None)
         n = len(q)
         value = float(self.weight @ p)
-        v = None if along is None or order < 2 else np.asarray(along, dtype=float)
-        if not (dp.any() or ddp.any()):
+        if not (ddp.any() or dp.any()):
             zero = np.zeros((n, n)) if order >= 2 else None
             return ObstacleDerivatives(value, np.zeros(n), zero, None if v is None else zero, clearance)
-        links = self.links.links(self.links.points(pose, order, v), v)
-        m = minimum_derivatives(m, links, self.quadric, order)
         G = m.gradient
-        c1 = self._w_scale * dp  # −ρ P′/D_s²
+        c1 = self._w_scale * dp  # c₁ = −ρ P′/D_s²
         grad = c1 @ G
         if order < 2:
             return ObstacleDerivatives(value, grad, clearance=clearance)
-        c2 = self._w_scale2 * ddp  # ρ P″/D_s⁴
-        H = m.hessian.reshape(len(D), n * n)  # the links' Hessians as rows
-        hess = (G.T * c2) @ G + (c1 @ H).reshape(n, n)
-        rate = None
-        if v is not None:
-            D_dot = -self._scale * (G @ v)
-            M = ((m.hessian @ v).T * c2) @ G  # Σ c₂ (Hess f v) ∇fᵀ
-            c3 = self._w_scale2 * self.penalty_function.third(D) * D_dot
-            dc1 = self._w_scale * ddp * D_dot
-            flat = (dc1 @ H + c1 @ m.hessian_rate.reshape(len(D), n * n)).reshape(n, n)
-            rate = (G.T * c3) @ G + M + M.T + flat
+        c2 = self._w_scale2 * ddp  # c₂ = ρ P″/D_s⁴
+        hess = np.empty((n, n))
+        if v is None:
+            chain_rule(c1, c2, _NONE, G, m.hessian, _NONE3, _NONE, hess, _NONE2)
+            return ObstacleDerivatives(value, grad, hess, None, clearance)
+        rate = np.empty((n, n))
+        c3 = self._w_scale3 * dddp  # c₃ = −ρ P‴/D_s⁶
+        chain_rule(c1, c2, c3, G, m.hessian, m.hessian_rate, v, hess, rate)
         return ObstacleDerivatives(value, grad, hess, rate, clearance)
 
 
