@@ -484,10 +484,10 @@ def test_start_inside_the_obstacle_is_refused():
 
 def test_cli_moves_the_obstacle_for_plant_and_resolver(tmp_path):
     r = subprocess.run([sys.executable, str(SCRIPT), "obstacle_pseudo", "--set", "obstacle.center=[0.3,-0.2]",
-                        "--set", "obstacle.radius=0.05", "--set", "sim.duration=0.2", "--no-plots"],
+                        "--set", "obstacle.radius=0.05", "--set", "sim.duration=0.2", "--no-plots", "--out", "o"],
                        cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
-    doc = json.loads((tmp_path / "out" / "obstacle_pseudo" / "metrics.json").read_text())
+    doc = json.loads((tmp_path / "o" / "metrics.json").read_text())
     assert doc["params"]["obstacle"] == {"center": [0.3, -0.2], "radius": 0.05}
     assert doc["params"]["resolver_params"]["obstacle"] == doc["params"]["obstacle"]
 
