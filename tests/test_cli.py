@@ -41,7 +41,10 @@ def test_describe(tmp_path):
 
 def test_short_run_writes_json_and_figures(tmp_path):
     r = cli("obstacle_pinv", *SHORT, "--json", "copy.json", cwd=tmp_path)
-    assert r.returncode == 0, r.stderr
+    # 0.3 s is too short for the contact the scenario claims: the verdict says so, exit 1
+    assert r.returncode == 1, r.stderr
+    assert r.stdout.splitlines()[:2] == ["verdict    claim does not hold",
+                                         "           - claim not shown: contact_steps = 0 > 0: NOT shown"]
     out = tmp_path / default_out_dir("obstacle_pinv", SHORT[1::2])
     doc = json.loads((out / "metrics.json").read_text())
     assert doc == json.loads((tmp_path / "copy.json").read_text())
@@ -136,3 +139,33 @@ def test_a_run_with_overrides_gets_its_own_folder(tmp_path):
     assert folders == sorted(["pinv", default_out_dir("pinv", ["sim.duration=0.3"]).name])
     assert json.loads((tmp_path / "out" / "pinv" / "metrics.json").read_text())["metrics"]["steps"] == 4000
     assert f"output     {default_out_dir('pinv', ['sim.duration=0.3'])}/" in short.stdout
+
+
+@pytest.mark.parametrize("args, reasons", [
+    (["obstacle_pseudo", "--set", "controller.kp=1e9"], ["lost the task", "saturated"]),
+    (["pinv", "--set", "sim.dt=0.2"], ["lost the task"]),
+    (["obstacle_pseudo", "--set", "obstacle.center=[0.38,-0.07]"], ["inside its 40 mm safety distance"]),
+])
+def test_a_run_that_loses_its_claim_says_why_and_exits_1(tmp_path, args, reasons):
+    r = cli(*args, "--no-plots", "--out", "o", cwd=tmp_path)
+    assert r.returncode == 1, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0] in ("verdict    claim does not hold", "verdict    diverged")
+    doc = json.loads((tmp_path / "o" / "metrics.json").read_text())
+    assert doc["verdict"] == lines[0].split(maxsplit=1)[1]
+    for reason in reasons:
+        assert any(reason in x for x in doc["reasons"]), doc["reasons"]
+        assert any(reason in x for x in lines[1:1 + len(doc["reasons"])])
+
+
+def test_a_scenario_whose_point_is_a_failure_exits_0(tmp_path):
+    r = cli("obstacle_pinv", "--no-plots", "--out", "o", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((tmp_path / "o" / "metrics.json").read_text())
+    assert doc["verdict"] == "claim holds"
+    assert any(x.startswith("touched the obstacle") and x.endswith("(expected)") for x in doc["reasons"])
+
+
+def test_help_documents_the_exit_codes(tmp_path):
+    r = cli("--help", cwd=tmp_path)
+    assert r.returncode == 0 and "exit codes: 0" in r.stdout and "2 bad input" in r.stdout

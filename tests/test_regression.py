@@ -5,7 +5,9 @@ import copy
 import pytest
 
 from puma_redundancy.analysis.regression import TOLERANCES, baseline_of, compare, load_baseline
-from puma_redundancy.app.scenarios import SCENARIOS
+from puma_redundancy.analysis.verdict import assess, failures
+from puma_redundancy.app.scenarios import SCENARIOS, check_phenomenon, get_scenario
+from puma_redundancy.app.scenarios.expected import allowed_failures
 
 
 @pytest.mark.parametrize("name", SCENARIOS.names())
@@ -68,3 +70,15 @@ def test_computed_parameters_may_move_by_round_off_only():
     moved = copy.deepcopy(doc)
     moved["params"]["n"] = 3.0000001  # an int parameter changed into a float
     assert "parameters changed" in compare(base, moved)[0]
+
+
+@pytest.mark.parametrize("name", SCENARIOS.names())
+def test_every_scenario_keeps_its_claim_with_only_its_expected_failures(name, batch_docs):
+    """The verdict of each full-length run: its key metric shown, every failure found one
+    the scenario declares (app/scenarios/expected.py), and each declared kind really seen
+    (a declaration that no longer happens is stale)."""
+    doc = batch_docs[name]
+    shown, text = check_phenomenon(get_scenario(name), doc["metrics"])
+    verdict = assess(doc["metrics"], doc["params"], shown, text, allowed_failures(name))
+    assert verdict.verdict == "claim holds", verdict.reasons
+    assert set(allowed_failures(name)) <= set(failures(doc["metrics"], doc["params"])), name

@@ -9,9 +9,11 @@ Plugins: a module that registers resolvers, criteria or scenarios when imported
 on the Python path, or a path to a ``.py`` file), and every entry point of the group
 :data:`PLUGIN_GROUP` of an installed package is loaded at start.
 
-Exit codes: 0 the run finished (status "ok"); 1 the run diverged (what was recorded is
-still written); 2 bad input: one ``error: ...`` line on stderr, nothing simulated, no
-file or folder written.
+Exit codes: 0 the run finished and its scenario's claim holds (for a scenario whose point
+is a failure, the failure shown; :mod:`..analysis.verdict`); 1 the run diverged or its
+claim does not hold (what was recorded is still written, the summary's first lines and
+the JSON's ``verdict`` and ``reasons`` say why); 2 bad input or an output that cannot be
+written: one ``error: ...`` line on stderr, nothing simulated, no file or folder written.
 """
 
 from __future__ import annotations
@@ -28,7 +30,9 @@ from pathlib import Path
 
 from ..errors import InvalidParameter
 from . import scenarios as S
+from .scenarios.expected import allowed_failures
 from ..analysis.metrics import compute_metrics
+from ..analysis.verdict import assess
 from .plots import plot_run
 
 
@@ -76,7 +80,10 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="puma-scenario", description="Run a named planar-PUMA scenario.")
+    p = _Parser(prog="puma-scenario", description="Run a named planar-PUMA scenario.",
+                epilog="exit codes: 0 the run finished and its scenario's claim holds; 1 it diverged or the "
+                       "claim does not hold (the verdict's reasons are printed first; outputs are written); "
+                       "2 bad input or an output that cannot be written (one line, nothing run or written)")
     p.add_argument("name", nargs="?", help="scenario name (see --list)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a parameter, e.g. trajectory.radius=0.1 (value parsed as JSON)")
@@ -100,10 +107,11 @@ def _fmt(v, digits=3):
     return str(v)
 
 
-def summary(result, shown_text: str, out_dir: Path | None, figures: int) -> str:
-    """The one-screen text summary of a run."""
+def summary(result, shown_text: str, out_dir: Path | None, figures: int, verdict=None) -> str:
+    """The one-screen text summary of a run, its verdict and reasons first."""
     m, p = result.metrics, result.params
-    lines = [
+    lines = [] if verdict is None else [f"verdict    {verdict.verdict}"] + [f"           - {r}" for r in verdict.reasons]
+    lines += [
         f"scenario   {result.scenario}",
         f"resolver   {p['resolver']} {json.dumps(p['resolver_params'])}",
         f"status     {m['status']}",
@@ -221,7 +229,9 @@ def _main(argv) -> int:
     record = S.run_params(params)
     result = S.Result(args.name, record, params, compute_metrics(record, params))
     shown, shown_text = S.check_phenomenon(scenario, result.metrics)
-    doc = {"scenario": args.name, "resolver": params["resolver"], "params": params, "metrics": result.metrics,
+    verdict = assess(result.metrics, params, shown, shown_text, allowed_failures(args.name))
+    doc = {"scenario": args.name, "resolver": params["resolver"], "verdict": verdict.verdict,
+           "reasons": list(verdict.reasons), "params": params, "metrics": result.metrics,
            "phenomenon": {"key_metric": list(scenario.key_metric), "shown": shown}}
     text = json.dumps(doc, indent=2, allow_nan=False)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -231,8 +241,8 @@ def _main(argv) -> int:
     figures = 0
     if not args.no_plots:
         figures = len(plot_run(record, params, out_dir))
-    print(summary(result, shown_text, out_dir, figures))
-    return 0 if record.status == "ok" else 1
+    print(summary(result, shown_text, out_dir, figures, verdict))
+    return verdict.exit_code
 
 
 if __name__ == "__main__":
