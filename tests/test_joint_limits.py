@@ -16,7 +16,7 @@ from puma_redundancy.control.loop import Record
 from puma_redundancy.analysis.metrics import compute_metrics
 from puma_redundancy.robot.model import RobotModel
 from puma_redundancy.resolvers import TaskCommand, make_resolver
-from puma_redundancy.resolvers.gradient_projection import admissible_gains, start_ramp
+from puma_redundancy.resolvers.gradient_projection import RATE_FACTOR, _dynamic_gains, admissible_gains, start_ramp
 from puma_redundancy.control.trajectory import Reference
 
 DT = 1e-3
@@ -227,6 +227,46 @@ def test_admissible_gain_without_room_or_bound_is_zero():
     np.testing.assert_array_equal(admissible_gains(np.array([2.5, 0, 0]), Z, vmax), 0.0)  # p outside
     # a zero entry bounds nothing: only the joints that move
     assert admissible_gains(np.array([1.9, 0.0, 1.0]), np.array([[0.0], [1.0], [0.0]]), vmax)[0] == 2.0
+
+
+def _numpy_dynamic_gains(p, Z, G, vmax, m_max, alpha0, ramp):
+    """The dynamic-α law in numpy, the reference of the compiled _dynamic_gains: (q̇⁺, α,
+    ᾱ, the updated M_j)."""
+    if (np.abs(p) > vmax).any():
+        a_bar = np.zeros(Z.shape[1])
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):  # z_ij = 0 → +∞; a NaN stays NaN
+            a = ((vmax[:, None] + np.sign(Z) * p[:, None]) / np.abs(Z)).min(axis=0)
+        a_bar = np.where(a < np.inf, a, 0.0)
+    m = np.maximum(a_bar * (Z * Z).sum(axis=0) - G @ p, 0.0)
+    m_max = np.fmax(m_max, m)
+    alpha = alpha0 * (1.0 - np.exp(-RATE_FACTOR * (m / m_max))) * a_bar * ramp
+    return p + Z @ alpha, alpha, a_bar, m_max
+
+
+@pytest.mark.parametrize("n, k", [(3, 1), (3, 2), (7, 3)])
+def test_dynamic_gains_kernel_matches_numpy(n, k, rng):
+    """The compiled law against its numpy form, step after step (the running maxima),
+    with zero and NaN columns and a p outside the limits among the draws."""
+    vmax = np.full(n, 2.0)
+    m_kernel = np.full(k, np.finfo(float).tiny)
+    m_ref = m_kernel.copy()
+    alpha0 = -rng.uniform(0.1, 1.0 / k, k)
+    for trial in range(200):
+        p, Z, G = rng.uniform(-1.5, 1.5, n), rng.normal(size=(n, k)), rng.normal(size=(k, n))
+        if trial % 7 == 3:
+            Z[:, 0] = 0.0
+        if trial % 11 == 5:
+            Z[rng.integers(n), -1] = np.nan
+        if trial % 13 == 6:
+            p[0] = 2.5
+        ramp = rng.uniform(0.0, 1.0)
+        got = _dynamic_gains(p, Z, G, vmax, m_kernel, alpha0, ramp)
+        want = _numpy_dynamic_gains(p, Z, G, vmax, m_ref, alpha0, ramp)
+        m_ref = want[3]
+        for g, w in zip(got, want[:3]):
+            np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(m_kernel, m_ref, rtol=1e-12, atol=0)
 
 
 def _dynamic_alpha_criteria(robot):

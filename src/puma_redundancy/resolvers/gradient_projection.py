@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from ..criteria import CRITERIA, make_criterion
@@ -152,7 +153,8 @@ class DynamicAlpha(VelocityResolver):
         # until h_j can first decrease
         self.m_max = np.full(k, np.finfo(float).tiny)
         self._G = np.empty((k, model.nq))  # ∇h_j as rows, filled every step
-        self._rhs = np.empty((model.m, 1 + k))  # [ẋ⁺ | J ∇h_j] of the Gram solve
+        self._Z = np.empty((model.nq, k))  # z_j = (I − J⁺J)∇h_j as columns, filled every step
+        self._zero_task = np.zeros(model.m)
         self._alpha_keys = tuple(f"alpha_{j + 1}" for j in range(k))
         self._h_keys = tuple(f"h_{j + 1}" for j in range(k))
 
@@ -161,39 +163,81 @@ class DynamicAlpha(VelocityResolver):
         return tuple(f"alpha_{j + 1}" for j in range(k)) + tuple(f"h_{j + 1}" for j in range(k))
 
     def solve_velocity(self, kin, task, dx_cmd):
-        """q̇_p = J⁺ẋ⁺ and z_j = ∇h_j − J⁺J∇h_j from one Gram solve J Jᵀ [λ | Λ] = [ẋ⁺ | J Gᵀ]
-        (G the ∇h_j as rows), then the gains of all criteria at once (module doc)."""
-        J, G, rhs = kin.J, self._G, self._rhs
+        """q̇_p = J⁺ẋ⁺ and z_j = (I − J⁺J)∇h_j from Gram solves (J⁺ not formed), then the
+        gains of all criteria and q̇⁺ = q̇_p + Σ_j α_j z_j at once (module doc)."""
+        J, G, Z = kin.J, self._G, self._Z
         values = []
         for j, crit in enumerate(self.criteria):
             d = crit.evaluate(kin.q, kin.dq)
             G[j] = d.gradient
+            Z[:, j] = closest_solution(J, self._zero_task, d.gradient)
             values.append(d.value)
-        rhs[:, 0] = dx_cmd
-        np.matmul(J, G.T, out=rhs[:, 1:])
-        X = J.T @ np.linalg.solve(J @ J.T, rhs)
-        p, Z = X[:, 0], G.T - X[:, 1:]  # J⁺ẋ⁺, the z_j as columns (n, k)
-        a_bar = admissible_gains(p, Z, self.vmax)
-        # ∇h_jᵀz_j = ‖z_j‖² (z_j is ∇h_j's orthogonal projection); m_j = max(−γ_j, 0), NaN stays
-        m = np.maximum(a_bar * (Z * Z).sum(axis=0) - G @ p, 0.0)
-        self.m_max = np.fmax(self.m_max, m)  # a NaN m leaves M_j alone
-        scale = 1.0 - np.exp(-RATE_FACTOR * (m / self.m_max))
-        alpha = self.alpha0 * scale * a_bar * start_ramp(task.t, self.ramp_time)
+        p = closest_solution(J, dx_cmd)
+        dq, alpha, _ = _dynamic_gains(p, Z, G, self.vmax, self.m_max, self.alpha0,
+                                      start_ramp(task.t, self.ramp_time))
         diag = dict(zip(self._alpha_keys, alpha))
         diag.update(zip(self._h_keys, values))
-        return p + Z @ alpha, diag
+        return dq, diag
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _dynamic_gains(p, Z, G, vmax, m_max, alpha0, ramp):
+    r"""(q̇⁺ (n,), α (k,), ᾱ (k,)) of the dynamic-α law (module doc) from q̇_p = p (n,),
+    the z_j as the columns of Z (n, k), the ∇h_j as the rows of G (k, n), the limits
+    vmax (n,), the running maxima M_j (k,, updated in place), α_j0 (k,) and the ramp
+    factor.
+
+    ᾱ_j is the smallest bound (vmax_i + sign(z_ij) p_i)/|z_ij| over the joints (+∞ where
+    z_ij = 0, IEEE division), set to 0 if p is outside the limits, for a column with a
+    NaN and where no joint bounds it; ∇h_jᵀz_j = ‖z_j‖² (z_j is ∇h_j's orthogonal
+    projection); m_j = max(−γ_j, 0) keeps a NaN, which leaves M_j alone. Compiled: the
+    law is a few dozen operations on vectors of n entries, where numpy's per-call overhead
+    outweighs the arithmetic at every control step; tests/test_joint_limits.py checks it
+    against its numpy form."""
+    n, k = Z.shape
+    inside = True
+    for i in range(n):
+        if abs(p[i]) > vmax[i]:
+            inside = False
+    a_bar, alpha, dq = np.zeros(k), np.zeros(k), p.copy()
+    for j in range(k):
+        if inside:
+            a = np.inf
+            for i in range(n):
+                z = Z[i, j]
+                b = (vmax[i] + np.sign(z) * p[i]) / abs(z)
+                if b != b:  # a NaN column
+                    a = np.inf
+                    break
+                if b < a:
+                    a = b
+            if a < np.inf:
+                a_bar[j] = a
+        zz, gp = 0.0, 0.0
+        for i in range(n):
+            zz += Z[i, j] * Z[i, j]
+            gp += G[j, i] * p[i]
+        m = a_bar[j] * zz - gp
+        if m < 0.0:
+            m = 0.0
+        if m > m_max[j]:
+            m_max[j] = m
+        scale = 1.0 - np.exp(-RATE_FACTOR * (m / m_max[j]))
+        alpha[j] = alpha0[j] * scale * a_bar[j] * ramp
+        for i in range(n):
+            dq[i] += alpha[j] * Z[i, j]
+    return dq, alpha, a_bar
 
 
 def admissible_gains(p: np.ndarray, Z: np.ndarray, vmax: np.ndarray) -> np.ndarray:
     r"""ᾱ_j (k,): for each column z_j of Z (n, k) the largest a ≥ 0 with |p − a z_j| ≤ vmax
     component-wise: joint i bounds a by (vmax_i + sign(z_ij) p_i)/|z_ij| (no bound where
     z_ij = 0: the quotient is +∞). 0 for every j if p is outside the limits, for a column
-    with a NaN, and where no joint bounds a (z_j = 0)."""
-    if (np.abs(p) > vmax).any():
-        return np.zeros(Z.shape[1])
-    with np.errstate(divide="ignore", invalid="ignore"):  # z_ij = 0 → +∞; a NaN stays NaN
-        a = ((vmax[:, None] + np.sign(Z) * p[:, None]) / np.abs(Z)).min(axis=0)
-    return np.where(a < np.inf, a, 0.0)
+    with a NaN, and where no joint bounds a (z_j = 0). (The ᾱ of :func:`_dynamic_gains`.)"""
+    Z = np.asarray(Z, dtype=float)
+    n, k = Z.shape
+    return _dynamic_gains(np.asarray(p, dtype=float), Z, np.zeros((k, n)), np.asarray(vmax, dtype=float),
+                          np.ones(k), np.zeros(k), 0.0)[2]
 
 
 @register_resolver("gradient_projection")
