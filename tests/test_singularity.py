@@ -13,6 +13,7 @@ import pytest
 
 from puma_redundancy.analysis import singular_set as S
 from puma_redundancy.criteria import make_criterion
+from puma_redundancy.criteria.singularity_measures import JacobianMinors, _minor_gradients
 from puma_redundancy.numerics.kinematic_derivatives import jacobian_derivatives
 from puma_redundancy.robot.model import RobotModel
 from puma_redundancy.resolvers import TaskCommand, make_resolver
@@ -57,8 +58,6 @@ def test_jacobian_minors_against_determinants_and_finite_differences(robot, rng,
     """Every k×k minor of J (k = 1 … m): its value is numpy's determinant of the block, its
     gradient, Hessian and Hessian rate along v the central differences of the value,
     gradient and Hessian (k = 3 on the Panda exercises the third determinant tensor)."""
-    from puma_redundancy.criteria.singularity_measures import JacobianMinors
-
     for k in range(1, robot.m + 1):
         minors = JacobianMinors.all_of_size(robot.m, robot.nq, k)
         for _ in range(3):
@@ -74,6 +73,38 @@ def test_jacobian_minors_against_determinants_and_finite_differences(robot, rng,
             assert _rel_err(G, _fd(lambda x: ev(x)[0], q)) < 1e-8
             assert _rel_err(HD, _fd(lambda x: ev(x)[1], q)) < 1e-8
             assert _rel_err(RD, _fd(lambda s: ev(q + s[0] * v)[2], np.zeros(1))[..., 0]) < 1e-8
+
+
+def _numpy_minor_gradients(minors, J, H):
+    """(D, C₁, ∇D) of the minors in numpy, by the determinant tensors from the top
+    ε ⊗ ε down (Euler's theorem, C_j = (C_{j+1} : M)/(k − j)), the reference of the
+    compiled _minor_gradients."""
+    m, n = J.shape
+    p, k, K, idx = minors.p, minors.k, minors.k ** 2, minors._flat
+    M, dM = J.reshape(-1)[idx], H.reshape(m * n, n)[idx]
+    C = [None] * (k + 1)
+    C[k] = minors._top
+    C[k - 1] = M @ minors._top.T
+    for j in range(k - 2, 0, -1):
+        C[j] = (C[j + 1].reshape(p, K ** j, K) @ M[:, :, None]).reshape(p, -1) / (k - j)
+    C[0] = (C[1] * M).sum(axis=-1) / k
+    C1 = np.broadcast_to(C[1], (p, K))
+    return C[0], C1, (C1[:, None, :] @ dM)[:, 0]
+
+
+@pytest.mark.parametrize("m, n", [(2, 3), (3, 7), (4, 5)])
+def test_minor_gradients_kernel_matches_numpy(m, n, rng):
+    """The compiled minors, cofactors and gradients against their numpy form, every block
+    size k = 1 … m, random J and H (also a J of rank < m)."""
+    for k in range(1, m + 1):
+        minors = JacobianMinors.all_of_size(m, n, k)
+        for trial in range(5):
+            J, H = rng.normal(size=(m, n)), rng.normal(size=(m, n, n))
+            if trial == 4:
+                J[-1] = J[0]
+            got = _minor_gradients(J, H, minors._rows, minors._cols, minors._perms, minors._signs)
+            for g, w in zip(got, _numpy_minor_gradients(minors, J, H)):
+                np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-13)
 
 
 # -- the singular set ------------------------------------------------------------------------

@@ -36,6 +36,7 @@ from __future__ import annotations
 import itertools
 import math
 
+import numba
 import numpy as np
 
 from ..errors import InvalidParameter
@@ -52,13 +53,48 @@ def levi_civita(k: int) -> np.ndarray:
     return eps
 
 
+@numba.njit(cache=True)
+def _minor_gradients(J, H, rows, cols, perms, signs):
+    r"""(D (p,), C₁ (p, k²), ∇D (p, n)) of the minors D_t = det J[R_t, S_t] (rows, cols
+    (p, k)) from J (m, n) and H (m, n, n), by the permutation expansion
+    det M = Σ_σ sgn σ Π_a M_{a σ(a)} over the k! permutations ``perms`` (k!, k) with their
+    ``signs``: C₁[a, b] = ∂det/∂M_{ab} is the sum of the terms with σ(a) = b without their
+    factor M_{ab}, D = C₁ : M / k (Euler) and ∇D = C₁ : ∂M. Compiled: the minors are many
+    k×k blocks (35 of 3×3 for a 3-D task on a 7-joint arm) whose determinant tensors
+    numpy computes in several array calls per block size at every control step;
+    tests/test_singularity.py checks it against their numpy form."""
+    p, k = rows.shape
+    n = H.shape[2]
+    D = np.zeros(p)
+    C1 = np.zeros((p, k * k))
+    G = np.zeros((p, n))
+    for t in range(p):
+        for s in range(perms.shape[0]):
+            for a in range(k):
+                prod = signs[s]
+                for i in range(k):
+                    if i != a:
+                        prod *= J[rows[t, i], cols[t, perms[s, i]]]
+                C1[t, a * k + perms[s, a]] += prod
+        d = 0.0
+        for a in range(k):
+            for b in range(k):
+                c = C1[t, a * k + b]
+                d += c * J[rows[t, a], cols[t, b]]
+                for l in range(n):
+                    G[t, l] += c * H[rows[t, a], cols[t, b], l]
+        D[t] = d / k
+    return D, C1, G
+
+
 class JacobianMinors:
     r"""The k×k minors D_p = det J[R_p, S_p] of the task Jacobian for fixed row and column
     sets, and their derivatives in q (module doc).
 
-    Blocks are held flat, M (p, K) with K = k², and C_j as (p, K^j). The top tensor C_k =
-    ε ⊗ ε is constant (built here); each lower one follows from the one above by Euler's
-    theorem for homogeneous polynomials, C_j = (C_{j+1} : M) / (k − j).
+    The minors, C₁ and the gradients come from :func:`_minor_gradients`. For the Hessians
+    the blocks are held flat, M (p, K) with K = k², and C_j as (p, K^j); the top tensor
+    C_k = ε ⊗ ε is constant (built here) and each lower one down to C₂ follows from the
+    one above by Euler's theorem for homogeneous polynomials, C_j = (C_{j+1} : M) / (k − j).
 
     Args:
         rows, cols: the row and column sets, (p, k) integer arrays (rows of J, joints).
@@ -69,8 +105,12 @@ class JacobianMinors:
         rows, cols = np.asarray(rows, dtype=int), np.asarray(cols, dtype=int)
         self.p, self.k = rows.shape
         k, K = self.k, self.k ** 2
+        self._rows, self._cols = rows.astype(np.intp), cols.astype(np.intp)
         self._flat = (rows[:, :, None] * n + cols[:, None, :]).reshape(self.p, K)  # into J.ravel()
         eps = levi_civita(k)
+        perms = list(itertools.permutations(range(k)))
+        self._perms = np.array(perms, dtype=np.intp).reshape(len(perms), k)
+        self._signs = np.array([eps[perm] for perm in perms])
         pairs = [x for i in range(k) for x in (i, k + i)]
         self._top = np.einsum(eps, list(range(k)), eps, list(range(k, 2 * k)), pairs).reshape(K ** (k - 1), K)
 
@@ -80,30 +120,30 @@ class JacobianMinors:
         pairs = list(itertools.product(itertools.combinations(range(m), k), itertools.combinations(range(n), k)))
         return cls([r for r, _ in pairs], [c for _, c in pairs], n)
 
-    def _det_tensors(self, M: np.ndarray) -> list:
-        """[det M, C_1, …, C_k] of the flat blocks M (p, K) (class doc): C_j as (p, K^j) for
-        0 < j < k, C_k the constant (K^(k−1), K)."""
+    def _det_tensors(self, M: np.ndarray, C1: np.ndarray) -> list:
+        """[None, C_1, …, C_k] of the flat blocks M (p, K) (class doc) with the given C_1:
+        C_j as (p, K^j) for 1 < j < k, C_k the constant (K^(k−1), K)."""
         k, K, p = self.k, self.k ** 2, self.p
         C = [None] * (k + 1)
         C[k] = self._top
-        C[k - 1] = M @ self._top.T
-        for j in range(k - 2, 0, -1):
+        if k >= 3:
+            C[k - 1] = M @ self._top.T
+        for j in range(k - 2, 1, -1):
             C[j] = (C[j + 1].reshape(p, K ** j, K) @ M[:, :, None]).reshape(p, -1) / (k - j)
-        C[0] = (C[1] * M).sum(axis=-1) / k
+        C[1] = C1
         return C
 
     def evaluate(self, d, along: np.ndarray | None = None):
         """(D (p,), ∇D (p, n), Hess D (p, n, n) or None, its rate along v (p, n, n) or None)
         from ``d`` (:class:`~..numerics.kinematic_derivatives.JacobianDerivatives`, with T
         for the Hessians and T_rate for the rates)."""
+        D, C1, G = _minor_gradients(d.J, d.H, self._rows, self._cols, self._perms, self._signs)
+        if d.T is None:
+            return D, G, None, None
         p, k, K, idx = self.p, self.k, self.k ** 2, self._flat
         m, n = d.J.shape
         M, dM = d.J.reshape(-1)[idx], d.H.reshape(m * n, n)[idx]  # (p, K), (p, K, n)
-        C = self._det_tensors(M)
-        D, C1 = C[0], C[1]
-        G = (C1[:, None, :] @ dM)[:, 0]
-        if d.T is None:
-            return D, G, None, None
+        C = self._det_tensors(M, C1)
         ddM = d.T.reshape(m * n, n * n)[idx]  # (p, K, n²)
         dMt = dM.transpose(0, 2, 1)
         HD = (C1[:, None, :] @ ddM).reshape(p, n, n)
