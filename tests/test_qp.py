@@ -156,6 +156,58 @@ def test_velocity_step_bounds_brake_when_crossed(limits):
     assert np.all(lb[:-1] < ub[:-1])
 
 
+def _numpy_uncross(lb, ub, lo_brake, hi_brake):
+    crossed = lb > ub
+    upper = crossed & (ub <= lo_brake)
+    lower = crossed & (lb >= hi_brake) & ~upper
+    value = np.where(upper, lo_brake, np.where(lower, hi_brake, (lb + ub) / 2))
+    return np.where(crossed, value, lb), np.where(crossed, value, ub)
+
+
+def _numpy_acceleration_bounds(lim, q, dq, dt):
+    """acceleration_bounds in numpy over both sides as (2, n) rows (upper, lower): the
+    reference of the compiled loop."""
+    sign = np.array([[1.0], [-1.0]])
+    limit = np.array([lim.upper, lim.lower])
+    a = np.array([lim.ddq_max, lim.ddq_max])
+    room, vel = sign * (limit - q), sign * dq
+    h = a * (dt / 2)
+    disc = h * h + a * (2 * room - dt * vel)
+    top = np.full_like(disc, -np.inf)
+    np.sqrt(disc, out=top, where=disc >= 0)
+    bound = np.minimum(np.maximum((np.minimum(lim.speed, top - h) - vel) / dt, -a), a)
+    return _numpy_uncross(-bound[1], bound[0], -lim.ddq_max, lim.ddq_max)
+
+
+def _numpy_velocity_step_bounds(lim, q, dq, dt):
+    """velocity_step_bounds in numpy: the reference of the compiled loop."""
+    step = lim.ddq_max * dt
+    lo, hi = dq - step, dq + step
+    lb = np.maximum(np.maximum((lim.lower - q) / dt, -lim.speed), lo)
+    ub = np.minimum(np.minimum((lim.upper - q) / dt, lim.speed), hi)
+    return _numpy_uncross(lb, ub, lo, hi)
+
+
+@pytest.mark.parametrize("dt", [1e-3, 0.02])
+def test_bounds_kernel_matches_numpy(limits, rng, dt):
+    """Both bounds against their numpy forms at states inside, near and past the limits,
+    too fast to stop, and with a NaN."""
+    lim = limits
+    n = len(lim.q_min)
+    span = lim.q_max - lim.q_min
+    for trial in range(200):
+        q = rng.uniform(lim.q_min - 0.05 * span, lim.q_max + 0.05 * span)
+        dq = rng.uniform(-1.2, 1.2, n) * lim.qdot_max
+        if trial % 17 == 3:
+            q[rng.integers(n)] = np.nan
+        if trial % 19 == 4:
+            dq[rng.integers(n)] = np.nan
+        for got, want in ((acceleration_bounds(lim, q, dq, dt), _numpy_acceleration_bounds(lim, q, dq, dt)),
+                          (velocity_step_bounds(lim, q, dq, dt), _numpy_velocity_step_bounds(lim, q, dq, dt))):
+            for g, w in zip(got, want):
+                np.testing.assert_array_equal(g, w)
+
+
 def test_velocity_command_is_the_numpy_formula(rng):
     """TaskCommand.velocity_command: the same floats as ẋd⁺ + k (xd − x) on arrays."""
     for m in (2, 3):

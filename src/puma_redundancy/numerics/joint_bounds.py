@@ -30,14 +30,15 @@ Two discretisations of the same limits (q_min ≤ q ≤ q_max, |q̇| ≤ q̇_max
 
 Limits are applied inside a small safety margin (:data:`POSITION_MARGIN`,
 :data:`VELOCITY_MARGIN`) so that solver tolerances and the plant's integration of a
-bound-riding q̈ never show as a violation. Every function works on all n joints at once.
+bound-riding q̈ never show as a violation. Both bounds are computed by one compiled loop over
+the joints (:func:`_step_bounds`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import NamedTuple
 
+import numba
 import numpy as np
 
 from ..errors import InvalidParameter
@@ -59,10 +60,7 @@ class JointLimits:
         q_min, q_max: position limits [rad]; qdot_max: velocity limits [rad/s] (symmetric);
         ddq_max: acceleration (braking) limits [rad/s²] (symmetric).
         lower, upper: the position limits inside :data:`POSITION_MARGIN` [rad];
-        speed: the velocity limit inside :data:`VELOCITY_MARGIN` [rad/s];
-        sides: (2, n) arrays of the two sides, upper then lower, for
-            :func:`acceleration_bounds`: ``limit`` (upper, lower), ``sign`` (+1, −1),
-            ``ddq_max`` and ``speed`` (each row the same).
+        speed: the velocity limit inside :data:`VELOCITY_MARGIN` [rad/s].
     """
 
     q_min: np.ndarray
@@ -72,7 +70,6 @@ class JointLimits:
     lower: np.ndarray = field(init=False, repr=False)
     upper: np.ndarray = field(init=False, repr=False)
     speed: np.ndarray = field(init=False, repr=False)
-    sides: "_Sides" = field(init=False, repr=False)
 
     def __post_init__(self):
         n = len(self.q_min)
@@ -98,9 +95,6 @@ class JointLimits:
         object.__setattr__(self, "lower", _read_only(lower))
         object.__setattr__(self, "upper", _read_only(upper))
         object.__setattr__(self, "speed", _read_only(speed))
-        sides = _Sides(limit=_rows(upper, lower), sign=_rows(np.ones(n), -np.ones(n)),
-                       ddq_max=_rows(self.ddq_max, self.ddq_max), speed=_rows(speed, speed))
-        object.__setattr__(self, "sides", sides)
 
     @classmethod
     def of(cls, model, ddq_max) -> "JointLimits":
@@ -110,34 +104,16 @@ class JointLimits:
         return cls(model.q_min, model.q_max, model.qdot_max, a)
 
 
-class _Sides(NamedTuple):
-    """The (2, n) rows of :attr:`JointLimits.sides`: upper limit side, then lower."""
-
-    limit: np.ndarray
-    sign: np.ndarray
-    ddq_max: np.ndarray
-    speed: np.ndarray
-
-
 def _read_only(a: np.ndarray) -> np.ndarray:
     a.flags.writeable = False
     return a
-
-
-def _rows(upper_side: np.ndarray, lower_side: np.ndarray) -> np.ndarray:
-    """The read-only (2, n) array of a quantity on the upper and on the lower side."""
-    return _read_only(np.array([upper_side, lower_side]))
 
 
 def velocity_step_bounds(lim: JointLimits, q, dq, dt) -> tuple[np.ndarray, np.ndarray]:
     """Cheng et al.'s (lb, ub) on the next velocity q̇⁺ [rad/s] (module doc), inside the
     safety margins. Where they cross (a state already outside a limit) both are set to
     the bound that brings the joint back fastest the acceleration limit allows."""
-    step = lim.ddq_max * dt
-    lo, hi = dq - step, dq + step
-    lb = np.maximum(np.maximum((lim.lower - q) / dt, -lim.speed), lo)
-    ub = np.minimum(np.minimum((lim.upper - q) / dt, lim.speed), hi)
-    return _uncross(lb, ub, lo, hi)
+    return _step_bounds(lim.upper, lim.lower, lim.speed, lim.ddq_max, _vector(q), _vector(dq), float(dt), False)
 
 
 def acceleration_bounds(lim: JointLimits, q, dq, dt) -> tuple[np.ndarray, np.ndarray]:
@@ -148,29 +124,62 @@ def acceleration_bounds(lim: JointLimits, q, dq, dt) -> tuple[np.ndarray, np.nda
 
     Where the state is no longer viable (past a limit, or too fast to stop before it,
     e.g. a start outside the limits) the bounds would cross; they are then set to full
-    braking away from the violated limit (see :func:`_uncross`)."""
-    s = lim.sides  # row 0: the upper limit, row 1: the lower one
-    a = s.ddq_max
-    room = s.sign * (s.limit - q)  # distance d to the limit [rad]
-    vel = s.sign * dq  # velocity towards it [rad/s]
-    h = a * (dt / 2)
-    disc = h * h + a * (2 * room - dt * vel)
-    top = np.full_like(disc, -np.inf)  # −∞ where no q̇⁺ is viable any more
-    np.sqrt(disc, out=top, where=disc >= 0)
-    bound = np.minimum(np.maximum((np.minimum(s.speed, top - h) - vel) / dt, -a), a)
-    return _uncross(-bound[1], bound[0], -lim.ddq_max, lim.ddq_max)
+    braking away from the violated limit (see :func:`_step_bounds`)."""
+    return _step_bounds(lim.upper, lim.lower, lim.speed, lim.ddq_max, _vector(q), _vector(dq), float(dt), True)
 
 
-def _uncross(lb, ub, lo_brake, hi_brake):
-    """(lb, ub) where lb ≤ ub. Where lb > ub the state is past a limit or can no longer
-    avoid it: brake away from the side that is violated (ub pushed below the braking
-    floor ``lo_brake``: the upper limit; lb above the braking ceiling ``hi_brake``: the
-    lower one); a crossing of neither kind (a range too narrow for one step) takes the
-    middle."""
-    crossed = lb > ub
-    if not crossed.any():
-        return lb, ub
-    upper = crossed & (ub <= lo_brake)
-    lower = crossed & (lb >= hi_brake) & ~upper
-    value = np.where(upper, lo_brake, np.where(lower, hi_brake, (lb + ub) / 2))
-    return np.where(crossed, value, lb), np.where(crossed, value, ub)
+def _vector(x) -> np.ndarray:
+    return np.asarray(x, dtype=float)
+
+
+@numba.njit(cache=True)
+def _step_bounds(upper, lower, speed, ddq_max, q, dq, dt, viable):
+    r"""(lb, ub) (n,) of :func:`acceleration_bounds` (``viable``) or of
+    :func:`velocity_step_bounds`, joint by joint, from the limits inside their margins.
+
+    Viability, per side (upper: d = upper − q, v = q̇; lower: d = q − lower, v = −q̇, the
+    bound negated), h = q̈_max Δt/2: the bound
+    min(max((min(q̇_max, √(h² + q̈_max (2d − Δt v)) − h) − v)/Δt, −q̈_max), q̈_max), the root
+    −∞ where its argument is negative (NaN propagates through min and max, as numpy's).
+
+    Where lb > ub the state is past a limit or can no longer avoid it: brake away from
+    the side that is violated (ub at or below the braking floor, −q̈_max or q̇ − q̈_max Δt:
+    the upper limit; lb at or above the braking ceiling: the lower one); a crossing of
+    neither kind (a range too narrow for one step) takes the middle.
+
+    Compiled: a dozen operations per joint and side, where numpy's per-call overhead on
+    arrays of n entries outweighs the arithmetic at every control step;
+    tests/test_qp.py checks it against its numpy form."""
+    n = q.shape[0]
+    lb, ub = np.empty(n), np.empty(n)
+    for i in range(n):
+        a = ddq_max[i]
+        if viable:
+            lo_brake, hi_brake = -a, a
+            h = a * (dt / 2)
+            for side in range(2):
+                if side == 0:
+                    room, vel = upper[i] - q[i], dq[i]
+                else:
+                    room, vel = -(lower[i] - q[i]), -dq[i]
+                disc = h * h + a * (2 * room - dt * vel)
+                top = np.sqrt(disc) if disc >= 0 else -np.inf
+                bound = np.minimum(np.maximum((np.minimum(speed[i], top - h) - vel) / dt, -a), a)
+                if side == 0:
+                    hi = bound
+                else:
+                    lo = -bound
+        else:
+            step = a * dt
+            lo_brake, hi_brake = dq[i] - step, dq[i] + step
+            lo = np.maximum(np.maximum((lower[i] - q[i]) / dt, -speed[i]), lo_brake)
+            hi = np.minimum(np.minimum((upper[i] - q[i]) / dt, speed[i]), hi_brake)
+        if lo > hi:
+            if hi <= lo_brake:
+                lo = hi = lo_brake
+            elif lo >= hi_brake:
+                lo = hi = hi_brake
+            else:
+                lo = hi = (lo + hi) / 2
+        lb[i], ub[i] = lo, hi
+    return lb, ub
