@@ -14,7 +14,8 @@ import pytest
 from puma_redundancy.errors import InvalidParameter
 from puma_redundancy.robot.model import RobotModel
 from puma_redundancy.resolvers import TaskCommand, make_resolver
-from puma_redundancy.resolvers.torque_optimisation import TorqueSelfMotion, orthonormal_null_basis, torque_weights
+from puma_redundancy.resolvers.torque_optimisation import (TorqueSelfMotion, _self_motion_torque,
+                                                            orthonormal_null_basis, torque_weights)
 from puma_redundancy.control.trajectory import Reference
 
 DT = 1e-3
@@ -114,6 +115,31 @@ def test_null_basis_is_orthonormal(robot, rng, sample_state):
     assert N.shape == (robot.nq, robot.nq - robot.m)
     np.testing.assert_allclose(J @ N, 0.0, atol=1e-12)
     np.testing.assert_allclose(N.T @ N, np.eye(robot.nq - robot.m), atol=1e-12)
+
+
+def _numpy_self_motion_torque(U, s, Vt, M, c, W, b):
+    """Hollerbach & Suh's q̈ and τ − τ_mid in numpy from the SVD of J: the reference of
+    the compiled _self_motion_torque."""
+    m = len(s)
+    ddq_p = Vt[:m].T @ ((U.T @ b) / s)
+    N = Vt[m:].T
+    e_p = M @ ddq_p + c
+    MN = M @ N
+    WMN = W[:, None] * MN
+    y = -np.linalg.solve(MN.T @ WMN, WMN.T @ e_p)
+    return ddq_p + N @ y, e_p + MN @ y
+
+
+@pytest.mark.parametrize("weighted", [False, True])
+def test_self_motion_kernel_matches_numpy(robot, weighted, rng, sample_state):
+    """The compiled scheme against its numpy form at random states of both robots."""
+    W = torque_weights(robot) if weighted else np.ones(robot.nq)
+    for _ in range(N_STATES):
+        q, dq = sample_state(robot, rng)
+        kin, task = robot.compute(q, dq), _task(rng, robot.m)
+        args = (*np.linalg.svd(kin.J), kin.M, kin.nle, W, task.w - kin.dJdq)
+        for got, want in zip(_self_motion_torque(*args), _numpy_self_motion_torque(*args)):
+            np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10 * max(1.0, np.abs(want).max()))
 
 
 def test_weighted_flag_must_be_boolean():

@@ -39,9 +39,11 @@ q̇ leaves its limits).
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from ..errors import InvalidParameter
+from ..numerics.linalg import closest_solution
 from .base import Resolver, ResolverOutput, register_resolver
 
 EPS = np.finfo(float).eps
@@ -67,7 +69,6 @@ class _TorqueResolver(Resolver):
         self.tau_mid = np.zeros(model.nq)  # (τ_max + τ_min)/2 with τ_min = −τ_max
         self.W = torque_weights(model) if self.weighted else np.ones(model.nq)
         self.tau_max = np.asarray(model.tau_max, dtype=float)
-        self._W_col = self.W[:, None]  # W as a column, for products with matrices
 
     def diagnostic_names(self):
         return ("torque_cost",)
@@ -91,38 +92,111 @@ class TorqueSelfMotion(_TorqueResolver):
         self.weighted = weighted
 
     def solve(self, kin, task):
-        """One SVD of J gives both J⁺b = V₁ Σ⁻¹ U₁ᵀ b and the null basis N = V₂. A J of
-        numerical rank < m (σ_m ≤ n ε σ₁, numpy's matrix_rank) has no null basis of
-        dimension n − m: LinAlgError."""
+        """One SVD of J gives both J⁺b = V₁ Σ⁻¹ U₁ᵀ b and the null basis N = V₂
+        (:func:`_self_motion_torque`). A J of numerical rank < m (σ_m ≤ n ε σ₁, numpy's
+        matrix_rank) has no null basis of dimension n − m: LinAlgError."""
         U, s, Vt = np.linalg.svd(kin.J)
-        m = len(s)
         if not s[-1] > s[0] * Vt.shape[0] * EPS:  # (NaN too)
             raise np.linalg.LinAlgError("Singular matrix")
-        ddq_p = Vt[:m].T @ ((U.T @ (task.w - kin.dJdq)) / s)  # J⁺b
-        N = Vt[m:].T
-        e_p = kin.M @ ddq_p + kin.nle - self.tau_mid  # τ_p − τ_mid
-        MN = kin.M @ N
-        WMN = self._W_col * MN
-        y = -np.linalg.solve(MN.T @ WMN, WMN.T @ e_p)
-        return self._out(ddq_p + N @ y, e_p + MN @ y)
+        ddq, e = _self_motion_torque(U, s, Vt, kin.M, kin.nle - self.tau_mid, self.W, task.w - kin.dJdq)
+        return self._out(ddq, e)
+
+
+@numba.njit(cache=True)
+def _self_motion_torque(U, s, Vt, M, c, W, b):
+    r"""(q̈, τ − τ_mid) of Hollerbach & Suh's scheme (module doc) from the SVD J = U Σ Vᵀ
+    (U (m, m), σ (m,), Vᵀ (n, n)), M (n, n), c = nle − τ_mid (n,), the weights W (n,) and
+    b (m,): q̈_p = V₁ Σ⁻¹ U₁ᵀ b, e_p = M q̈_p + c, y solving (Nᵀ M W M N) y = −(W M N)ᵀ e_p
+    (N = V₂) by Gaussian elimination with partial pivoting (LAPACK's gesv method;
+    LinAlgError where a pivot is exactly zero), q̈ = q̈_p + N y and e = e_p + M N y.
+    Compiled: a dozen small products and an r × r solve (r = n − m) at every control step,
+    where numpy's per-call overhead outweighs the arithmetic; tests/test_torque.py checks
+    it against its numpy form."""
+    m, n = U.shape[0], Vt.shape[0]
+    r = n - m
+    ddq = np.zeros(n)
+    for i in range(m):
+        ub = 0.0
+        for a in range(m):
+            ub += U[a, i] * b[a]
+        ub /= s[i]
+        for j in range(n):
+            ddq[j] += Vt[i, j] * ub
+    e = c.copy()
+    for j in range(n):
+        for k in range(n):
+            e[j] += M[j, k] * ddq[k]
+    MN = np.zeros((n, r))  # M N, N = V₂ = Vt[m:].T
+    for j in range(n):
+        for t in range(r):
+            acc = 0.0
+            for k in range(n):
+                acc += M[j, k] * Vt[m + t, k]
+            MN[j, t] = acc
+    A = np.empty((r, r + 1))  # [Nᵀ M W M N | −(W M N)ᵀ e_p]
+    for t in range(r):
+        for u in range(t, r):
+            acc = 0.0
+            for j in range(n):
+                acc += MN[j, t] * W[j] * MN[j, u]
+            A[t, u] = acc
+            A[u, t] = acc
+        acc = 0.0
+        for j in range(n):
+            acc += W[j] * MN[j, t] * e[j]
+        A[t, r] = -acc
+    for col in range(r):
+        p = col
+        for i in range(col + 1, r):
+            if abs(A[i, col]) > abs(A[p, col]):
+                p = i
+        if not A[p, col] != 0.0:
+            raise np.linalg.LinAlgError("Singular matrix")
+        if p != col:
+            for k in range(col, r + 1):
+                A[col, k], A[p, k] = A[p, k], A[col, k]
+        for i in range(col + 1, r):
+            f = A[i, col] / A[col, col]
+            for k in range(col, r + 1):
+                A[i, k] -= f * A[col, k]
+    y = np.empty(r)
+    for i in range(r - 1, -1, -1):
+        acc = A[i, r]
+        for k in range(i + 1, r):
+            acc -= A[i, k] * y[k]
+        y[i] = acc / A[i, i]
+    for j in range(n):
+        for t in range(r):
+            ddq[j] += Vt[m + t, j] * y[t]
+            e[j] += MN[j, t] * y[t]
+    return ddq, e
 
 
 class WeightedInverseTorque(_TorqueResolver):
     r"""Closed-form minimum of ½(τ − τ_mid)ᵀW(τ − τ_mid) under J q̈ = b (module doc),
     W = diag(1/(τ_max − τ_min)²).
 
-    With Y = M⁻¹Jᵀ and f = τ_mid − nle (q̈_f = M⁻¹f): J A⁻¹ Jᵀ = Yᵀ W⁻¹ Y,
-    J q̈_f = Yᵀ f, τ − τ_mid = W⁻¹ Y λ and q̈ = M⁻¹ (f + τ − τ_mid); three solves with M
-    or the m × m system, no inverse formed."""
+    With Y = M⁻¹Jᵀ, f = τ_mid − nle (q̈_f = M⁻¹f) and B = W^−½ Y: J A⁻¹ Jᵀ = BᵀB, so
+    τ − τ_mid = W⁻¹ Y λ = W^−½ B (BᵀB)⁻¹ (b − J q̈_f), W^−½ times the minimum-norm
+    solution of Bᵀ x = b − J q̈_f (:func:`~..numerics.linalg.closest_solution`, one Gram
+    solve), and q̈ = M⁻¹ (f + τ − τ_mid). Y and q̈_f come from one solve with M,
+    q̈ from a second; no inverse formed."""
 
     weighted = True
 
+    def reset(self, model, q0):
+        super().reset(model, q0)
+        self._inv_sqrt_W = 1.0 / np.sqrt(self.W)
+        self._rhs = np.empty((model.nq, model.m + 1))  # [Jᵀ | f] of the first solve with M
+
     def solve(self, kin, task):
         f = self.tau_mid - kin.nle
-        Y = np.linalg.solve(kin.M, kin.J.T)  # M⁻¹ Jᵀ
-        Z = Y / self._W_col  # W⁻¹ M⁻¹ Jᵀ
-        lam = np.linalg.solve(Y.T @ Z, task.w - kin.dJdq - Y.T @ f)
-        e = Z @ lam  # τ − τ_mid
+        m, rhs = len(kin.J), self._rhs
+        rhs[:, :m] = kin.J.T
+        rhs[:, m] = f
+        X = np.linalg.solve(kin.M, rhs)  # [M⁻¹Jᵀ | q̈_f]
+        B = X[:, :m] * self._inv_sqrt_W[:, None]
+        e = self._inv_sqrt_W * closest_solution(B.T, task.w - kin.dJdq - kin.J @ X[:, m])  # τ − τ_mid
         return self._out(np.linalg.solve(kin.M, f + e), e)
 
 
