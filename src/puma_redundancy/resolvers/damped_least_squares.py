@@ -68,15 +68,22 @@ class DampedLeastSquares(Resolver):
         return self.lambda_max * math.sqrt(1.0 - (sigma_min / self.epsilon) ** 2)
 
     def solve(self, kin, task):
-        """J# b − k_d V_r (V_rᵀ q̇), b = w − J̇q̇, from one SVD J = U Σ Vᵀ: J# b = Σ_i g(σ_i) v_i (u_iᵀ b)."""
+        """J# b − k_d V_r (V_rᵀ q̇), b = w − J̇q̇, from one SVD J = U Σ Vᵀ: with
+        c = [g(σ) ⊙ (Uᵀb) ; −k_d V_rᵀ q̇] (the coordinates of q̈ along the right singular
+        vectors) q̈ = V c. Where σ_min ≥ ε no value is damped and g(σ) = 1/σ."""
         J = kin.J
         m = J.shape[0]
         U, s, Vt = np.linalg.svd(J)
-        lam = self.damping_factor(float(s[-1]))
-        g = np.where(s >= self.epsilon, 1.0 / np.where(s > 0, s, 1.0), s / (s * s + lam * lam + 1e-300))
-        V, Vr = Vt[:m], Vt[m:]  # right singular vectors of σ_1 … σ_m, and of ker J
-        ddq = V.T @ (g * (U.T @ (task.w - kin.dJdq))) - self.damping * (Vr.T @ (Vr @ kin.dq))
-        return ResolverOutput(ddq, {"sigma_min": float(s[-1]), "lambda": lam})
+        sigma_min = float(s[-1])
+        lam = self.damping_factor(sigma_min)
+        if sigma_min >= self.epsilon:
+            g = 1.0 / s
+        else:
+            g = np.where(s >= self.epsilon, 1.0 / np.where(s > 0, s, 1.0), s / (s * s + lam * lam + 1e-300))
+        c = Vt @ kin.dq
+        c *= -self.damping
+        c[:m] = g * (U.T @ (task.w - kin.dJdq))
+        return ResolverOutput(Vt.T @ c, {"sigma_min": sigma_min, "lambda": lam})
 
 
 @register_resolver("damped_least_squares")
