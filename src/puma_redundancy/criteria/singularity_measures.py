@@ -68,21 +68,26 @@ def _minor_gradients(J, H, rows, cols, perms, signs):
     D = np.zeros(p)
     C1 = np.zeros((p, k * k))
     G = np.zeros((p, n))
+    B = np.empty((k, k))  # the block J[R_t, S_t]
     for t in range(p):
+        for a in range(k):
+            for b in range(k):
+                B[a, b] = J[rows[t, a], cols[t, b]]
         for s in range(perms.shape[0]):
             for a in range(k):
                 prod = signs[s]
                 for i in range(k):
                     if i != a:
-                        prod *= J[rows[t, i], cols[t, perms[s, i]]]
+                        prod *= B[i, perms[s, i]]
                 C1[t, a * k + perms[s, a]] += prod
         d = 0.0
         for a in range(k):
             for b in range(k):
                 c = C1[t, a * k + b]
-                d += c * J[rows[t, a], cols[t, b]]
+                d += c * B[a, b]
+                h = H[rows[t, a], cols[t, b]]
                 for l in range(n):
-                    G[t, l] += c * H[rows[t, a], cols[t, b], l]
+                    G[t, l] += c * h[l]
         D[t] = d / k
     return D, C1, G
 
