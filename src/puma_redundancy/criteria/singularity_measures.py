@@ -54,20 +54,24 @@ def levi_civita(k: int) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _minor_gradients(J, H, rows, cols, perms, signs):
-    r"""(D (p,), C₁ (p, k²), ∇D (p, n)) of the minors D_t = det J[R_t, S_t] (rows, cols
-    (p, k)) from J (m, n) and H (m, n, n), by the permutation expansion
+def _minor_gradients(J, H, rows, cols, perms, signs, per_minor):
+    r"""(D (p,), C₁ (p, k²), G) of the minors D_t = det J[R_t, S_t] (rows, cols (p, k))
+    from J (m, n) and H (m, n, n), by the permutation expansion
     det M = Σ_σ sgn σ Π_a M_{a σ(a)} over the k! permutations ``perms`` (k!, k) with their
     ``signs``: C₁[a, b] = ∂det/∂M_{ab} is the sum of the terms with σ(a) = b without their
-    factor M_{ab}, D = C₁ : M / k (Euler) and ∇D = C₁ : ∂M. Compiled: the minors are many
-    k×k blocks (35 of 3×3 for a 3-D task on a 7-joint arm) whose determinant tensors
-    numpy computes in several array calls per block size at every control step;
-    tests/test_singularity.py checks it against their numpy form."""
+    factor M_{ab}, D = C₁ : M / k (Euler) and ∇D = C₁ : ∂M. G is ∇D_t as (p, n) with
+    ``per_minor``, else Σ_t D_t ∇D_t as (1, n) (half the gradient of Σ_t D_t²), contracted
+    with H once as W : ∂J, W = Σ_t D_t C₁_t in J's entries.
+
+    Compiled: the minors are many k×k blocks (35 of 3×3 for a 3-D task on a 7-joint arm)
+    whose determinant tensors numpy computes in several array calls per block size at
+    every control step; tests/test_singularity.py checks it against their numpy form."""
     p, k = rows.shape
-    n = H.shape[2]
+    m, n = J.shape
     D = np.zeros(p)
     C1 = np.zeros((p, k * k))
-    G = np.zeros((p, n))
+    G = np.zeros((p if per_minor else 1, n))
+    W = np.zeros((m, n))  # Σ_t D_t C₁_t in J's entries (without per_minor)
     B = np.empty((k, k))  # the block J[R_t, S_t]
     for t in range(p):
         for a in range(k):
@@ -83,12 +87,25 @@ def _minor_gradients(J, H, rows, cols, perms, signs):
         d = 0.0
         for a in range(k):
             for b in range(k):
+                d += C1[t, a * k + b] * B[a, b]
+        d /= k
+        D[t] = d
+        for a in range(k):
+            for b in range(k):
                 c = C1[t, a * k + b]
-                d += c * B[a, b]
-                h = H[rows[t, a], cols[t, b]]
-                for l in range(n):
-                    G[t, l] += c * h[l]
-        D[t] = d / k
+                if per_minor:
+                    h = H[rows[t, a], cols[t, b]]
+                    for l in range(n):
+                        G[t, l] += c * h[l]
+                else:
+                    W[rows[t, a], cols[t, b]] += d * c
+    if not per_minor:
+        for r in range(m):
+            for c in range(n):
+                w = W[r, c]
+                if w != 0.0:
+                    for l in range(n):
+                        G[0, l] += w * H[r, c, l]
     return D, C1, G
 
 
@@ -138,11 +155,17 @@ class JacobianMinors:
         C[1] = C1
         return C
 
+    def squared_gradient(self, d):
+        """(D (p,), Σ_p D_p ∇D_p (n,)): the minors and half the gradient of Σ_p D_p², from
+        ``d`` (J and H)."""
+        D, _, G = _minor_gradients(d.J, d.H, self._rows, self._cols, self._perms, self._signs, False)
+        return D, G[0]
+
     def evaluate(self, d, along: np.ndarray | None = None):
         """(D (p,), ∇D (p, n), Hess D (p, n, n) or None, its rate along v (p, n, n) or None)
         from ``d`` (:class:`~..numerics.kinematic_derivatives.JacobianDerivatives`, with T
         for the Hessians and T_rate for the rates)."""
-        D, C1, G = _minor_gradients(d.J, d.H, self._rows, self._cols, self._perms, self._signs)
+        D, C1, G = _minor_gradients(d.J, d.H, self._rows, self._cols, self._perms, self._signs, True)
         if d.T is None:
             return D, G, None, None
         p, k, K, idx = self.p, self.k, self.k ** 2, self._flat
@@ -174,10 +197,11 @@ class JacobianMinors:
 
 def _squared_sum(minors: JacobianMinors, d, along) -> Derivatives:
     """E = Σ_p D_p² with its derivatives, from the minors' (module doc)."""
+    if d.T is None:
+        D, g = minors.squared_gradient(d)
+        return Derivatives(float(D @ D), 2.0 * g)
     D, G, HD, RD = minors.evaluate(d, along)
     value, grad = float(D @ D), 2.0 * (D @ G)
-    if HD is None:
-        return Derivatives(value, grad)
     hess = 2.0 * (G.T @ G + np.einsum("p,pql->ql", D, HD))
     if RD is None:
         return Derivatives(value, grad, hess)
