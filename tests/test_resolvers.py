@@ -20,7 +20,7 @@ from puma_redundancy.errors import InvalidParameter, UnknownName
 from puma_redundancy.resolvers import (RESOLVERS, Resolver, ResolverOutput, TaskCommand, VelocityResolver,
                                       make_resolver)
 from puma_redundancy.resolvers.generalized_inverse import (GeneralizedInverseResolver, InertiaWeightedInverse,
-                                                          PseudoInverse, Transpose, TruncatedSVD)
+                                                          PseudoInverse, Transpose, TruncatedSVD, _kkt_solve)
 from puma_redundancy.control.trajectory import Reference
 
 #: Random states per resolver.
@@ -228,6 +228,18 @@ def _weighted_inverse_reference(kin):
     """M⁻¹Jᵀ(JM⁻¹Jᵀ)⁻¹ with explicit inverses (the reference, not the resolver's solves)."""
     Minv = np.linalg.inv(kin.M)
     return Minv @ kin.J.T @ np.linalg.inv(kin.J @ Minv @ kin.J.T)
+
+
+def test_weighted_inverse_kernel_matches_numpy(robot, rng, sample_state):
+    """The compiled KKT solve against its numpy form M⁻¹Jᵀ(JM⁻¹Jᵀ)⁻¹b by two solves, for
+    one and several right-hand sides."""
+    for _ in range(N_STATES):
+        kin = robot.compute(*sample_state(robot, rng))
+        for b in (rng.uniform(-5, 5, (robot.m, 1)), rng.uniform(-5, 5, (robot.m, 3))):
+            MinvJt = np.linalg.solve(kin.M, kin.J.T)
+            want = MinvJt @ np.linalg.solve(kin.J @ MinvJt, b)
+            np.testing.assert_allclose(_kkt_solve(kin.M, kin.J, b), want, rtol=0,
+                                       atol=1e-12 * max(1.0, np.abs(want).max()))
 
 
 @pytest.mark.parametrize("inverse, reference", [

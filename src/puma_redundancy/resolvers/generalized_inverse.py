@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 
+import numba
 import numpy as np
 
 from ..criteria import CRITERIA, make_criterion
@@ -87,16 +88,67 @@ class Transpose(GeneralizedInverse):
 
 class InertiaWeightedInverse(GeneralizedInverse):
     r"""J_W = W⁻¹Jᵀ(JW⁻¹Jᵀ)⁻¹ with W = M(q): the dynamically consistent inverse, which
-    minimises the kinetic-energy norm q̈ᵀMq̈ (Khatib 1987). M⁻¹Jᵀ and the m × m system
-    come from solves; no inverse is formed."""
+    minimises the kinetic-energy norm q̈ᵀMq̈ (Khatib 1987). J_W b is the q̈ of the
+    optimality (KKT) system of min ½ q̈ᵀMq̈ s.t. J q̈ = b,
+
+        [ M  −Jᵀ ] [ q̈ ]   [ 0 ]
+        [ J   0  ] [ λ ] = [ b ],
+
+    (q̈ = M⁻¹Jᵀλ, J M⁻¹ Jᵀ λ = b), solved by :func:`_kkt_solve`; no inverse is formed."""
 
     def __call__(self, kin):
         return self.apply(kin, np.eye(kin.J.shape[0]))
 
     def apply(self, kin, b):
         """M⁻¹Jᵀ (J M⁻¹ Jᵀ)⁻¹ b for b (m,) or (m, k)."""
-        MinvJt = np.linalg.solve(kin.M, kin.J.T)
-        return MinvJt @ np.linalg.solve(kin.J @ MinvJt, b)
+        b = np.asarray(b, dtype=float)
+        x = _kkt_solve(kin.M, kin.J, b.reshape(len(b), -1))
+        return x.reshape((x.shape[0],) + b.shape[1:])
+
+
+@numba.njit(cache=True)
+def _kkt_solve(M, J, b):
+    r"""q̈ (n, k) of the KKT system [M −Jᵀ; J 0] [q̈; λ] = [0; b] for M (n, n), J (m, n) and
+    the k right-hand sides b (m, k), by Gaussian elimination with partial pivoting
+    (LAPACK's gesv method; LinAlgError where a pivot is exactly zero, i.e. J without full
+    row rank). Compiled: one (n + m) system at every control step, where numpy's two
+    solves and products cost more in call overhead than in arithmetic;
+    tests/test_resolvers.py checks it against the numpy form M⁻¹Jᵀ(JM⁻¹Jᵀ)⁻¹b."""
+    n, m, k = M.shape[0], J.shape[0], b.shape[1]
+    s = n + m
+    A = np.zeros((s, s + k))
+    for i in range(n):
+        for j in range(n):
+            A[i, j] = M[i, j]
+    for a in range(m):
+        for j in range(n):
+            A[j, n + a] = -J[a, j]
+            A[n + a, j] = J[a, j]
+        for c in range(k):
+            A[n + a, s + c] = b[a, c]
+    for col in range(s):
+        p = col
+        for i in range(col + 1, s):
+            if abs(A[i, col]) > abs(A[p, col]):
+                p = i
+        if not A[p, col] != 0.0:
+            raise np.linalg.LinAlgError("Singular matrix")
+        if p != col:
+            for j in range(col, s + k):
+                A[col, j], A[p, j] = A[p, j], A[col, j]
+        for i in range(col + 1, s):
+            f = A[i, col] / A[col, col]
+            if f != 0.0:
+                for j in range(col, s + k):
+                    A[i, j] -= f * A[col, j]
+    X = np.empty((s, k))
+    for c in range(k):
+        for i in range(s - 1, -1, -1):
+            acc = A[i, s + c]
+            for j in range(i + 1, s):
+                acc -= A[i, j] * X[j, c]
+            X[i, c] = acc / A[i, i]
+    return X[:n].copy()
 
 
 class GeneralizedInverseResolver(Resolver):
