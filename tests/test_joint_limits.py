@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from puma_redundancy.criteria import make_criterion
-from puma_redundancy.criteria.joint_range import THESIS_BETA, THESIS_CHI
+from puma_redundancy.criteria.joint_range import THESIS_BETA, THESIS_CHI, VelocityRoom, _velocity_room
 from puma_redundancy.errors import InvalidParameter
 from puma_redundancy.numerics.joint_bounds import VELOCITY_MARGIN
 from puma_redundancy.control.loop import Record
@@ -195,6 +195,44 @@ def test_gradient_projection_bad_parameters():
         make_resolver("gradient_projection", criterion="joint_velocity_norm")
     with pytest.raises(InvalidParameter, match="ramp_time must be >= 0"):
         make_resolver("gradient_projection", ramp_time=-1.0)
+
+
+def _numpy_velocity_room(crit, q):
+    """h3 and its per-joint derivatives f′, f″, f‴ in numpy over both rows of smooth
+    minima: the reference of the compiled _velocity_room."""
+    k, V, eps2 = crit._k, crit.vmax, crit.eps**2
+    x = k * (q - crit._bounds)
+    d = V - x
+    s = np.sqrt(d * d + eps2)
+    Y, Y1 = V + x - s, k * (1 + d / s)
+    Y2, Y3 = -eps2 * k * k / (s * s * s), -3 * eps2 * k * k * k * d / (s ** 5)
+    (N, N1, N2, N3), (D, D1, D2, D3) = ([y[0] - y[1] for y in (Y, Y1, Y2, Y3)],
+                                        [y[0] + y[1] for y in (Y, Y1, Y2, Y3)])
+    f = N / D
+    f1 = (N1 - f * D1) / D
+    f2 = (N2 - 2 * f1 * D1 - f * D2) / D
+    f3 = (N3 - 3 * f2 * D1 - 3 * f1 * D2 - f * D3) / D
+    return 0.25 * float(f @ f), 0.5 * f * f1, 0.5 * (f1 * f1 + f * f2), 0.5 * (3 * f1 * f2 + f * f3)
+
+
+@pytest.mark.parametrize("beta", [None, (1.0, 2.0, 3.0, 0.5, 1.5, 2.5, 4.0)])
+def test_velocity_room_kernel_matches_numpy(beta, rng):
+    """h3's compiled law against its numpy form, inside, near and outside the range, at
+    first and second order, on the PUMA (thesis β) and a 7-joint arm."""
+    n = 3 if beta is None else len(beta)
+    lo, hi, vmax = -np.linspace(1.0, 2.5, n), np.linspace(1.5, 3.0, n), np.full(n, 2.0)
+    model = type("Limits", (), {"q_min": lo, "q_max": hi, "qdot_max": vmax})()
+    crit = VelocityRoom(model, beta=beta)
+    for _ in range(100):
+        q = rng.uniform(lo - 0.3, hi + 0.3)
+        want = _numpy_velocity_room(crit, q)
+        first = _velocity_room(q, crit._k, crit._bounds, crit.vmax, crit.eps**2, False)
+        second = _velocity_room(q, crit._k, crit._bounds, crit.vmax, crit.eps**2, True)
+        assert first[0] == pytest.approx(want[0], rel=1e-13) and second[0] == pytest.approx(want[0], rel=1e-13)
+        np.testing.assert_allclose(first[1], want[1], rtol=1e-12, atol=1e-15)
+        assert first[2].size == first[3].size == 0
+        for got, ref in zip(second[1:], want[1:]):
+            np.testing.assert_allclose(got, ref, rtol=1e-11, atol=1e-14)
 
 
 # -- dynamic α ------------------------------------------------------------------------------

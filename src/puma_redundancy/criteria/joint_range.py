@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from ..robot import puma560 as P
@@ -156,29 +157,59 @@ class VelocityRoom(Criterion):
         self.c, self.eps = c, float(smoothing)
         # the position-limited speeds c (q_max − q) and c (q − q_min) as rows k ⊙ (q − bound),
         # k their q-derivatives
-        self._k = k = np.stack([-c, c])
+        self._k = np.stack([-c, c])
         self._bounds = np.stack([self.hi, self.lo])
-        eps2 = self.eps**2
-        self._k2, self._k3 = -eps2 * k * k, -3 * eps2 * k * k * k  # factors of the 2nd, 3rd derivatives
 
     def evaluate(self, q, dq, order=1, along=None):
-        r"""Both smooth minima 2 smin(V, x) = V + x − √((V − x)² + ε²) (rows A, B) with their
-        q-derivatives k (1 + d/s), −k² ε²/s³ and −3 k³ ε² d/s⁵ (d = V − x, s the root)."""
-        k, V, eps2 = self._k, self.vmax, self.eps**2
-        x = k * (np.asarray(q, dtype=float) - self._bounds)
-        d = V - x
-        s = np.sqrt(d * d + eps2)
-        Y, Y1 = V + x - s, k * (1 + d / s)
-        N, D, N1, D1 = Y[0] - Y[1], Y[0] + Y[1], Y1[0] - Y1[1], Y1[0] + Y1[1]
+        h, d1, d2, d3 = _velocity_room(np.asarray(q, dtype=float), self._k, self._bounds, self.vmax,
+                                       self.eps**2, order >= 2)
+        if order < 2:
+            return separable_derivatives(h, d1)
+        return separable_derivatives(h, d1, d2, d3, along)
+
+
+@numba.njit(cache=True)
+def _velocity_room(q, k, bounds, V, eps2, second):
+    r"""(h3, f′, f″, f‴) of :class:`VelocityRoom` per joint (f″, f‴ empty unless ``second``)
+    from q (n,), the rows k (2, n) and bounds (2, n) of the position-limited speeds
+    x = k (q − bound), the velocity limits V (n,) and ε².
+
+    Both smooth minima 2 smin(V, x) = V + x − √((V − x)² + ε²) (rows A, B) with their
+    q-derivatives k (1 + d/s), −k² ε²/s³ and −3 k³ ε² d/s⁵ (d = V − x, s the root); then
+    per joint f = N/D, N = A − B, D = A + B, differentiated from f D = N: h3's term is f²/4,
+    its derivatives ½ f f′, ½ (f′² + f f″) and ½ (3 f′ f″ + f f‴). Compiled: a few dozen
+    operations on vectors of n entries, where numpy's per-call overhead outweighs the
+    arithmetic at every control step; tests/test_joint_limits.py checks it against its
+    numpy form."""
+    n = q.shape[0]
+    d1 = np.empty(n)
+    d2 = np.empty(n if second else 0)
+    d3 = np.empty(n if second else 0)
+    Y = np.empty((4, 2))  # per row: the smooth minimum and its three derivatives
+    total = 0.0
+    for i in range(n):
+        for r in range(2):
+            kr = k[r, i]
+            x = kr * (q[i] - bounds[r, i])
+            d = V[i] - x
+            s = np.sqrt(d * d + eps2)
+            Y[0, r] = V[i] + x - s
+            Y[1, r] = kr * (1 + d / s)
+            if second:
+                s2 = s * s
+                Y[2, r] = -eps2 * kr * kr / (s2 * s)
+                Y[3, r] = -3 * eps2 * kr * kr * kr * d / (s2 * s2 * s)
+        N, D = Y[0, 0] - Y[0, 1], Y[0, 0] + Y[0, 1]
+        N1, D1 = Y[1, 0] - Y[1, 1], Y[1, 0] + Y[1, 1]
         f = N / D
         f1 = (N1 - f * D1) / D
-        h, grad = 0.25 * float(f.dot(f)), 0.5 * f * f1
-        if order < 2:
-            return separable_derivatives(h, grad)
-        s2 = s * s
-        Y2 = self._k2 / (s2 * s)
-        Y3 = self._k3 * d / (s2 * s2 * s)
-        N2, D2, N3, D3 = Y2[0] - Y2[1], Y2[0] + Y2[1], Y3[0] - Y3[1], Y3[0] + Y3[1]
-        f2 = (N2 - 2 * f1 * D1 - f * D2) / D
-        f3 = (N3 - 3 * f2 * D1 - 3 * f1 * D2 - f * D3) / D
-        return separable_derivatives(h, grad, 0.5 * (f1 * f1 + f * f2), 0.5 * (3 * f1 * f2 + f * f3), along)
+        total += f * f
+        d1[i] = 0.5 * f * f1
+        if second:
+            N2, D2 = Y[2, 0] - Y[2, 1], Y[2, 0] + Y[2, 1]
+            N3, D3 = Y[3, 0] - Y[3, 1], Y[3, 0] + Y[3, 1]
+            f2 = (N2 - 2 * f1 * D1 - f * D2) / D
+            f3 = (N3 - 3 * f2 * D1 - 3 * f1 * D2 - f * D3) / D
+            d2[i] = 0.5 * (f1 * f1 + f * f2)
+            d3[i] = 0.5 * (3 * f1 * f2 + f * f3)
+    return 0.25 * total, d1, d2, d3
