@@ -94,8 +94,8 @@ def _numpy_minor_gradients(minors, J, H):
 
 @pytest.mark.parametrize("m, n", [(2, 3), (3, 7), (4, 5)])
 def test_minor_gradients_kernel_matches_numpy(m, n, rng):
-    """The compiled minors, cofactors and gradients (each minor's, and the D-weighted sum
-    of the squared sum) against their numpy form, every block size k = 1 … m, random J
+    """The compiled minors, cofactors and gradients (each minor's, and the squared sum's
+    value and gradient) against their numpy form, every block size k = 1 … m, random J
     and H (also a J of rank < m)."""
     for k in range(1, m + 1):
         minors = JacobianMinors.all_of_size(m, n, k)
@@ -105,12 +105,13 @@ def test_minor_gradients_kernel_matches_numpy(m, n, rng):
                 J[-1] = J[0]
             want = _numpy_minor_gradients(minors, J, H)
             got = _minor_gradients(J, H, minors._rows, minors._cols, minors._perms, minors._signs, True)
-            for g, w in zip(got, want):
+            for g, w in zip(got[:3], want):
                 np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-13)
-            D, C1, G = _minor_gradients(J, H, minors._rows, minors._cols, minors._perms, minors._signs, False)
+            D, C1, G, E = _minor_gradients(J, H, minors._rows, minors._cols, minors._perms, minors._signs, False)
             np.testing.assert_allclose(D, want[0], rtol=1e-12, atol=1e-13)
             np.testing.assert_allclose(C1, want[1], rtol=1e-12, atol=1e-13)
-            np.testing.assert_allclose(G[0], want[0] @ want[2], rtol=1e-11, atol=1e-12)
+            assert E == pytest.approx(want[0] @ want[0], rel=1e-12) and got[3] == E
+            np.testing.assert_allclose(G[0], 2.0 * want[0] @ want[2], rtol=1e-11, atol=1e-12)
 
 
 # -- the singular set ------------------------------------------------------------------------

@@ -55,13 +55,13 @@ def levi_civita(k: int) -> np.ndarray:
 
 @numba.njit(cache=True)
 def _minor_gradients(J, H, rows, cols, perms, signs, per_minor):
-    r"""(D (p,), C₁ (p, k²), G) of the minors D_t = det J[R_t, S_t] (rows, cols (p, k))
+    r"""(D (p,), C₁ (p, k²), G, E = Σ_t D_t²) of the minors D_t = det J[R_t, S_t] (rows, cols (p, k))
     from J (m, n) and H (m, n, n), by the permutation expansion
     det M = Σ_σ sgn σ Π_a M_{a σ(a)} over the k! permutations ``perms`` (k!, k) with their
     ``signs``: C₁[a, b] = ∂det/∂M_{ab} is the sum of the terms with σ(a) = b without their
     factor M_{ab}, D = C₁ : M / k (Euler) and ∇D = C₁ : ∂M. G is ∇D_t as (p, n) with
-    ``per_minor``, else Σ_t D_t ∇D_t as (1, n) (half the gradient of Σ_t D_t²), contracted
-    with H once as W : ∂J, W = Σ_t D_t C₁_t in J's entries.
+    ``per_minor``, else ∇E = 2 Σ_t D_t ∇D_t as (1, n), contracted with H once as W : ∂J,
+    W = 2 Σ_t D_t C₁_t in J's entries.
 
     Compiled: the minors are many k×k blocks (35 of 3×3 for a 3-D task on a 7-joint arm)
     whose determinant tensors numpy computes in several array calls per block size at
@@ -71,7 +71,8 @@ def _minor_gradients(J, H, rows, cols, perms, signs, per_minor):
     D = np.zeros(p)
     C1 = np.zeros((p, k * k))
     G = np.zeros((p if per_minor else 1, n))
-    W = np.zeros((m, n))  # Σ_t D_t C₁_t in J's entries (without per_minor)
+    W = np.zeros((m, n))  # 2 Σ_t D_t C₁_t in J's entries (without per_minor)
+    E = 0.0
     B = np.empty((k, k))  # the block J[R_t, S_t]
     for t in range(p):
         for a in range(k):
@@ -90,6 +91,7 @@ def _minor_gradients(J, H, rows, cols, perms, signs, per_minor):
                 d += C1[t, a * k + b] * B[a, b]
         d /= k
         D[t] = d
+        E += d * d
         for a in range(k):
             for b in range(k):
                 c = C1[t, a * k + b]
@@ -98,7 +100,7 @@ def _minor_gradients(J, H, rows, cols, perms, signs, per_minor):
                     for l in range(n):
                         G[t, l] += c * h[l]
                 else:
-                    W[rows[t, a], cols[t, b]] += d * c
+                    W[rows[t, a], cols[t, b]] += 2.0 * d * c
     if not per_minor:
         for r in range(m):
             for c in range(n):
@@ -106,7 +108,7 @@ def _minor_gradients(J, H, rows, cols, perms, signs, per_minor):
                 if w != 0.0:
                     for l in range(n):
                         G[0, l] += w * H[r, c, l]
-    return D, C1, G
+    return D, C1, G, E
 
 
 class JacobianMinors:
@@ -156,16 +158,15 @@ class JacobianMinors:
         return C
 
     def squared_gradient(self, d):
-        """(D (p,), Σ_p D_p ∇D_p (n,)): the minors and half the gradient of Σ_p D_p², from
-        ``d`` (J and H)."""
-        D, _, G = _minor_gradients(d.J, d.H, self._rows, self._cols, self._perms, self._signs, False)
-        return D, G[0]
+        """(E = Σ_p D_p², ∇E (n,)) from ``d`` (J and H)."""
+        _, _, G, E = _minor_gradients(d.J, d.H, self._rows, self._cols, self._perms, self._signs, False)
+        return E, G[0]
 
     def evaluate(self, d, along: np.ndarray | None = None):
         """(D (p,), ∇D (p, n), Hess D (p, n, n) or None, its rate along v (p, n, n) or None)
         from ``d`` (:class:`~..numerics.kinematic_derivatives.JacobianDerivatives`, with T
         for the Hessians and T_rate for the rates)."""
-        D, C1, G = _minor_gradients(d.J, d.H, self._rows, self._cols, self._perms, self._signs, True)
+        D, C1, G, _ = _minor_gradients(d.J, d.H, self._rows, self._cols, self._perms, self._signs, True)
         if d.T is None:
             return D, G, None, None
         p, k, K, idx = self.p, self.k, self.k ** 2, self._flat
@@ -198,8 +199,7 @@ class JacobianMinors:
 def _squared_sum(minors: JacobianMinors, d, along) -> Derivatives:
     """E = Σ_p D_p² with its derivatives, from the minors' (module doc)."""
     if d.T is None:
-        D, g = minors.squared_gradient(d)
-        return Derivatives(float(D @ D), 2.0 * g)
+        return Derivatives(*minors.squared_gradient(d))
     D, G, HD, RD = minors.evaluate(d, along)
     value, grad = float(D @ D), 2.0 * (D @ G)
     hess = 2.0 * (G.T @ G + np.einsum("p,pql->ql", D, HD))
