@@ -1,7 +1,8 @@
 r"""Joint-limit criteria of the thesis's chapter III: h1, h2, h3, all functions of q.
 
 Each is a sum of one term per joint (:mod:`.separable`), so its Hessian is diagonal and
-each is written once in numpy over the joints. Descending them (α < 0
+each is written once over the joints (h1 and h2 in numpy, h3's longer per-joint law as a
+compiled loop, :func:`_velocity_room`). Descending them (α < 0
 in the gradient projection q̇ = J⁺ẋ + α (I − J⁺J) ∇h) moves the joints away from their
 limits.
 

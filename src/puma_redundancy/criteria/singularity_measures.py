@@ -28,7 +28,8 @@ so with ∂_q M from ∂J/∂q and ∂²J/∂q² (:func:`..numerics.kinematic_de
 and the Hessian's rate along v by the product rule (Ċ_j = C_{j+1} : Ṁ, Ṁ = ∂M v). The
 criteria then follow from the minors by the chain and product rules (:func:`_compose`,
 :func:`_quotient`, :func:`_product`). Every law is exact (checked against finite differences in
-tests/test_criteria.py) and the same numpy code for any m and n.
+tests/test_criteria.py) and the same code for any m and n; the minors and their gradients
+come from one compiled loop over the blocks (:func:`_minor_gradients`).
 """
 
 from __future__ import annotations

@@ -7,7 +7,8 @@ r"""Chapter II of the thesis: generalised-inverse resolvers at the acceleration 
 Liégeois 1977) uses a registered criterion, by default h = Σ q̇ᵢ², and a gain α
 (α < 0 descends h; with h = Σ q̇ᵢ² it damps the internal motion at rate 2|α| [1/s]).
 The projector is always I − J⁺J, so the self-motion never moves the tool. Every law is
-written once in numpy for any task size m and joint count n.
+written once for any task size m and joint count n (in numpy; the weighted inverse's
+KKT system as one compiled elimination, :func:`_kkt_solve`).
 """
 
 from __future__ import annotations
