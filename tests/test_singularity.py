@@ -104,12 +104,13 @@ def test_minor_gradients_kernel_matches_numpy(m, n, rng):
             if trial == 4:
                 J[-1] = J[0]
             want = _numpy_minor_gradients(minors, J, H)
-            got = _minor_gradients(J, H, minors._rows, minors._cols, minors._perms, minors._signs, True)
+            args = (J.reshape(-1), H.reshape(m * n, n), minors._flat, minors._perms, minors._signs)
+            got = _minor_gradients(*args, True)
             for g, w in zip(got[:3], want):
                 np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-13)
-            D, C1, G, E = _minor_gradients(J, H, minors._rows, minors._cols, minors._perms, minors._signs, False)
+            D, C1, G, E = _minor_gradients(*args, False)
             np.testing.assert_allclose(D, want[0], rtol=1e-12, atol=1e-13)
-            np.testing.assert_allclose(C1, want[1], rtol=1e-12, atol=1e-13)
+            assert C1.size == 0
             assert E == pytest.approx(want[0] @ want[0], rel=1e-12) and got[3] == E
             np.testing.assert_allclose(G[0], 2.0 * want[0] @ want[2], rtol=1e-11, atol=1e-12)
 

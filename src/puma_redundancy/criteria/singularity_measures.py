@@ -55,60 +55,64 @@ def levi_civita(k: int) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _minor_gradients(J, H, rows, cols, perms, signs, per_minor):
-    r"""(D (p,), C₁ (p, k²), G, E = Σ_t D_t²) of the minors D_t = det J[R_t, S_t] (rows, cols (p, k))
-    from J (m, n) and H (m, n, n), by the permutation expansion
-    det M = Σ_σ sgn σ Π_a M_{a σ(a)} over the k! permutations ``perms`` (k!, k) with their
-    ``signs``: C₁[a, b] = ∂det/∂M_{ab} is the sum of the terms with σ(a) = b without their
-    factor M_{ab}, D = C₁ : M / k (Euler) and ∇D = C₁ : ∂M. G is ∇D_t as (p, n) with
-    ``per_minor``, else ∇E = 2 Σ_t D_t ∇D_t as (1, n), contracted with H once as W : ∂J,
-    W = 2 Σ_t D_t C₁_t in J's entries.
+def _minor_gradients(Jf, Hf, flat, perms, signs, per_minor):
+    r"""(D (p,), C₁, G, E = Σ_t D_t²) of the minors D_t = det M_t of the k×k blocks M_t of
+    J, given as J's entries Jf (m n,) and their gradients Hf (m n, n) (J and H flattened)
+    with the blocks' entries ``flat`` (p, k²) into them, row-major in the block.
+
+    By the permutation expansion det M = Σ_σ sgn σ Π_a M_{a σ(a)} over the k!
+    permutations ``perms`` (k!, k) with their ``signs``: C₁[a, b] = ∂det/∂M_{ab} is the
+    sum of the terms with σ(a) = b without their factor M_{ab} (the products of the
+    factors before and after it), D = C₁ : M / k (Euler) and ∇D = C₁ : ∂M. With
+    ``per_minor``: C₁ as (p, k²) and G = ∇D_t as (p, n); else C₁ is empty and G is
+    ∇E = 2 Σ_t D_t ∇D_t as (1, n), contracted with Hf once as W · Hf, W = 2 Σ_t D_t C₁_t
+    in J's entries.
 
     Compiled: the minors are many k×k blocks (35 of 3×3 for a 3-D task on a 7-joint arm)
     whose determinant tensors numpy computes in several array calls per block size at
     every control step; tests/test_singularity.py checks it against their numpy form."""
-    p, k = rows.shape
-    m, n = J.shape
+    p, K = flat.shape
+    k = perms.shape[1]
+    n = Hf.shape[1]
     D = np.zeros(p)
-    C1 = np.zeros((p, k * k))
+    C1 = np.zeros((p if per_minor else 0, K))
     G = np.zeros((p if per_minor else 1, n))
-    W = np.zeros((m, n))  # 2 Σ_t D_t C₁_t in J's entries (without per_minor)
+    W = np.zeros(Jf.shape[0])  # 2 Σ_t D_t C₁_t in J's entries (without per_minor)
+    B = np.empty(K)  # the block M_t
+    c1 = np.empty(K)  # its C₁
+    before = np.empty(k + 1)  # sgn σ times the products of the first i factors of a term
     E = 0.0
-    B = np.empty((k, k))  # the block J[R_t, S_t]
     for t in range(p):
-        for a in range(k):
-            for b in range(k):
-                B[a, b] = J[rows[t, a], cols[t, b]]
+        for j in range(K):
+            B[j] = Jf[flat[t, j]]
+            c1[j] = 0.0
         for s in range(perms.shape[0]):
-            for a in range(k):
-                prod = signs[s]
-                for i in range(k):
-                    if i != a:
-                        prod *= B[i, perms[s, i]]
-                C1[t, a * k + perms[s, a]] += prod
+            before[0] = signs[s]
+            for i in range(k):
+                before[i + 1] = before[i] * B[i * k + perms[s, i]]
+            after = 1.0
+            for a in range(k - 1, -1, -1):
+                c1[a * k + perms[s, a]] += before[a] * after
+                after *= B[a * k + perms[s, a]]
         d = 0.0
-        for a in range(k):
-            for b in range(k):
-                d += C1[t, a * k + b] * B[a, b]
+        for j in range(K):
+            d += c1[j] * B[j]
         d /= k
         D[t] = d
         E += d * d
-        for a in range(k):
-            for b in range(k):
-                c = C1[t, a * k + b]
-                if per_minor:
-                    h = H[rows[t, a], cols[t, b]]
-                    for l in range(n):
-                        G[t, l] += c * h[l]
-                else:
-                    W[rows[t, a], cols[t, b]] += 2.0 * d * c
+        for j in range(K):
+            if per_minor:
+                C1[t, j] = c1[j]
+                for l in range(n):
+                    G[t, l] += c1[j] * Hf[flat[t, j], l]
+            else:
+                W[flat[t, j]] += 2.0 * d * c1[j]
     if not per_minor:
-        for r in range(m):
-            for c in range(n):
-                w = W[r, c]
-                if w != 0.0:
-                    for l in range(n):
-                        G[0, l] += w * H[r, c, l]
+        for r in range(W.shape[0]):
+            w = W[r]
+            if w != 0.0:
+                for l in range(n):
+                    G[0, l] += w * Hf[r, l]
     return D, C1, G, E
 
 
@@ -130,8 +134,7 @@ class JacobianMinors:
         rows, cols = np.asarray(rows, dtype=int), np.asarray(cols, dtype=int)
         self.p, self.k = rows.shape
         k, K = self.k, self.k ** 2
-        self._rows, self._cols = rows.astype(np.intp), cols.astype(np.intp)
-        self._flat = (rows[:, :, None] * n + cols[:, None, :]).reshape(self.p, K)  # into J.ravel()
+        self._flat = (rows[:, :, None] * n + cols[:, None, :]).reshape(self.p, K).astype(np.intp)  # into J.ravel()
         eps = levi_civita(k)
         perms = list(itertools.permutations(range(k)))
         self._perms = np.array(perms, dtype=np.intp).reshape(len(perms), k)
@@ -160,18 +163,21 @@ class JacobianMinors:
 
     def squared_gradient(self, d):
         """(E = Σ_p D_p², ∇E (n,)) from ``d`` (J and H)."""
-        _, _, G, E = _minor_gradients(d.J, d.H, self._rows, self._cols, self._perms, self._signs, False)
+        m, n = d.J.shape
+        _, _, G, E = _minor_gradients(d.J.reshape(-1), d.H.reshape(m * n, n), self._flat, self._perms,
+                                      self._signs, False)
         return E, G[0]
 
     def evaluate(self, d, along: np.ndarray | None = None):
         """(D (p,), ∇D (p, n), Hess D (p, n, n) or None, its rate along v (p, n, n) or None)
         from ``d`` (:class:`~..numerics.kinematic_derivatives.JacobianDerivatives`, with T
         for the Hessians and T_rate for the rates)."""
-        D, C1, G, _ = _minor_gradients(d.J, d.H, self._rows, self._cols, self._perms, self._signs, True)
+        m, n = d.J.shape
+        D, C1, G, _ = _minor_gradients(d.J.reshape(-1), d.H.reshape(m * n, n), self._flat, self._perms,
+                                       self._signs, True)
         if d.T is None:
             return D, G, None, None
         p, k, K, idx = self.p, self.k, self.k ** 2, self._flat
-        m, n = d.J.shape
         M, dM = d.J.reshape(-1)[idx], d.H.reshape(m * n, n)[idx]  # (p, K), (p, K, n)
         C = self._det_tensors(M, C1)
         ddM = d.T.reshape(m * n, n * n)[idx]  # (p, K, n²)
