@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 
 from puma_redundancy.criteria import make_criterion
-from puma_redundancy.criteria.joint_range import THESIS_BETA, THESIS_CHI
+from puma_redundancy.criteria.joint_range import THESIS_BETA, THESIS_CHI, VelocityRoom, _velocity_room
 from puma_redundancy.errors import InvalidParameter
 from puma_redundancy.numerics.joint_bounds import VELOCITY_MARGIN
 from puma_redundancy.control.loop import Record
 from puma_redundancy.analysis.metrics import compute_metrics
 from puma_redundancy.robot.model import RobotModel
 from puma_redundancy.resolvers import TaskCommand, make_resolver
-from puma_redundancy.resolvers.gradient_projection import admissible_gains, start_ramp
+from puma_redundancy.resolvers.gradient_projection import RATE_FACTOR, _dynamic_gains, admissible_gains, start_ramp
 from puma_redundancy.control.trajectory import Reference
 
 DT = 1e-3
@@ -197,6 +197,44 @@ def test_gradient_projection_bad_parameters():
         make_resolver("gradient_projection", ramp_time=-1.0)
 
 
+def _numpy_velocity_room(crit, q):
+    """h3 and its per-joint derivatives f′, f″, f‴ in numpy over both rows of smooth
+    minima: the reference of the compiled _velocity_room."""
+    k, V, eps2 = crit._k, crit.vmax, crit.eps**2
+    x = k * (q - crit._bounds)
+    d = V - x
+    s = np.sqrt(d * d + eps2)
+    Y, Y1 = V + x - s, k * (1 + d / s)
+    Y2, Y3 = -eps2 * k * k / (s * s * s), -3 * eps2 * k * k * k * d / (s ** 5)
+    (N, N1, N2, N3), (D, D1, D2, D3) = ([y[0] - y[1] for y in (Y, Y1, Y2, Y3)],
+                                        [y[0] + y[1] for y in (Y, Y1, Y2, Y3)])
+    f = N / D
+    f1 = (N1 - f * D1) / D
+    f2 = (N2 - 2 * f1 * D1 - f * D2) / D
+    f3 = (N3 - 3 * f2 * D1 - 3 * f1 * D2 - f * D3) / D
+    return 0.25 * float(f @ f), 0.5 * f * f1, 0.5 * (f1 * f1 + f * f2), 0.5 * (3 * f1 * f2 + f * f3)
+
+
+@pytest.mark.parametrize("beta", [None, (1.0, 2.0, 3.0, 0.5, 1.5, 2.5, 4.0)])
+def test_velocity_room_kernel_matches_numpy(beta, rng):
+    """h3's compiled law against its numpy form, inside, near and outside the range, at
+    first and second order, on the PUMA (thesis β) and a 7-joint arm."""
+    n = 3 if beta is None else len(beta)
+    lo, hi, vmax = -np.linspace(1.0, 2.5, n), np.linspace(1.5, 3.0, n), np.full(n, 2.0)
+    model = type("Limits", (), {"q_min": lo, "q_max": hi, "qdot_max": vmax})()
+    crit = VelocityRoom(model, beta=beta)
+    for _ in range(100):
+        q = rng.uniform(lo - 0.3, hi + 0.3)
+        want = _numpy_velocity_room(crit, q)
+        first = _velocity_room(q, crit._k, crit._bounds, crit.vmax, crit.eps**2, False)
+        second = _velocity_room(q, crit._k, crit._bounds, crit.vmax, crit.eps**2, True)
+        assert first[0] == pytest.approx(want[0], rel=1e-13) and second[0] == pytest.approx(want[0], rel=1e-13)
+        np.testing.assert_allclose(first[1], want[1], rtol=1e-12, atol=1e-15)
+        assert first[2].size == first[3].size == 0
+        for got, ref in zip(second[1:], want[1:]):
+            np.testing.assert_allclose(got, ref, rtol=1e-11, atol=1e-14)
+
+
 # -- dynamic α ------------------------------------------------------------------------------
 
 
@@ -227,6 +265,46 @@ def test_admissible_gain_without_room_or_bound_is_zero():
     np.testing.assert_array_equal(admissible_gains(np.array([2.5, 0, 0]), Z, vmax), 0.0)  # p outside
     # a zero entry bounds nothing: only the joints that move
     assert admissible_gains(np.array([1.9, 0.0, 1.0]), np.array([[0.0], [1.0], [0.0]]), vmax)[0] == 2.0
+
+
+def _numpy_dynamic_gains(p, Z, G, vmax, m_max, alpha0, ramp):
+    """The dynamic-α law in numpy, the reference of the compiled _dynamic_gains: (q̇⁺, α,
+    ᾱ, the updated M_j)."""
+    if (np.abs(p) > vmax).any():
+        a_bar = np.zeros(Z.shape[1])
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):  # z_ij = 0 → +∞; a NaN stays NaN
+            a = ((vmax[:, None] + np.sign(Z) * p[:, None]) / np.abs(Z)).min(axis=0)
+        a_bar = np.where(a < np.inf, a, 0.0)
+    m = np.maximum(a_bar * (Z * Z).sum(axis=0) - G @ p, 0.0)
+    m_max = np.fmax(m_max, m)
+    alpha = alpha0 * (1.0 - np.exp(-RATE_FACTOR * (m / m_max))) * a_bar * ramp
+    return p + Z @ alpha, alpha, a_bar, m_max
+
+
+@pytest.mark.parametrize("n, k", [(3, 1), (3, 2), (7, 3)])
+def test_dynamic_gains_kernel_matches_numpy(n, k, rng):
+    """The compiled law against its numpy form, step after step (the running maxima),
+    with zero and NaN columns and a p outside the limits among the draws."""
+    vmax = np.full(n, 2.0)
+    m_kernel = np.full(k, np.finfo(float).tiny)
+    m_ref = m_kernel.copy()
+    alpha0 = -rng.uniform(0.1, 1.0 / k, k)
+    for trial in range(200):
+        p, Z, G = rng.uniform(-1.5, 1.5, n), rng.normal(size=(n, k)), rng.normal(size=(k, n))
+        if trial % 7 == 3:
+            Z[:, 0] = 0.0
+        if trial % 11 == 5:
+            Z[rng.integers(n), -1] = np.nan
+        if trial % 13 == 6:
+            p[0] = 2.5
+        ramp = rng.uniform(0.0, 1.0)
+        got = _dynamic_gains(p, Z, G, vmax, m_kernel, alpha0, ramp)
+        want = _numpy_dynamic_gains(p, Z, G, vmax, m_ref, alpha0, ramp)
+        m_ref = want[3]
+        for g, w in zip(got, want[:3]):
+            np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(m_kernel, m_ref, rtol=1e-12, atol=0)
 
 
 def _dynamic_alpha_criteria(robot):

@@ -28,7 +28,8 @@ so with ∂_q M from ∂J/∂q and ∂²J/∂q² (:func:`..numerics.kinematic_de
 and the Hessian's rate along v by the product rule (Ċ_j = C_{j+1} : Ṁ, Ṁ = ∂M v). The
 criteria then follow from the minors by the chain and product rules (:func:`_compose`,
 :func:`_quotient`, :func:`_product`). Every law is exact (checked against finite differences in
-tests/test_criteria.py) and the same numpy code for any m and n.
+tests/test_criteria.py) and the same code for any m and n; the minors and their gradients
+come from one compiled loop over the blocks (:func:`_minor_gradients`).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ from __future__ import annotations
 import itertools
 import math
 
+import numba
 import numpy as np
 
 from ..errors import InvalidParameter
@@ -52,13 +54,76 @@ def levi_civita(k: int) -> np.ndarray:
     return eps
 
 
+@numba.njit(cache=True)
+def _minor_gradients(Jf, Hf, flat, perms, signs, per_minor):
+    r"""(D (p,), C₁, G, E = Σ_t D_t²) of the minors D_t = det M_t of the k×k blocks M_t of
+    J, given as J's entries Jf (m n,) and their gradients Hf (m n, n) (J and H flattened)
+    with the blocks' entries ``flat`` (p, k²) into them, row-major in the block.
+
+    By the permutation expansion det M = Σ_σ sgn σ Π_a M_{a σ(a)} over the k!
+    permutations ``perms`` (k!, k) with their ``signs``: C₁[a, b] = ∂det/∂M_{ab} is the
+    sum of the terms with σ(a) = b without their factor M_{ab} (the products of the
+    factors before and after it), D = C₁ : M / k (Euler) and ∇D = C₁ : ∂M. With
+    ``per_minor``: C₁ as (p, k²) and G = ∇D_t as (p, n); else C₁ is empty and G is
+    ∇E = 2 Σ_t D_t ∇D_t as (1, n), contracted with Hf once as W · Hf, W = 2 Σ_t D_t C₁_t
+    in J's entries.
+
+    Compiled: the minors are many k×k blocks (35 of 3×3 for a 3-D task on a 7-joint arm)
+    whose determinant tensors numpy computes in several array calls per block size at
+    every control step; tests/test_singularity.py checks it against their numpy form."""
+    p, K = flat.shape
+    k = perms.shape[1]
+    n = Hf.shape[1]
+    D = np.zeros(p)
+    C1 = np.zeros((p if per_minor else 0, K))
+    G = np.zeros((p if per_minor else 1, n))
+    W = np.zeros(Jf.shape[0])  # 2 Σ_t D_t C₁_t in J's entries (without per_minor)
+    B = np.empty(K)  # the block M_t
+    c1 = np.empty(K)  # its C₁
+    before = np.empty(k + 1)  # sgn σ times the products of the first i factors of a term
+    E = 0.0
+    for t in range(p):
+        for j in range(K):
+            B[j] = Jf[flat[t, j]]
+            c1[j] = 0.0
+        for s in range(perms.shape[0]):
+            before[0] = signs[s]
+            for i in range(k):
+                before[i + 1] = before[i] * B[i * k + perms[s, i]]
+            after = 1.0
+            for a in range(k - 1, -1, -1):
+                c1[a * k + perms[s, a]] += before[a] * after
+                after *= B[a * k + perms[s, a]]
+        d = 0.0
+        for j in range(K):
+            d += c1[j] * B[j]
+        d /= k
+        D[t] = d
+        E += d * d
+        for j in range(K):
+            if per_minor:
+                C1[t, j] = c1[j]
+                for l in range(n):
+                    G[t, l] += c1[j] * Hf[flat[t, j], l]
+            else:
+                W[flat[t, j]] += 2.0 * d * c1[j]
+    if not per_minor:
+        for r in range(W.shape[0]):
+            w = W[r]
+            if w != 0.0:
+                for l in range(n):
+                    G[0, l] += w * Hf[r, l]
+    return D, C1, G, E
+
+
 class JacobianMinors:
     r"""The k×k minors D_p = det J[R_p, S_p] of the task Jacobian for fixed row and column
     sets, and their derivatives in q (module doc).
 
-    Blocks are held flat, M (p, K) with K = k², and C_j as (p, K^j). The top tensor C_k =
-    ε ⊗ ε is constant (built here); each lower one follows from the one above by Euler's
-    theorem for homogeneous polynomials, C_j = (C_{j+1} : M) / (k − j).
+    The minors, C₁ and the gradients come from :func:`_minor_gradients`. For the Hessians
+    the blocks are held flat, M (p, K) with K = k², and C_j as (p, K^j); the top tensor
+    C_k = ε ⊗ ε is constant (built here) and each lower one down to C₂ follows from the
+    one above by Euler's theorem for homogeneous polynomials, C_j = (C_{j+1} : M) / (k − j).
 
     Args:
         rows, cols: the row and column sets, (p, k) integer arrays (rows of J, joints).
@@ -69,8 +134,11 @@ class JacobianMinors:
         rows, cols = np.asarray(rows, dtype=int), np.asarray(cols, dtype=int)
         self.p, self.k = rows.shape
         k, K = self.k, self.k ** 2
-        self._flat = (rows[:, :, None] * n + cols[:, None, :]).reshape(self.p, K)  # into J.ravel()
+        self._flat = (rows[:, :, None] * n + cols[:, None, :]).reshape(self.p, K).astype(np.intp)  # into J.ravel()
         eps = levi_civita(k)
+        perms = list(itertools.permutations(range(k)))
+        self._perms = np.array(perms, dtype=np.intp).reshape(len(perms), k)
+        self._signs = np.array([eps[perm] for perm in perms])
         pairs = [x for i in range(k) for x in (i, k + i)]
         self._top = np.einsum(eps, list(range(k)), eps, list(range(k, 2 * k)), pairs).reshape(K ** (k - 1), K)
 
@@ -80,30 +148,38 @@ class JacobianMinors:
         pairs = list(itertools.product(itertools.combinations(range(m), k), itertools.combinations(range(n), k)))
         return cls([r for r, _ in pairs], [c for _, c in pairs], n)
 
-    def _det_tensors(self, M: np.ndarray) -> list:
-        """[det M, C_1, …, C_k] of the flat blocks M (p, K) (class doc): C_j as (p, K^j) for
-        0 < j < k, C_k the constant (K^(k−1), K)."""
+    def _det_tensors(self, M: np.ndarray, C1: np.ndarray) -> list:
+        """[None, C_1, …, C_k] of the flat blocks M (p, K) (class doc) with the given C_1:
+        C_j as (p, K^j) for 1 < j < k, C_k the constant (K^(k−1), K)."""
         k, K, p = self.k, self.k ** 2, self.p
         C = [None] * (k + 1)
         C[k] = self._top
-        C[k - 1] = M @ self._top.T
-        for j in range(k - 2, 0, -1):
+        if k >= 3:
+            C[k - 1] = M @ self._top.T
+        for j in range(k - 2, 1, -1):
             C[j] = (C[j + 1].reshape(p, K ** j, K) @ M[:, :, None]).reshape(p, -1) / (k - j)
-        C[0] = (C[1] * M).sum(axis=-1) / k
+        C[1] = C1
         return C
+
+    def squared_gradient(self, d):
+        """(E = Σ_p D_p², ∇E (n,)) from ``d`` (J and H)."""
+        m, n = d.J.shape
+        _, _, G, E = _minor_gradients(d.J.reshape(-1), d.H.reshape(m * n, n), self._flat, self._perms,
+                                      self._signs, False)
+        return E, G[0]
 
     def evaluate(self, d, along: np.ndarray | None = None):
         """(D (p,), ∇D (p, n), Hess D (p, n, n) or None, its rate along v (p, n, n) or None)
         from ``d`` (:class:`~..numerics.kinematic_derivatives.JacobianDerivatives`, with T
         for the Hessians and T_rate for the rates)."""
-        p, k, K, idx = self.p, self.k, self.k ** 2, self._flat
         m, n = d.J.shape
-        M, dM = d.J.reshape(-1)[idx], d.H.reshape(m * n, n)[idx]  # (p, K), (p, K, n)
-        C = self._det_tensors(M)
-        D, C1 = C[0], C[1]
-        G = (C1[:, None, :] @ dM)[:, 0]
+        D, C1, G, _ = _minor_gradients(d.J.reshape(-1), d.H.reshape(m * n, n), self._flat, self._perms,
+                                       self._signs, True)
         if d.T is None:
             return D, G, None, None
+        p, k, K, idx = self.p, self.k, self.k ** 2, self._flat
+        M, dM = d.J.reshape(-1)[idx], d.H.reshape(m * n, n)[idx]  # (p, K), (p, K, n)
+        C = self._det_tensors(M, C1)
         ddM = d.T.reshape(m * n, n * n)[idx]  # (p, K, n²)
         dMt = dM.transpose(0, 2, 1)
         HD = (C1[:, None, :] @ ddM).reshape(p, n, n)
@@ -129,10 +205,10 @@ class JacobianMinors:
 
 def _squared_sum(minors: JacobianMinors, d, along) -> Derivatives:
     """E = Σ_p D_p² with its derivatives, from the minors' (module doc)."""
+    if d.T is None:
+        return Derivatives(*minors.squared_gradient(d))
     D, G, HD, RD = minors.evaluate(d, along)
     value, grad = float(D @ D), 2.0 * (D @ G)
-    if HD is None:
-        return Derivatives(value, grad)
     hess = 2.0 * (G.T @ G + np.einsum("p,pql->ql", D, HD))
     if RD is None:
         return Derivatives(value, grad, hess)
