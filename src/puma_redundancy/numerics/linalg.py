@@ -25,8 +25,10 @@ def truncated_pinv(J: np.ndarray, sigma_min: float) -> np.ndarray:
 
 
 def truncated_solve(J: np.ndarray, sigma_min: float, b: np.ndarray) -> np.ndarray:
-    """:func:`truncated_pinv` (J, sigma_min) @ b (n,)."""
-    return truncated_pinv(J, sigma_min) @ b
+    """:func:`truncated_pinv` (J, sigma_min) @ b (n,) = V (Σ⁺ Uᵀb), the inverse not formed."""
+    U, s, Vt = np.linalg.svd(J, full_matrices=False)
+    s_inv = np.where(s > sigma_min, 1.0 / np.where(s > 0, s, 1.0), 0.0)
+    return Vt.T @ (s_inv * (U.T @ b))
 
 
 @numba.njit(cache=True)
