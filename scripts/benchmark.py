@@ -8,8 +8,8 @@ times give the median *step* (MuJoCo RK4 step, Pinocchio terms, solve, recording
 the median *solve* (the resolver's ``solve`` call alone, timed inside the loop). The
 targets are ratios to figures measured in the same run:
 
-* step ≤ 2 × the floor: the same loop with a trivial resolver (q̈ = 0), i.e. what no
-  resolver can go below;
+* step ≤ 2 × the floor: the same loop with a trivial resolver (q̈ = 0) on the row's own
+  scenario (circle, payload, obstacle: what no resolver can go below there);
 * solve ≤ 1/3 of one mink and of one pink ``solve_ik`` of the same velocity-level task
   (the tool's position, one step of the nominal circle; optional extra ``bench``, skipped
   with a message where not installed).
@@ -63,25 +63,10 @@ def scenario_for(resolver: str) -> tuple[str, list[str]]:
 
 def median_step_us(params, resolver=None) -> tuple[float, float, float]:
     """Median µs of (the whole control step, the resolver's ``solve`` alone, ``solve`` on the
-    steps that ran a QP solver) over one run; the last is NaN for a resolver without the
+    steps that ran a QP solver) over one run of ``params``, with ``resolver`` (an instance)
+    in place of the tree's where given; the last is NaN for a resolver without the
     ``qp_iterations`` diagnostic or when no step needed the solver."""
-    import puma_redundancy.app.scenarios.core as core
-
-    if resolver is None:
-        rec = run_params(params)
-    else:  # the floor: same loop and plant, trivial resolver
-        from puma_redundancy.control.loop import Payload, run
-        from puma_redundancy.robot.model import RobotModel
-        from puma_redundancy.robot.plant import Plant
-        from puma_redundancy.control.trajectory import TrapezoidalCircle
-
-        tr, sim, ctl = params["trajectory"], params["sim"], params["controller"]
-        traj = TrapezoidalCircle(tuple(tr["center"]), tr["radius"], tr["period"], tr["revolutions"],
-                                 tr["accel_time"], np.deg2rad(tr["start_angle_deg"]), tr["direction"])
-        rec = run(RobotModel.planar_puma(), Plant(None, dt=sim["dt"]), resolver, traj,
-                  np.deg2rad(params["initial"]["q0_deg"]), kp=ctl["kp"], kv=ctl["kv"], dt=sim["dt"],
-                  payload=Payload(0.0, 0.0))
-    del core
+    rec = run_params(params, resolver)
     return (float(np.median(rec.step_s) * 1e6), float(np.median(rec.solve_s) * 1e6),
             solver_steps_us(rec))
 
@@ -169,20 +154,21 @@ def markdown(rows, floor, iks, repeat, panda=None) -> str:
            "below comes from that one run on the machine it ran on (shared: repeat runs move by 5–30 %%; "
            "each figure is the best median of its row over the run's rounds, every round timing every row). "
            "*step*: the whole control step (MuJoCo RK4 step, Pinocchio terms, solve, recording); the floor "
-           "is the step with a trivial resolver (q̈ = 0). *solve*: the resolver's `solve` call alone. "
+           "is the step with a trivial resolver (q̈ = 0) on the row's own scenario (its circle, payload and "
+           "obstacle: the plant's contacts and the recorded clearances cost the same for every resolver). *solve*: the resolver's `solve` call alone. "
            "Targets, as ratios of figures of the same run: step ≤ %g × floor, solve ≤ 1/%g of the faster "
            "peer's `solve_ik` of the same velocity-level task. *solver steps*, for the QP resolvers: the "
            "median solve over the steps that ran ProxQP (an inequality active); the others take the closed "
            "form of the task-only minimiser."
            % (repeat, STEP_RATIO_TARGET, 1 / SOLVE_RATIO_TARGET), "",
            "## Planar PUMA 560 on the MuJoCo plant", "",
-           "| resolver | scenario | step | step / floor | solve | solve / peer | met | solver steps |",
-           "|---|---|---|---|---|---|---|---|",
-           f"| (floor: q̈ = 0) | pinv | {floor:.1f} | 1.00 | – | – | – | – |"]
-    for name, scen, us, solve, solver in rows:
+           "| resolver | scenario | floor | step | step / floor | solve | solve / peer | met | solver steps |",
+           "|---|---|---|---|---|---|---|---|---|",
+           f"| (floor: q̈ = 0) | pinv | {floor:.1f} | {floor:.1f} | 1.00 | – | – | – | – |"]
+    for name, scen, us, solve, solver, own_floor in rows:
         ratio = "–" if peer is None else f"{solve / peer:.2f}"
-        out.append(f"| `{name}` | {scen} | {us:.1f} | {us / floor:.2f} | {solve:.1f} | {ratio} "
-                   f"| {verdict(us, floor, solve, peer)} | {'–' if math.isnan(solver) else f'{solver:.1f}'} |")
+        out.append(f"| `{name}` | {scen} | {own_floor:.1f} | {us:.1f} | {us / own_floor:.2f} | {solve:.1f} | {ratio} "
+                   f"| {verdict(us, own_floor, solve, peer)} | {'–' if math.isnan(solver) else f'{solver:.1f}'} |")
     out += ["", "| velocity-level IK of the same task, one `solve_ik` | µs |", "|---|---|"]
     out += [f"| {which} | {us:.1f} |" if us is not None else f"| {which} | not installed |" for which, us in iks]
     if panda is not None:
@@ -323,7 +309,9 @@ def main(argv=None) -> int:
             print(f"round {k + 1}/{args.repeat}", file=sys.stderr, flush=True)
         figures = {None: median_step_us(resolve_params("pinv"), ZeroAcceleration())}
         for name, (scen, over) in runs.items():
-            figures[name] = median_step_us(resolve_params(scen, over))
+            params = resolve_params(scen, over)
+            figures[name] = median_step_us(params)
+            figures[("floor", name)] = median_step_us(params, ZeroAcceleration())
         for which in ik_solvers:  # in the rounds too, so they meet the same load as the rows
             figures[which] = (ik_solver_us(which), math.nan, math.nan)
         for key, new in figures.items():
@@ -343,10 +331,11 @@ def main(argv=None) -> int:
     rows = []
     for name, (scen, _) in runs.items():
         us, solve, solver = best[name]
-        rows.append((name, scen, us, solve, solver))
+        own_floor = best[("floor", name)][0]
+        rows.append((name, scen, us, solve, solver, own_floor))
         ratio = math.nan if peer is None else solve / peer
-        print(f"{name:<32} {scen:<30} {us:8.1f} {us / floor:7.2f} {solve:8.1f} {ratio:6.2f}  "
-              f"{verdict(us, floor, solve, peer)}", flush=True)
+        print(f"{name:<32} {scen:<30} {us:8.1f} {us / own_floor:7.2f} {solve:8.1f} {ratio:6.2f}  "
+              f"{verdict(us, own_floor, solve, peer)}", flush=True)
     for which, us in iks:
         if us is None:
             print(f"{which}: not installed (pip install -e '.[bench]'); skipped")

@@ -22,27 +22,31 @@ def bench():
 
 def test_markdown_table_has_one_row_per_resolver_with_its_ratios(bench, tmp_path, capsys):
     out = tmp_path / "bench.md"
-    assert bench.main(["transpose", "qp_velocity", "--no-panda", "--markdown", str(out)]) == 0
+    assert bench.main(["transpose", "obstacle_task_priority", "qp_velocity", "--no-panda",
+                       "--markdown", str(out)]) == 0
     text = out.read_text(encoding="utf-8")
-    floor = float(re.search(r"^\| \(floor: q̈ = 0\) \| pinv \| ([\d.]+) \|", text, re.M).group(1))
+    nominal = float(re.search(r"^\| \(floor: q̈ = 0\) \| pinv \| ([\d.]+) \|", text, re.M).group(1))
     peers = [float(m.group(1)) for m in re.finditer(r"^\| (?:mink|pink) \| ([\d.]+) \|$", text, re.M)]
     peer = min(peers) if peers else None  # the optional extra "bench" may not be installed
-    row = re.compile(r"^\| `(\w+)` \| (\w+) \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \| ([\d.]+|–) \| ([^|]+) \| ([^|]+) \|$",
-                     re.M)
+    row = re.compile(r"^\| `(\w+)` \| (\w+) \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \| ([\d.]+|–) "
+                     r"\| ([^|]+) \| ([^|]+) \|$", re.M)
     rows = {m.group(1): m for m in row.finditer(text)}
-    assert set(rows) == {"transpose", "qp_velocity"}
+    assert set(rows) == {"transpose", "obstacle_task_priority", "qp_velocity"}
     for m in rows.values():  # the ratios and "met" say what the figures say
-        step, solve = float(m.group(3)), float(m.group(5))
-        assert abs(float(m.group(4)) - step / floor) <= 0.006
+        floor, step, solve = float(m.group(3)), float(m.group(4)), float(m.group(6))
+        assert abs(float(m.group(5)) - step / floor) <= 0.006
         if peer is None:
-            assert m.group(6) == "–" and "not installed" in text
+            assert m.group(7) == "–" and "not installed" in text
             continue
-        assert abs(float(m.group(6)) - solve / peer) <= 0.006
+        assert abs(float(m.group(7)) - solve / peer) <= 0.006
         if min(abs(step - 2 * floor), abs(solve - peer / 3)) > 0.2:  # the table's figures are rounded
             met = step <= 2 * floor and solve <= peer / 3
-            assert (m.group(7).strip() == "yes") == met, m.group(0)
+            assert (m.group(8).strip() == "yes") == met, m.group(0)
+    # each row's floor is its own scenario's: the obstacle's contacts and clearances cost the plant
+    assert float(rows["obstacle_task_priority"].group(3)) > float(rows["transpose"].group(3))
+    assert abs(float(rows["transpose"].group(3)) - nominal) < 0.5 * nominal
     # the solver-steps column: a median for the QP (its run has active bounds), none for the transpose
-    assert rows["transpose"].group(8).strip() == "–" and float(rows["qp_velocity"].group(8)) > 0
+    assert rows["transpose"].group(9).strip() == "–" and float(rows["qp_velocity"].group(9)) > 0
     assert "Panda" not in text
     assert "solve" in capsys.readouterr().out
 
