@@ -371,3 +371,74 @@ def test_general_path_on_a_seven_joint_arm(panda_xz, panda_q0):
     np.testing.assert_allclose(kin.J @ out.ddq, w - kin.dJdq, atol=1e-9 * np.abs(w - kin.dJdq).max())
     ddg_d = -KV * (t.G @ dq) - KP * t.g
     np.testing.assert_allclose(t.G @ out.ddq + t.dJe_dq[2:], ddg_d, atol=1e-9 * np.abs(ddg_d).max())
+
+
+# -- the compiled step against its numpy form ------------------------------------------
+def numpy_extended_terms(model, criterion, method, kin):
+    """The numpy form of the terms of extended_jacobian._extended_step (module doc):
+    g = Nᵀ∇h, ∂g/∂q = Nᵀ Hess h + ∇hᵀ ∂N/∂q, J_e = [J ; ∂g/∂q] and
+    J̇_e q̇ = [J̇q̇ ; 2 Ṅᵀ(Hess h q̇) + Nᵀ(d/dt Hess h) q̇ + N̈ᵀ∇h]."""
+    from puma_redundancy.numerics.kinematic_derivatives import jacobian_derivatives
+    from puma_redundancy.numerics.nullspace import NULL_SPACE_METHODS
+
+    q, dq, J = kin.q, kin.dq, kin.J
+    kd = jacobian_derivatives(model, q)
+    ns = NULL_SPACE_METHODS[method](J, kd.H, kd.H @ dq, kd.T @ dq @ dq)
+    d = criterion.evaluate(q, dq, order=2, along=dq)
+    n, r = ns.N.shape
+    G = ns.N.T @ d.hessian + (d.gradient @ ns.dN.reshape(n, r * n)).reshape(r, n)
+    dGdq = 2.0 * ns.N_dot.T @ (d.hessian @ dq) + ns.N.T @ (d.hessian_rate @ dq) + ns.N_ddot.T @ d.gradient
+    return ns.N.T @ d.gradient, G, np.concatenate([J, G]), np.concatenate([kin.dJdq, dGdq])
+
+
+@pytest.mark.parametrize("robot_name, method, name", CASES)
+def test_compiled_step_matches_numpy(request, rng, sample_state, robot_name, method, name):
+    """extended_terms and the resolver's q̈ (compiled) against the numpy terms and the
+    LAPACK solve of solve_or_lstsq."""
+    model = request.getfixturevalue(robot_name)
+    resolver = make_resolver(f"extended_jacobian_{method}", criterion=name)
+    resolver.reset(model, sample_state(model, rng)[0])
+    for _ in range(4):
+        q, dq = sample_state(model, rng)
+        kin = model.compute(q, dq)
+        ref = Reference(kin.x + rng.normal(scale=0.01, size=model.m), rng.normal(size=model.m),
+                        rng.normal(size=model.m))
+        task = task_command(0.0, ref, ref, kin)
+        g, G, Je, dJe = numpy_extended_terms(model, resolver.criterion, method, kin)
+        t = extended_terms(model, resolver.criterion, method, kin)
+        for got, want in ((t.g, g), (t.G, G), (t.Je, Je), (t.dJe_dq, dJe)):
+            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-13 * np.abs(want).max())
+        ddg = -KV * (G @ dq) - KP * g
+        want, cond, fallback = solve_or_lstsq(Je, np.concatenate([task.w, ddg]) - dJe)
+        out = resolver.solve(kin, task)
+        np.testing.assert_allclose(out.ddq, want, rtol=1e-10, atol=1e-12 * cond * np.abs(want).max())
+        assert out.diagnostics["cond_Je"] == pytest.approx(cond, rel=1e-6)
+        assert out.diagnostics["lstsq"] == float(fallback)
+
+
+def test_compiled_solve_matches_lapack():
+    """The compiled solve of _extended_step with its guard (r = 0: J_e = J) against the
+    LAPACK SVD of solve_or_lstsq, below and beyond COND_MAX; it leaves to LAPACK only a
+    singular value within GUARD_BAND of the threshold."""
+    from puma_redundancy.resolvers.extended_jacobian import GUARD_BAND, _extended_step
+
+    rng = np.random.default_rng(5)
+    for n in (3, 4, 7):
+        empty = np.zeros((n, 0))
+        for log_cond in (0.0, 3.0, 8.0, 11.0, 14.0):
+            U, _, Vt = np.linalg.svd(rng.normal(size=(n, n)))
+            s = np.logspace(0, -log_cond, n) * 10.0 ** rng.uniform(-2, 2)
+            A, b = (U * s) @ Vt, rng.normal(size=n)
+            ddq, cond, status = _extended_step(A, np.zeros(n), empty, np.zeros((n, 0, n)), empty, empty,
+                                               np.zeros(n), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n),
+                                               b, 0.0, 0.0, COND_MAX, GUARD_BAND)[:3]
+            want, want_cond, fallback = solve_or_lstsq(A, b)
+            assert status == int(fallback)
+            assert cond == pytest.approx(want_cond, rel=1e-9 if log_cond < 8 else 1e-1)
+            tol = 1e-6 if fallback else 1e-15 * 10**log_cond * n
+            np.testing.assert_allclose(ddq, want, rtol=1e-6 if fallback else 0, atol=tol * np.abs(want).max())
+    threshold = 1.0 / COND_MAX  # a singular value on the threshold: LAPACK's call
+    A = np.diag([1.0, 1.0, threshold])
+    assert _extended_step(A, np.zeros(3), np.zeros((3, 0)), np.zeros((3, 0, 3)), np.zeros((3, 0)),
+                          np.zeros((3, 0)), np.zeros(3), np.zeros((3, 3)), np.zeros((3, 3)), np.zeros(3),
+                          np.ones(3), 0.0, 0.0, COND_MAX, GUARD_BAND)[2] == 2

@@ -223,3 +223,41 @@ def test_second_rate_needs_the_first():
 def test_split_raises_where_the_first_columns_are_singular():
     with pytest.raises(np.linalg.LinAlgError):
         null_space_split(np.array([[1.0, 2.0, 0.5], [2.0, 4.0, 1.0]]))
+
+
+def numpy_minors_null_space(J, H, J_dot, J_ddot):
+    """The numpy form of nullspace._signed_minor_sums in minors_null_space: every replaced
+    stack built by np.where and all minors in one batched np.linalg.det; returns
+    (N, dN, Ṅ, N̈)."""
+    m, n = J.shape
+    X = np.concatenate([H.transpose(2, 0, 1), J_dot[None], J_ddot[None]])
+    p = len(X)
+    cols = np.array([[c for c in range(n) if c != i] for i in range(n)])
+    signs = (-1.0) ** np.arange(n)
+    one = np.eye(m, dtype=bool)[:, :, None]
+    ab = [(a, b) for a in range(m) for b in range(a + 1, m)]
+    two = np.zeros((len(ab), m, 1), dtype=bool)
+    for k, (a, b) in enumerate(ab):
+        two[k, [a, b]] = True
+    R = np.concatenate([J[None], np.where(one, X[:, None], J).reshape(p * m, m, n),
+                        np.where(two, J_dot, J)])
+    D = np.linalg.det(R[:, :, cols].transpose(0, 2, 1, 3)) * signs
+    first = D[1:1 + p * m].reshape(p, m, n).sum(axis=1)
+    second = 2.0 * D[1 + p * m:].sum(axis=0)
+    return D[0][:, None], first[:n].T[:, None, :], first[n][:, None], (first[n + 1] + second)[:, None]
+
+
+@pytest.mark.parametrize("shape", [(1, 2), (2, 3), (3, 4), (5, 6)])
+def test_compiled_minors_match_numpy(shape):
+    """The compiled signed minors with their derivatives against the batched-det numpy
+    form, on random matrices and on a rank-deficient J (a zero row: N exactly 0)."""
+    m, n = shape
+    rng = np.random.default_rng(m)
+    for J in (rng.normal(size=(m, n)), np.vstack([np.zeros((1, n)), rng.normal(size=(m - 1, n))])):
+        H, J_dot, J_ddot = rng.normal(size=(m, n, n)), rng.normal(size=(m, n)), rng.normal(size=(m, n))
+        ns = NULL_SPACE_METHODS["minors"](J, H, J_dot, J_ddot)
+        want_all = numpy_minors_null_space(J, H, J_dot, J_ddot)
+        for got, want in zip((ns.N, ns.dN, ns.N_dot, ns.N_ddot), want_all):
+            assert got.shape == want.shape
+            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-13 * max(1.0, np.abs(want).max()))
+    assert np.all(NULL_SPACE_METHODS["minors"](np.vstack([np.zeros((1, n)), rng.normal(size=(m - 1, n))])).N == 0.0)

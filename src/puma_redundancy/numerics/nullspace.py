@@ -40,6 +40,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 
+import numba
 import numpy as np
 
 from ..errors import InvalidParameter
@@ -112,31 +113,74 @@ def split_null_space(J: np.ndarray, H: np.ndarray | None = None, J_dot: np.ndarr
 
 
 @lru_cache(maxsize=None)
-def _minor_tables(m: int, n: int, p: int, pairs: bool):
-    """Index tables of the signed minors of an (m, n) matrix with p replacement directions:
-    the columns kept for each minor (n, m), the signs (−1)^i (n,), the row masks of the
-    one-row replacements (m, m, 1) and, with ``pairs``, of the two-row replacements a < b
-    (pairs, m, 1), and the weights W that sum the replaced stacks' minors into N′[X_p]
-    (one row each) and, with ``pairs``, into 2 Σ_{a<b} (a last row)."""
-    cols = np.array([[c for c in range(n) if c != i] for i in range(n)], dtype=np.intp).reshape(n, m)
-    signs = (-1.0) ** np.arange(n)
-    one = np.eye(m, dtype=bool)[:, :, None]
-    ab = [(a, b) for a in range(m) for b in range(a + 1, m)] if pairs else []
-    two = np.zeros((len(ab), m, 1), dtype=bool)
-    for k, (a, b) in enumerate(ab):
-        two[k, [a, b]] = True
-    W = np.zeros((p + pairs, p * m + len(ab)))
+def _minor_tables(m: int, p: int, pairs: bool):
+    """The stacks whose signed minors the minors basis sums, for p directions X_k: J itself
+    (into N), J with row a replaced by row a of X_k for every k and a (into N′[X_k]) and,
+    with ``pairs``, J with rows a < b replaced by those of J̇ = X_{p−2} (twice, into the
+    row of J̈ = X_{p−1}: N̈ = N′[J̈] + N″[J̇, J̇]). As (source, into, weight): source[s, a] the
+    matrix (0: J, 1 + k: X_k) whose row a stack s takes, into[s] its output row
+    (0: N, 1 + k: X_k's), weight[s] its factor."""
+    source, into, weight = [[0] * m], [0], [1.0]
     for k in range(p):
-        W[k, k * m:(k + 1) * m] = 1.0
-    if pairs:
-        W[p, p * m:] = 2.0
-    return cols, signs, one, two, W
+        for a in range(m):
+            source.append([1 + k if c == a else 0 for c in range(m)])
+            into.append(1 + k)
+            weight.append(1.0)
+    for a in range(m if pairs else 0):
+        for b in range(a + 1, m):
+            source.append([p - 1 if c in (a, b) else 0 for c in range(m)])
+            into.append(p)
+            weight.append(2.0)
+    return np.array(source, dtype=np.intp), np.array(into, dtype=np.intp), np.array(weight)
+
+
+@numba.njit(cache=True)
+def _signed_minor_sums(rows, source, into, weight, outputs):
+    """O[into[s]] += weight[s] · C(stack s) for every stack s, C the signed minors
+    (−1)^i det(stack without column i) (n,) and stack s the (m, n) matrix whose row a is
+    row a of rows[source[s, a]]; each determinant by Gaussian elimination with partial
+    pivoting (LAPACK's getrf method), exactly zero where a pivot is.
+
+    Compiled because the minors basis with its derivatives takes 3 to 90 small
+    determinants every control step, which as numpy's batched det with the stacks built
+    around it is call overhead; tests/test_nullspace.py checks it against that numpy form."""
+    m, n = rows.shape[1], rows.shape[2]
+    O = np.zeros((outputs, n))
+    M = np.empty((m, m))
+    for s in range(len(source)):
+        for i in range(n):
+            for a in range(m):
+                c = 0
+                for j in range(n):
+                    if j != i:
+                        M[a, c] = rows[source[s, a], a, j]
+                        c += 1
+            det = -1.0 if i % 2 else 1.0
+            for c in range(m):
+                piv = c
+                for a in range(c + 1, m):
+                    if abs(M[a, c]) > abs(M[piv, c]):
+                        piv = a
+                if M[piv, c] == 0.0:
+                    det = 0.0
+                    break
+                if piv != c:
+                    det = -det
+                    for k in range(c, m):
+                        M[c, k], M[piv, k] = M[piv, k], M[c, k]
+                det *= M[c, c]
+                for a in range(c + 1, m):
+                    f = M[a, c] / M[c, c]
+                    for k in range(c + 1, m):
+                        M[a, k] -= f * M[c, k]
+            O[into[s], i] += weight[s] * det
+    return O
 
 
 def minors_null_space(J: np.ndarray, H: np.ndarray | None = None, J_dot: np.ndarray | None = None,
                       J_ddot: np.ndarray | None = None) -> NullSpace:
     """Signed-minors null vector of J (m, m + 1) as (n, 1) and, given H, J̇, J̈, its
-    derivatives by multilinearity (module doc): every determinant in one batched call."""
+    derivatives by multilinearity (module doc): every minor in one compiled call."""
     m, n = _shape(J)
     if n != m + 1:
         raise InvalidParameter(
@@ -145,13 +189,11 @@ def minors_null_space(J: np.ndarray, H: np.ndarray | None = None, J_dot: np.ndar
         )
     X = _directions(H, J_dot, J_ddot, m, n)
     p, pairs = len(X), J_ddot is not None
-    cols, signs, one, two, W = _minor_tables(m, n, p, pairs)
-    # J; J with row a replaced by row a of X_p, for every p and a; with rows a < b replaced by J̇'s
-    R = np.concatenate([J[None], np.where(one, X[:, None], J).reshape(p * m, m, n)]
-                       + ([np.where(two, J_dot, J)] if pairs else []))
-    D = np.linalg.det(R[:, :, cols].transpose(0, 2, 1, 3)) * signs  # the signed minors of each, (stack, n)
-    sums = (W @ D[1:])[:, :, None]  # N′[X_p] (p, n, 1), then N″[J̇, J̇]
-    return _assemble(D[0][:, None], sums[:p], n, H, J_dot, J_ddot, sums[p] if pairs else None)
+    source, into, weight = _minor_tables(m, p, pairs)
+    O = _signed_minor_sums(np.concatenate([J[None], X]), source, into, weight, p + 1)[:, :, None]
+    k = 0 if H is None else n
+    return NullSpace(O[0], None if H is None else O[1:n + 1].transpose(1, 2, 0),
+                     None if J_dot is None else O[k + 1], None if J_ddot is None else O[k + 2])
 
 
 #: name → basis function (J, H=None, J̇=None, J̈=None) -> :class:`NullSpace`; the

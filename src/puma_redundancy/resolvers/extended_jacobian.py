@@ -40,6 +40,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from ..checks import number
@@ -54,6 +55,12 @@ from .base import Resolver, ResolverOutput, register_resolver
 #: it a 1e-16-accurate solve loses more than 6 significant digits, and the q̈ it gives
 #: would ask torques far outside the PUMA's limits anyway.
 COND_MAX = 1e10
+
+#: Relative width of the band around the guard's threshold σ_max/COND_MAX in which the
+#: compiled solve leaves the decision to LAPACK's SVD (:func:`solve_or_lstsq`): its
+#: singular values carry an absolute error ≈ n ε σ_max, as LAPACK's do, a 1e-5 relative
+#: error at the threshold, so outside the band both drop the same singular values.
+GUARD_BAND = 1e-3
 
 
 @dataclass(frozen=True)
@@ -72,41 +79,159 @@ class ExtendedTerms:
     dJe_dq: np.ndarray
 
 
-def _dg_dq(ns, derivatives) -> np.ndarray:
-    """∂g/∂q = Nᵀ Hess h + ∇hᵀ ∂N/∂q (r, n) from a NullSpace with dN and a criterion's
-    Derivatives with the Hessian."""
-    n, r = ns.N.shape
-    return ns.N.T @ derivatives.hessian + (derivatives.gradient @ ns.dN.reshape(n, r * n)).reshape(r, n)
-
-
 def optimality(model, criterion, method: str, q: np.ndarray, J: np.ndarray | None = None):
     """g(q) = Nᵀ∇h (r,) and ∂g/∂q (r, n) for a criterion of variable "q"; ``method`` names
     the null-space basis (:data:`..numerics.nullspace.NULL_SPACE_METHODS`)."""
     J = model.jacobian(q) if J is None else J
+    m, n = J.shape
     ns = NULL_SPACE_METHODS[method](J, model.jacobian_hessian(q))
     d = criterion.evaluate(q, np.zeros_like(q), order=2)
-    return ns.N.T @ d.gradient, _dg_dq(ns, d)
+    still, zero = np.zeros_like(ns.N), np.zeros((n, n))  # at rest: Ṅ, N̈, q̇ and the rate vanish
+    g, Je = _extended_step(J, np.zeros(m), ns.N, ns.dN, still, still, d.gradient, d.hessian, zero, zero[0],
+                           np.zeros(m), 0.0, 0.0, COND_MAX, GUARD_BAND)[3:5]
+    return g, Je[m:]
+
+
+@numba.njit(cache=True)
+def _extended_step(J, dJdq, N, dN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, kv, cond_max, band):
+    """The extended system of the module doc and its solve, for any m, n = m + r.
+
+    Assembles g = Nᵀ∇h, J_e = [J ; ∂g/∂q], J̇_e q̇ and the right-hand side
+    [w ; −kv ġ − kp g] − J̇_e q̇, and solves the system through a one-sided Jacobi SVD of
+    J_e (Hestenes: plane rotations of the columns until they are orthogonal, V
+    accumulated; σ_j the column norms) with the guard of :func:`solve_or_lstsq`: the
+    σ ≤ σ_max/``cond_max`` dropped (the minimum-norm least-squares solution). Returns
+    (q̈, cond(J_e), status, g, J_e, J̇_e q̇), status 0 solved, 1 solved with singular
+    values dropped, 2 left to :func:`solve_or_lstsq` (J_e zero, the sweeps not converged,
+    or a σ within ``band`` (relative) of the threshold); q̈ NaN, cond inf and status 0
+    where a term is not finite.
+
+    Compiled because every step of the resolver makes it, and written as numpy it is some
+    twenty array calls on 3×3 to 7×7 arrays plus an SVD, whose call overhead outweighs the
+    arithmetic; tests/test_extended_jacobian.py checks it against its numpy form."""
+    m, n = J.shape
+    r = n - m
+    Je = np.empty((n, n))
+    dJe = np.empty(n)
+    b = np.empty(n)
+    g = np.empty(r)
+    hd = np.zeros(n)  # Hess h q̇
+    rd = np.zeros(n)  # (d/dt Hess h) q̇
+    for i in range(n):
+        for j in range(n):
+            hd[i] += hess[i, j] * dq[j]
+            rd[i] += rate[i, j] * dq[j]
+    for i in range(m):
+        for j in range(n):
+            Je[i, j] = J[i, j]
+        dJe[i] = dJdq[i]
+        b[i] = w[i] - dJdq[i]
+    for a in range(r):
+        ga, dga, gdq = 0.0, 0.0, 0.0
+        for i in range(n):
+            ga += N[i, a] * grad[i]
+            dga += 2.0 * N_dot[i, a] * hd[i] + N[i, a] * rd[i] + N_ddot[i, a] * grad[i]
+        for k in range(n):
+            s = 0.0
+            for i in range(n):
+                s += N[i, a] * hess[i, k] + grad[i] * dN[i, a, k]
+            Je[m + a, k] = s
+            gdq += s * dq[k]
+        g[a] = ga
+        dJe[m + a] = dga
+        b[m + a] = -kv * gdq - kp * ga - dga
+    ddq = np.full(n, np.nan)
+    if not (np.isfinite(Je).all() and np.isfinite(b).all()):
+        return ddq, np.inf, 0, g, Je, dJe
+    A = Je.copy()
+    V = np.eye(n)
+    tol = n * 2.220446049250313e-16  # columns orthogonal to round-off
+    converged = False
+    norms = np.empty(n)  # the squared column norms: from A at each sweep, updated by its rotations
+    for _ in range(60):
+        for j in range(n):
+            s = 0.0
+            for i in range(n):
+                s += A[i, j] * A[i, j]
+            norms[j] = s
+        rotated = False
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                gamma = 0.0
+                for i in range(n):
+                    gamma += A[i, p] * A[i, q]
+                if not abs(gamma) > tol * np.sqrt(max(norms[p] * norms[q], 0.0)):
+                    continue
+                rotated = True
+                zeta = (norms[q] - norms[p]) / (2.0 * gamma)
+                t = (1.0 if zeta >= 0.0 else -1.0) / (abs(zeta) + np.hypot(1.0, zeta))
+                c = 1.0 / np.sqrt(1.0 + t * t)
+                s = c * t
+                norms[p] -= t * gamma
+                norms[q] += t * gamma
+                for i in range(n):
+                    x, y = A[i, p], A[i, q]
+                    A[i, p], A[i, q] = c * x - s * y, s * x + c * y
+                    x, y = V[i, p], V[i, q]
+                    V[i, p], V[i, q] = c * x - s * y, s * x + c * y
+        if not rotated:
+            converged = True
+            break
+    sigma = np.empty(n)
+    for j in range(n):
+        s = 0.0
+        for i in range(n):
+            s += A[i, j] * A[i, j]
+        sigma[j] = np.sqrt(s)
+    top, low = sigma.max(), sigma.min()
+    cond = top / low if low > 0.0 else np.inf
+    threshold = top / cond_max
+    if not (converged and top > 0.0):
+        return ddq, cond, 2, g, Je, dJe
+    for j in range(n):
+        if abs(sigma[j] - threshold) <= band * threshold:
+            return ddq, cond, 2, g, Je, dJe
+    ddq[:] = 0.0
+    status = 0
+    for j in range(n):  # q̈ = Σ_kept v_j (u_jᵀ b)/σ_j with u_j σ_j the column j of A
+        if not sigma[j] * cond_max > top:
+            status = 1
+            continue
+        s = 0.0
+        for i in range(n):
+            s += A[i, j] * b[i]
+        s /= sigma[j] * sigma[j]
+        for i in range(n):
+            ddq[i] += V[i, j] * s
+    return ddq, cond, status, g, Je, dJe
+
+
+def _step(model, criterion, method, kin, w, kp, kv):
+    """(h, q̈, cond, status, g, J_e, J̇_e q̇) of :func:`_extended_step` at the state of ``kin``:
+    J's derivatives, the null space with Ṅ, N̈ and the criterion to order 2 along q̇, once."""
+    q, dq = kin.q, kin.dq
+    kd = jacobian_derivatives(model, q)
+    J_dot = kd.H @ dq
+    ns = NULL_SPACE_METHODS[method](kin.J, kd.H, J_dot, kd.T @ dq @ dq)
+    d = criterion.evaluate(q, dq, order=2, along=dq)
+    return (d.value, *_extended_step(kin.J, kin.dJdq, ns.N, ns.dN, ns.N_dot, ns.N_ddot, d.gradient, d.hessian,
+                                      d.hessian_rate, dq, w, float(kp), float(kv), COND_MAX, GUARD_BAND))
 
 
 def extended_terms(model, criterion, method: str, kin) -> ExtendedTerms:
     """h, g, ∂g/∂q, J_e and J̇_e q̇ at the state of ``kin`` (a :class:`Kinematics`), exact
     (module doc). Raises LinAlgError where the split's J_a is exactly singular."""
-    q, dq, J = kin.q, kin.dq, kin.J
-    kd = jacobian_derivatives(model, q)
-    J_dot = kd.H @ dq
-    ns = NULL_SPACE_METHODS[method](J, kd.H, J_dot, kd.T @ dq @ dq)
-    d = criterion.evaluate(q, dq, order=2, along=dq)
-    G = _dg_dq(ns, d)
-    dGdq = 2.0 * ns.N_dot.T @ (d.hessian @ dq) + ns.N.T @ (d.hessian_rate @ dq) + ns.N_ddot.T @ d.gradient
-    return ExtendedTerms(d.value, ns.N.T @ d.gradient, G, np.concatenate([J, G]),
-                         np.concatenate([kin.dJdq, dGdq]))
+    m = len(kin.J)
+    h, _, _, _, g, Je, dJe = _step(model, criterion, method, kin, np.zeros(m), 0.0, 0.0)
+    return ExtendedTerms(h, g, Je[m:], Je, dJe)
 
 
 def solve_or_lstsq(Je: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, float, bool]:
     """(q̈, cond(J_e), fallback): J_e⁻¹ rhs through the SVD J_e = U Σ Vᵀ, with the singular
     values σ ≤ σ_max/COND_MAX dropped where there are any (``fallback``: the minimum-norm
     least-squares solution, as np.linalg.lstsq with rcond = 1/COND_MAX); q̈ NaN and cond
-    inf where J_e or rhs is not finite."""
+    inf where J_e or rhs is not finite. The resolver's solve where the compiled one of
+    :func:`_extended_step` leaves the guard's decision to LAPACK (:data:`GUARD_BAND`)."""
     if not (np.isfinite(Je).all() and np.isfinite(rhs).all()):
         return np.full(len(rhs), np.nan), np.inf, False
     U, s, Vt = np.linalg.svd(Je)
@@ -245,13 +370,17 @@ class ExtendedJacobian(Resolver):
         kp = task.kp if self.kp_g is None else self.kp_g
         kv = task.kv if self.kv_g is None else self.kv_g
         try:
-            t = extended_terms(self.model, self.criterion, self.method, kin)
+            h, ddq, cond, status, g, Je, dJe = _step(self.model, self.criterion, self.method, kin, task.w,
+                                                     kp, kv)
         except np.linalg.LinAlgError:  # no basis: the split's J_a exactly singular
             nan = np.full(len(kin.q), np.nan)
             return ResolverOutput(nan, {"h": np.nan, "g": np.nan, "cond_Je": np.inf, "lstsq": 0.0})
-        ddg = -kv * (t.G @ kin.dq) - kp * t.g
-        ddq, cond, fallback = solve_or_lstsq(t.Je, np.concatenate([task.w, ddg]) - t.dJe_dq)
-        return ResolverOutput(ddq, {"h": t.h, "g": float(np.linalg.norm(t.g)), "cond_Je": cond,
+        fallback = status == 1
+        if status == 2:  # the guard's decision too close to call: LAPACK's SVD takes it
+            m = len(task.w)
+            ddg = -kv * (Je[m:] @ kin.dq) - kp * g
+            ddq, cond, fallback = solve_or_lstsq(Je, np.concatenate([task.w, ddg]) - dJe)
+        return ResolverOutput(ddq, {"h": h, "g": float(np.sqrt(g @ g)), "cond_Je": cond,
                                     "lstsq": float(fallback)})
 
 
