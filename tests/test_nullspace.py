@@ -225,8 +225,38 @@ def test_split_raises_where_the_first_columns_are_singular():
         null_space_split(np.array([[1.0, 2.0, 0.5], [2.0, 4.0, 1.0]]))
 
 
+def numpy_split_null_space(J, H, J_dot, J_ddot):
+    """The numpy form of nullspace._bases for the split: J_a⁻¹ [J_b | X_1 | … | X_p] in one
+    np.linalg.solve; returns (N, dN, Ṅ, N̈)."""
+    m, n = J.shape
+    r = n - m
+    X = np.concatenate([H.transpose(2, 0, 1), J_dot[None], J_ddot[None]])
+    p = len(X)
+    Y = np.linalg.solve(J[:, :m], np.concatenate([J[:, m:], X.transpose(1, 0, 2).reshape(m, p * n)], axis=1))
+    N = np.concatenate([-Y[:, :r], np.eye(r)])
+    P = Y[:, r:].reshape(m, p, n).transpose(1, 0, 2)  # J_a⁻¹ X_p, (p, m, n)
+    first = np.zeros((p, n, r))
+    first[:, :m] = -(P @ N)  # N′[X_p] = [−J_a⁻¹ X_p N ; 0]
+    second = np.zeros((n, r))  # N″[J̇, J̇] = [−2 J_a⁻¹ J̇ Ṅ ; 0]
+    second[:m] = -2.0 * (P[-2] @ first[-2])
+    return N, first[:n].transpose(1, 2, 0), first[n], first[n + 1] + second
+
+
+@pytest.mark.parametrize("shape", [(1, 2), (2, 3), (3, 4), (2, 7), (3, 7), (4, 6)])
+def test_compiled_split_matches_numpy(shape):
+    """The compiled column split with its derivatives against the one-solve numpy form."""
+    m, n = shape
+    rng = np.random.default_rng(n)
+    J, H = rng.normal(size=(m, n)), rng.normal(size=(m, n, n))
+    J_dot, J_ddot = rng.normal(size=(m, n)), rng.normal(size=(m, n))
+    ns = NULL_SPACE_METHODS["split"](J, H, J_dot, J_ddot)
+    for got, want in zip((ns.N, ns.dN, ns.N_dot, ns.N_ddot), numpy_split_null_space(J, H, J_dot, J_ddot)):
+        assert got.shape == want.shape
+        np.testing.assert_allclose(got, want, rtol=1e-11, atol=1e-12 * max(1.0, np.abs(want).max()))
+
+
 def numpy_minors_null_space(J, H, J_dot, J_ddot):
-    """The numpy form of nullspace._signed_minor_sums in minors_null_space: every replaced
+    """The numpy form of nullspace._bases for the minors: every replaced
     stack built by np.where and all minors in one batched np.linalg.det; returns
     (N, dN, Ṅ, N̈)."""
     m, n = J.shape

@@ -79,37 +79,12 @@ def _directions(H, J_dot, J_ddot, m: int, n: int) -> np.ndarray:
     return np.concatenate(parts) if parts else np.zeros((0, m, n))
 
 
-def _assemble(N, first, n, H, J_dot, J_ddot, second) -> NullSpace:
-    """NullSpace from N and N′ of :func:`_directions` (first, (p, n, r)) and N″[J̇, J̇]."""
-    k = 0
-    dN = None
-    if H is not None:
-        dN, k = first[:n].transpose(1, 2, 0), n
-    N_dot = None if J_dot is None else first[k]
-    N_ddot = None if J_ddot is None else first[k + 1] + second
-    return NullSpace(N, dN, N_dot, N_ddot)
-
-
 def split_null_space(J: np.ndarray, H: np.ndarray | None = None, J_dot: np.ndarray | None = None,
                      J_ddot: np.ndarray | None = None) -> NullSpace:
     """Column-split basis N = [−J_a⁻¹ J_b ; I] of J (m, n) and, given H, J̇, J̈, its
-    derivatives (module doc): one solve with J_a for everything. Raises LinAlgError where
-    J_a is exactly singular."""
-    m, n = _shape(J)
-    r = n - m
-    X = _directions(H, J_dot, J_ddot, m, n)
-    p = len(X)
-    # J_a⁻¹ [J_b | X_1 | … | X_p] in one solve
-    Y = np.linalg.solve(J[:, :m], np.concatenate([J[:, m:], X.transpose(1, 0, 2).reshape(m, p * n)], axis=1))
-    N = np.concatenate([-Y[:, :r], np.eye(r)])
-    P = Y[:, r:].reshape(m, p, n).transpose(1, 0, 2)  # J_a⁻¹ X_p, (p, m, n)
-    first = np.zeros((p, n, r))
-    first[:, :m] = -(P @ N)  # N′[X_p] = [−J_a⁻¹ X_p N ; 0]
-    second = None
-    if J_ddot is not None:  # N″[J̇, J̇] = [−2 J_a⁻¹ J̇ Ṅ ; 0]
-        second = np.zeros((n, r))
-        second[:m] = -2.0 * (P[-2] @ first[-2])
-    return _assemble(N, first, n, H, J_dot, J_ddot, second)
+    derivatives (module doc): one factorisation of J_a for everything. Raises LinAlgError
+    where J_a is exactly singular (a zero pivot)."""
+    return _null_space(J, H, J_dot, J_ddot, False)
 
 
 @lru_cache(maxsize=None)
@@ -134,47 +109,133 @@ def _minor_tables(m: int, p: int, pairs: bool):
     return np.array(source, dtype=np.intp), np.array(into, dtype=np.intp), np.array(weight)
 
 
-@numba.njit(cache=True)
-def _signed_minor_sums(rows, source, into, weight, outputs):
-    """O[into[s]] += weight[s] · C(stack s) for every stack s, C the signed minors
-    (−1)^i det(stack without column i) (n,) and stack s the (m, n) matrix whose row a is
-    row a of rows[source[s, a]]; each determinant by Gaussian elimination with partial
-    pivoting (LAPACK's getrf method), exactly zero where a pivot is.
+_NO_TABLES = (np.zeros((0, 0), dtype=np.intp), np.zeros(0, dtype=np.intp), np.zeros(0))
 
-    Compiled because the minors basis with its derivatives takes 3 to 90 small
-    determinants every control step, which as numpy's batched det with the stacks built
-    around it is call overhead; tests/test_nullspace.py checks it against that numpy form."""
-    m, n = rows.shape[1], rows.shape[2]
-    O = np.zeros((outputs, n))
+
+@numba.njit(cache=True)
+def _bases(J, X, pairs, minors, source, into, weight):
+    """O (1 + p, n, r): O[0] = N and O[1 + k] = N′[X_k] for the p directions X (p, m, n),
+    with N″[J̇, J̇] added to the last (J̈'s) where ``pairs`` (J̇ = X_{p−2}); for the
+    basis the flag ``minors`` names (module doc), any m and n (the minors n = m + 1).
+
+    * minors: O[into[s], :, 0] += weight[s] · C(stack s) over the stacks of
+      :func:`_minor_tables`, C the signed minors (−1)^i det(stack without column i) and
+      stack s the matrix whose row a is row a of J (source 0) or of X_{source − 1}; each
+      determinant by Gaussian elimination with partial pivoting (LAPACK's getrf method),
+      exactly zero where a pivot is.
+    * split: J_a = P L U once (partial pivoting; LinAlgError at a zero pivot), then the
+      solves N_top = −J_a⁻¹ J_b, N′[X_k]_top = −J_a⁻¹ (X_k N) and, with ``pairs``,
+      N″[J̇, J̇]_top = −2 J_a⁻¹ (J̇ Ṅ); the lower blocks I and 0.
+
+    Compiled because the basis with its derivatives is taken every control step, and as
+    numpy it is one batched det or solve amid a dozen array calls on 2×3 to 3×7 arrays,
+    whose call overhead outweighs the arithmetic; tests/test_nullspace.py checks it
+    against that numpy form."""
+    m, n = J.shape
+    r = n - m
+    p = X.shape[0]
+    O = np.zeros((p + 1, n, r))
     M = np.empty((m, m))
-    for s in range(len(source)):
-        for i in range(n):
-            for a in range(m):
-                c = 0
-                for j in range(n):
-                    if j != i:
-                        M[a, c] = rows[source[s, a], a, j]
-                        c += 1
-            det = -1.0 if i % 2 else 1.0
-            for c in range(m):
-                piv = c
-                for a in range(c + 1, m):
-                    if abs(M[a, c]) > abs(M[piv, c]):
-                        piv = a
-                if M[piv, c] == 0.0:
-                    det = 0.0
-                    break
-                if piv != c:
-                    det = -det
-                    for k in range(c, m):
-                        M[c, k], M[piv, k] = M[piv, k], M[c, k]
-                det *= M[c, c]
-                for a in range(c + 1, m):
-                    f = M[a, c] / M[c, c]
-                    for k in range(c + 1, m):
-                        M[a, k] -= f * M[c, k]
-            O[into[s], i] += weight[s] * det
+    if minors:
+        for s in range(len(source)):
+            for i in range(n):
+                for a in range(m):
+                    c = 0
+                    for j in range(n):
+                        if j != i:
+                            M[a, c] = J[a, j] if source[s, a] == 0 else X[source[s, a] - 1, a, j]
+                            c += 1
+                det = -1.0 if i % 2 else 1.0
+                for c in range(m):
+                    piv = c
+                    for a in range(c + 1, m):
+                        if abs(M[a, c]) > abs(M[piv, c]):
+                            piv = a
+                    if M[piv, c] == 0.0:
+                        det = 0.0
+                        break
+                    if piv != c:
+                        det = -det
+                        for k in range(c, m):
+                            M[c, k], M[piv, k] = M[piv, k], M[c, k]
+                    det *= M[c, c]
+                    for a in range(c + 1, m):
+                        f = M[a, c] / M[c, c]
+                        for k in range(c + 1, m):
+                            M[a, k] -= f * M[c, k]
+                O[into[s], i, 0] += weight[s] * det
+        return O
+    perm = np.arange(m)
+    for a in range(m):
+        for c in range(m):
+            M[a, c] = J[a, c]
+    for c in range(m):  # J_a = P L U: L's multipliers below the diagonal of M, U on and above
+        piv = c
+        for a in range(c + 1, m):
+            if abs(M[a, c]) > abs(M[piv, c]):
+                piv = a
+        if M[piv, c] == 0.0:
+            raise np.linalg.LinAlgError("Singular matrix")
+        if piv != c:
+            perm[c], perm[piv] = perm[piv], perm[c]
+            for k in range(m):
+                M[c, k], M[piv, k] = M[piv, k], M[c, k]
+        for a in range(c + 1, m):
+            M[a, c] /= M[c, c]
+            for k in range(c + 1, m):
+                M[a, k] -= M[a, c] * M[c, k]
+    for stage in range(3 if pairs else 2):  # J_b, then X_k N for every k, then J̇ Ṅ
+        width = p * r if stage == 1 else r
+        B = np.zeros((m, width))
+        for a in range(m):
+            for j in range(width):
+                if stage == 0:
+                    B[a, j] = J[a, m + j]
+                elif stage == 1:
+                    k, jj = j // r, j % r
+                    for i in range(n):
+                        B[a, j] += X[k, a, i] * O[0, i, jj]
+                else:
+                    for i in range(m):
+                        B[a, j] += X[p - 2, a, i] * O[p - 1, i, j]
+        Y = np.empty((m, width))
+        for a in range(m):
+            for j in range(width):
+                Y[a, j] = B[perm[a], j]
+        for c in range(m):
+            for a in range(c + 1, m):
+                for j in range(width):
+                    Y[a, j] -= M[a, c] * Y[c, j]
+        for a in range(m - 1, -1, -1):
+            for j in range(width):
+                t = Y[a, j]
+                for k in range(a + 1, m):
+                    t -= M[a, k] * Y[k, j]
+                Y[a, j] = t / M[a, a]
+        for a in range(m):
+            for j in range(width):
+                if stage == 0:
+                    O[0, a, j] = -Y[a, j]
+                elif stage == 1:
+                    O[1 + j // r, a, j % r] = -Y[a, j]
+                else:
+                    O[p, a, j] -= 2.0 * Y[a, j]
+        if stage == 0:
+            for j in range(r):
+                O[0, m + j, j] = 1.0
     return O
+
+
+def _null_space(J, H, J_dot, J_ddot, minors: bool) -> NullSpace:
+    """NullSpace of the basis ``minors`` names from :func:`_bases`, N′ taken along H's
+    slices, J̇ and J̈ (those given)."""
+    m, n = _shape(J)
+    X = _directions(H, J_dot, J_ddot, m, n)
+    p, pairs = len(X), J_ddot is not None
+    O = _bases(J, X, pairs, minors, *(_minor_tables(m, p, pairs) if minors else _NO_TABLES))
+    k = 0 if H is None else n
+    return NullSpace(O[0], None if H is None else O[1:n + 1].transpose(1, 2, 0),
+                     None if J_dot is None else O[k + 1], None if J_ddot is None else O[k + 2])
 
 
 def minors_null_space(J: np.ndarray, H: np.ndarray | None = None, J_dot: np.ndarray | None = None,
@@ -187,13 +248,7 @@ def minors_null_space(J: np.ndarray, H: np.ndarray | None = None, J_dot: np.ndar
             f"the signed-minors null vector needs exactly one degree of redundancy (n = m + 1), "
             f"got J of shape {J.shape}; use the column split for r = {n - m}"
         )
-    X = _directions(H, J_dot, J_ddot, m, n)
-    p, pairs = len(X), J_ddot is not None
-    source, into, weight = _minor_tables(m, p, pairs)
-    O = _signed_minor_sums(np.concatenate([J[None], X]), source, into, weight, p + 1)[:, :, None]
-    k = 0 if H is None else n
-    return NullSpace(O[0], None if H is None else O[1:n + 1].transpose(1, 2, 0),
-                     None if J_dot is None else O[k + 1], None if J_ddot is None else O[k + 2])
+    return _null_space(J, H, J_dot, J_ddot, True)
 
 
 #: name → basis function (J, H=None, J̇=None, J̈=None) -> :class:`NullSpace`; the
