@@ -349,3 +349,46 @@ def test_revolution_count_is_a_parameter(tmp_path):
     paths = plot_run(r.record, r.params, tmp_path)
     assert [p.name for p in paths] == [*FIGURE_NAMES, REVOLUTIONS_FIGURE]
     assert all(p.stat().st_size > 10_000 for p in paths)
+
+
+def numpy_integrable_step(J, H, T, K, torque, dq, dJdq, w, kp, kv):
+    """The numpy form of integrable_inverse._integrable_step (module doc): q̈ and the tool
+    force f = (JJᵀ)⁻¹Jτ with its rate, A and Ȧ, and the two KKT solves."""
+    m, n = J.shape
+    J_dot = H @ dq
+    JdJ = J_dot @ J.T
+    Y = np.linalg.solve(J @ J.T, np.column_stack([J @ torque, J_dot @ torque + J @ (K @ dq), JdJ + JdJ.T]))
+    f, df = Y[:, 0], Y[:, 1] - Y[:, 2:] @ Y[:, 0]
+
+    def contract(v, H):
+        return (v @ H.reshape(len(v), -1)).reshape(H.shape[1:])
+
+    A = K - contract(f, H)
+    dA = -contract(df, H) - contract(f, T @ dq)
+    kkt = np.block([[A, J.T], [J, np.zeros((m, m))]])
+    unbalanced = torque - J.T @ f
+    rhs = np.zeros((n + m, 2))
+    rhs[n:, 0], rhs[:n, 1] = J @ dq, -unbalanced
+    sol = np.linalg.solve(kkt, rhs)
+    Gdx, Ldx, e = sol[:n, 0], sol[n:, 0], -sol[:n, 1]
+    rhs[:n, 0], rhs[n:, 0] = -(dA @ Gdx + J_dot.T @ Ldx), -(J_dot @ Gdx)
+    rhs[:n, 1], rhs[n:, 1] = 0.0, w - dJdq + J_dot @ Gdx
+    sol = np.linalg.solve(kkt, rhs)
+    return sol[:n, 1] + sol[:n, 0] - kv * (dq - Gdx) - kp * e, f, A, unbalanced
+
+
+def test_compiled_integrable_step_matches_numpy(robot, rng, sample_state, panda_q0):
+    """The compiled law (q̈, f, A, τ − Jᵀf) against its numpy form, off the manifold."""
+    from puma_redundancy.numerics.kinematic_derivatives import jacobian_derivatives
+    from puma_redundancy.resolvers.integrable_inverse import _integrable_step
+
+    compliance, rest_deg, _ = _loaded_springs(robot, panda_q0)
+    K, rest = np.diag(1.0 / np.asarray(compliance)), np.deg2rad(rest_deg)
+    m = robot.m
+    for _ in range(4):
+        q, dq = sample_state(robot, rng)
+        kin = robot.compute(q, dq)
+        kd = jacobian_derivatives(robot, q)
+        args = (kin.J, kd.H, kd.T, K, K @ (q - rest), dq, kin.dJdq, rng.normal(size=m), KP, KV)
+        for got, want in zip(_integrable_step(*args), numpy_integrable_step(*args)):
+            np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12 * np.abs(want).max())

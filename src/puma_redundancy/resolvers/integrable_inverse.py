@@ -74,6 +74,7 @@ spring torque), and the arm returns to it whenever the tool returns to the start
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from ..criteria import make_criterion
@@ -139,31 +140,141 @@ def cyclic_z_h1(gain: float = Z_GAIN, damping: float = Z_DAMPING):
 # -- J# level ---------------------------------------------------------------------------
 
 
-def tool_force(J, torque, J_dot=None, torque_rate=None):
-    """The tool force f = (JJᵀ)⁻¹ J τ [N] (m,) that best balances the joint torque τ [N m],
-    and, given J̇ and τ̇, its rate ḟ = (JJᵀ)⁻¹(J̇τ + Jτ̇ − (J̇Jᵀ + JJ̇ᵀ) f) (module doc) as a
-    second value (None otherwise); one solve with JJᵀ."""
-    if J_dot is None:
-        return np.linalg.solve(J @ J.T, J @ torque), None
-    JdJ = J_dot @ J.T
-    Y = np.linalg.solve(J @ J.T, np.column_stack([J @ torque, J_dot @ torque + J @ torque_rate, JdJ + JdJ.T]))
-    f = Y[:, 0]
-    return f, Y[:, 1] - Y[:, 2:] @ f
+@numba.njit(cache=True)
+def _integrable_step(J, H, T, K, torque, dq, dJdq, w, kp, kv):
+    """The J#-level law of the module doc at one state, for any m and n: returns
+    (q̈, f, A, τ − Jᵀf) with f the tool force [N] (m,) and A = K − Σ_a f_a ∇²x_a (n, n).
+
+    Three linear systems, each solved by Gaussian elimination with partial pivoting
+    (LAPACK's gesv method; LinAlgError where a pivot is exactly zero, as numpy's solve):
+    (JJᵀ) [f | y | Z] = [Jτ | J̇τ + Jτ̇ | J̇Jᵀ + JJ̇ᵀ] (ḟ = y − Z f), then 𝒦 with the right-hand
+    sides [[0, −(τ − Jᵀf)], [Jq̇, 0]] (G ẋ, Λ ẋ and −e) and with
+    [[−(Ȧ Gẋ + J̇ᵀ Λẋ), 0], [−J̇ Gẋ, w − J̇q̇ + J̇ Gẋ]] (Ġ ẋ and G(w − J̇q̇ + J̇Gẋ)).
+    H[a, i, k] = ∂J_ai/∂q_k, T[a, i, k, l] = ∂²J_ai/∂q_k∂q_l, τ̇ = K q̇.
+
+    Compiled because every step of the resolver makes it, and written as numpy it is some
+    thirty array calls and three LAPACK solves on 2×2 to 10×10 arrays, whose call overhead
+    outweighs the arithmetic; tests/test_cyclic.py checks it against its numpy form."""
+    m, n = J.shape
+    N = n + m
+    Jd = np.zeros((m, n))  # J̇ = H q̇
+    dtau = np.zeros(n)  # τ̇ = K q̇
+    for a in range(m):
+        for i in range(n):
+            for k in range(n):
+                Jd[a, i] += H[a, i, k] * dq[k]
+    for i in range(n):
+        for k in range(n):
+            dtau[i] += K[i, k] * dq[k]
+    f = np.zeros(m)
+    df = np.zeros(m)
+    A = K.copy()
+    dA = np.zeros((n, n))
+    unbalanced = torque.copy()
+    Gdx = np.zeros(n)
+    Ldx = np.zeros(m)
+    e = np.zeros(n)
+    ddq = np.zeros(n)
+    for stage in range(3):
+        size, width = (m, m + 2) if stage == 0 else (N, 2)
+        S = np.zeros((size, size + width))  # [matrix | right-hand sides]
+        if stage == 0:
+            for a in range(m):
+                for c in range(m):
+                    for i in range(n):
+                        S[a, c] += J[a, i] * J[c, i]
+                        S[a, m + 2 + c] += Jd[a, i] * J[c, i] + J[a, i] * Jd[c, i]
+                for i in range(n):
+                    S[a, m] += J[a, i] * torque[i]
+                    S[a, m + 1] += Jd[a, i] * torque[i] + J[a, i] * dtau[i]
+        else:
+            for i in range(n):
+                for k in range(n):
+                    S[i, k] = A[i, k]
+                for a in range(m):
+                    S[i, n + a] = J[a, i]
+                    S[n + a, i] = J[a, i]
+            if stage == 1:
+                for i in range(n):
+                    S[i, N + 1] = -unbalanced[i]
+                for a in range(m):
+                    for i in range(n):
+                        S[n + a, N] += J[a, i] * dq[i]
+            else:
+                for i in range(n):
+                    t = 0.0
+                    for k in range(n):
+                        t += dA[i, k] * Gdx[k]
+                    for a in range(m):
+                        t += Jd[a, i] * Ldx[a]
+                    S[i, N] = -t
+                for a in range(m):
+                    t = 0.0
+                    for i in range(n):
+                        t += Jd[a, i] * Gdx[i]
+                    S[n + a, N] = -t
+                    S[n + a, N + 1] = w[a] - dJdq[a] + t
+        cols = size + width
+        for c in range(size):
+            piv = c
+            for a in range(c + 1, size):
+                if abs(S[a, c]) > abs(S[piv, c]):
+                    piv = a
+            if not S[piv, c] != 0.0:
+                raise np.linalg.LinAlgError("Singular matrix")
+            if piv != c:
+                for k in range(c, cols):
+                    S[c, k], S[piv, k] = S[piv, k], S[c, k]
+            for a in range(c + 1, size):
+                factor = S[a, c] / S[c, c]
+                for k in range(c, cols):
+                    S[a, k] -= factor * S[c, k]
+        X = np.empty((size, width))
+        for a in range(size - 1, -1, -1):
+            for j in range(width):
+                t = S[a, size + j]
+                for k in range(a + 1, size):
+                    t -= S[a, k] * X[k, j]
+                X[a, j] = t / S[a, a]
+        if stage == 0:
+            for a in range(m):
+                f[a] = X[a, 0]
+            for a in range(m):
+                df[a] = X[a, 1]
+                for c in range(m):
+                    df[a] -= X[a, 2 + c] * f[c]
+            for a in range(m):
+                for i in range(n):
+                    unbalanced[i] -= J[a, i] * f[a]
+                    for k in range(n):
+                        A[i, k] -= f[a] * H[a, i, k]
+                        t = 0.0
+                        for l in range(n):
+                            t += T[a, i, k, l] * dq[l]
+                        dA[i, k] -= df[a] * H[a, i, k] + f[a] * t
+        elif stage == 1:
+            for i in range(n):
+                Gdx[i] = X[i, 0]
+                e[i] = -X[i, 1]
+            for a in range(m):
+                Ldx[a] = X[n + a, 0]
+        else:
+            for i in range(n):
+                ddq[i] = X[i, 1] + X[i, 0] - kv * (dq[i] - Gdx[i]) - kp * e[i]
+    return ddq, f, A, unbalanced
 
 
 def equilibrium_terms(model, K, rest, q, J=None, H=None):
-    """At q: the tool force f [N] (m,), the effective stiffness A = K − Σ f_a ∇²x_a
-    [N m/rad] (n, n) and the spring torque τ = K(q − q_r) [N m] (n,)."""
+    """At q: the tool force f = (JJᵀ)⁻¹Jτ [N] (m,), the effective stiffness
+    A = K − Σ f_a ∇²x_a [N m/rad] (n, n) and the spring torque τ = K(q − q_r) [N m] (n,),
+    from the law's kernel at rest."""
     J = model.jacobian(q) if J is None else J
     H = model.jacobian_hessian(q) if H is None else H  # H[a, i, k] = ∂²x_a/∂q_i∂q_k
+    m, n = J.shape
     torque = K @ (q - rest)
-    f = tool_force(J, torque)[0]
-    return f, K - _contract(f, H), torque
-
-
-def _contract(f, H):
-    """Σ_a f_a H[a] (n, n) for f (m,) and H (m, n, n)."""
-    return (f @ H.reshape(len(f), -1)).reshape(H.shape[1:])
+    _, f, A, _ = _integrable_step(J, H, np.zeros((m, n, n, n)), K, torque, np.zeros(n), np.zeros(m),
+                                  np.zeros(m), 0.0, 0.0)
+    return f, A, torque
 
 
 def _kkt(A, J):
@@ -258,30 +369,16 @@ class IntegrableInverse(Resolver):
         return ("energy", "g", "tool_force")
 
     def solve(self, kin, task):
-        q, dq, J = kin.q, kin.dq, kin.J
-        m, n = J.shape
+        q, dq = kin.q, kin.dq
         kd = jacobian_derivatives(self.model, q)
-        J_dot = kd.H @ dq
-        energy = self.criterion.evaluate(q, dq)
-        torque = energy.gradient  # τ = K(q − q_r)
-        f, df = tool_force(J, torque, J_dot, self.K @ dq)
-        A = self.K - _contract(f, kd.H)
-        dA = -_contract(df, kd.H) - _contract(f, kd.T @ dq)
-        kkt = _kkt(A, J)
-        dx = J @ dq
-        unbalanced = torque - J.T @ f  # (I − J⁺J)τ, zero on the equilibrium manifold
-        rhs = np.zeros((n + m, 2))
-        rhs[n:, 0], rhs[:n, 1] = dx, -unbalanced
-        sol = np.linalg.solve(kkt, rhs)
-        Gdx, Ldx, e = sol[:n, 0], sol[n:, 0], -sol[:n, 1]  # G ẋ, Λ ẋ, e = −δ
-        rhs[:n, 0], rhs[n:, 0] = -(dA @ Gdx + J_dot.T @ Ldx), -(J_dot @ Gdx)
-        rhs[:n, 1], rhs[n:, 1] = 0.0, task.w - kin.dJdq + J_dot @ Gdx
-        sol = np.linalg.solve(kkt, rhs)  # [Ġẋ ; Λ̇ẋ], [G(w − J̇q̇ + J̇Gẋ) ; ·]
+        energy = self.criterion.evaluate(q, dq)  # τ = ∇E = K(q − q_r)
         kp = task.kp if self.kp is None else self.kp
         kv = task.kv if self.kv is None else self.kv
-        ddq = sol[:n, 1] + sol[:n, 0] - kv * (dq - Gdx) - kp * e
-        return ResolverOutput(ddq, {"energy": energy.value, "g": float(np.linalg.norm(unbalanced)),
-                                    "tool_force": float(np.linalg.norm(f))})
+        ddq, f, _, unbalanced = _integrable_step(kin.J, kd.H, kd.T, self.K, energy.gradient, dq, kin.dJdq,
+                                                 task.w, float(kp), float(kv))
+        # unbalanced = (I − J⁺J)τ, zero on the equilibrium manifold
+        return ResolverOutput(ddq, {"energy": energy.value, "g": float(np.sqrt(unbalanced @ unbalanced)),
+                                    "tool_force": float(np.sqrt(f @ f))})
 
 
 def _is_number(v) -> bool:
