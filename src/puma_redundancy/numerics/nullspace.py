@@ -70,15 +70,6 @@ def _shape(J: np.ndarray) -> tuple[int, int]:
     return m, n
 
 
-def _directions(H, J_dot, J_ddot, m: int, n: int) -> np.ndarray:
-    """The directions X (p, m, n) whose N′[X] is asked: H's n slices ∂J/∂q_k, then J̇, then J̈."""
-    if J_ddot is not None and J_dot is None:
-        raise InvalidParameter("N̈ needs J̇ as well as J̈")
-    parts = [] if H is None else [H.transpose(2, 0, 1)]
-    parts += [X[None] for X in (J_dot, J_ddot) if X is not None]
-    return np.concatenate(parts) if parts else np.zeros((0, m, n))
-
-
 def split_null_space(J: np.ndarray, H: np.ndarray | None = None, J_dot: np.ndarray | None = None,
                      J_ddot: np.ndarray | None = None) -> NullSpace:
     """Column-split basis N = [−J_a⁻¹ J_b ; I] of J (m, n) and, given H, J̇, J̈, its
@@ -113,10 +104,11 @@ _NO_TABLES = (np.zeros((0, 0), dtype=np.intp), np.zeros(0, dtype=np.intp), np.ze
 
 
 @numba.njit(cache=True)
-def _bases(J, X, pairs, minors, source, into, weight):
-    """O (1 + p, n, r): O[0] = N and O[1 + k] = N′[X_k] for the p directions X (p, m, n),
-    with N″[J̇, J̇] added to the last (J̈'s) where ``pairs`` (J̇ = X_{p−2}); for the
-    basis the flag ``minors`` names (module doc), any m and n (the minors n = m + 1).
+def _bases(J, H, J_dot, J_ddot, p, pairs, minors, source, into, weight):
+    """O (1 + p, n, r): O[0] = N and O[1 + k] = N′[X_k] for the p directions X_k: H's
+    slices X_k = H[:, :, k] (k < H.shape[2]), then J̇, then J̈ (the first p of them), with
+    N″[J̇, J̇] added to the last (J̈'s) where ``pairs``; for the basis the flag ``minors``
+    names (module doc), any m and n (the minors n = m + 1).
 
     * minors: O[into[s], :, 0] += weight[s] · C(stack s) over the stacks of
       :func:`_minor_tables`, C the signed minors (−1)^i det(stack without column i) and
@@ -133,7 +125,7 @@ def _bases(J, X, pairs, minors, source, into, weight):
     against that numpy form."""
     m, n = J.shape
     r = n - m
-    p = X.shape[0]
+    nh = H.shape[2]
     O = np.zeros((p + 1, n, r))
     M = np.empty((m, m))
     if minors:
@@ -143,7 +135,9 @@ def _bases(J, X, pairs, minors, source, into, weight):
                     c = 0
                     for j in range(n):
                         if j != i:
-                            M[a, c] = J[a, j] if source[s, a] == 0 else X[source[s, a] - 1, a, j]
+                            k = source[s, a] - 1  # the matrix row a comes from: J, or X_k
+                            M[a, c] = (J[a, j] if k < 0 else H[a, j, k] if k < nh
+                                       else J_dot[a, j] if k == nh else J_ddot[a, j])
                             c += 1
                 det = -1.0 if i % 2 else 1.0
                 for c in range(m):
@@ -194,10 +188,11 @@ def _bases(J, X, pairs, minors, source, into, weight):
                 elif stage == 1:
                     k, jj = j // r, j % r
                     for i in range(n):
-                        B[a, j] += X[k, a, i] * O[0, i, jj]
+                        x = H[a, i, k] if k < nh else J_dot[a, i] if k == nh else J_ddot[a, i]
+                        B[a, j] += x * O[0, i, jj]
                 else:
                     for i in range(m):
-                        B[a, j] += X[p - 2, a, i] * O[p - 1, i, j]
+                        B[a, j] += J_dot[a, i] * O[p - 1, i, j]
         Y = np.empty((m, width))
         for a in range(m):
             for j in range(width):
@@ -230,9 +225,13 @@ def _null_space(J, H, J_dot, J_ddot, minors: bool) -> NullSpace:
     """NullSpace of the basis ``minors`` names from :func:`_bases`, N′ taken along H's
     slices, J̇ and J̈ (those given)."""
     m, n = _shape(J)
-    X = _directions(H, J_dot, J_ddot, m, n)
-    p, pairs = len(X), J_ddot is not None
-    O = _bases(J, X, pairs, minors, *(_minor_tables(m, p, pairs) if minors else _NO_TABLES))
+    if J_ddot is not None and J_dot is None:
+        raise InvalidParameter("N̈ needs J̇ as well as J̈")
+    pairs = J_ddot is not None
+    p = (0 if H is None else n) + (J_dot is not None) + pairs
+    O = _bases(J, np.zeros((m, n, 0)) if H is None else H, J if J_dot is None else J_dot,
+               J if J_ddot is None else J_ddot, p, pairs, minors,
+               *(_minor_tables(m, p, pairs) if minors else _NO_TABLES))
     k = 0 if H is None else n
     return NullSpace(O[0], None if H is None else O[1:n + 1].transpose(1, 2, 0),
                      None if J_dot is None else O[k + 1], None if J_ddot is None else O[k + 2])

@@ -87,9 +87,9 @@ def optimality(model, criterion, method: str, q: np.ndarray, J: np.ndarray | Non
     ns = NULL_SPACE_METHODS[method](J, model.jacobian_hessian(q))
     d = criterion.evaluate(q, np.zeros_like(q), order=2)
     still, zero = np.zeros_like(ns.N), np.zeros((n, n))  # at rest: Ṅ, N̈, q̇ and the rate vanish
-    g, Je = _extended_step(J, np.zeros(m), ns.N, ns.dN, still, still, d.gradient, d.hessian, zero, zero[0],
-                           np.zeros(m), 0.0, 0.0, COND_MAX, GUARD_BAND)[3:5]
-    return g, Je[m:]
+    out = _extended_step(J, np.zeros(m), ns.N, ns.dN, still, still, d.gradient, d.hessian, zero, zero[0],
+                         np.zeros(m), 0.0, 0.0, COND_MAX, GUARD_BAND)[0]
+    return out[n + 2, m:], out[m:n]
 
 
 @numba.njit(cache=True)
@@ -104,17 +104,20 @@ def _extended_step(J, dJdq, N, dN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, k
     (q̈, cond(J_e), status, g, J_e, J̇_e q̇), status 0 solved, 1 solved with singular
     values dropped, 2 left to :func:`solve_or_lstsq` (J_e zero, the sweeps not converged,
     or a σ within ``band`` (relative) of the threshold); q̈ NaN, cond inf and status 0
-    where a term is not finite.
+    where a term is not finite. As (out, cond, status), the arrays in one (n + 3, n)
+    block out = [J_e ; J̇_e q̇ ; q̈ ; (0, g)] (each array a kernel returns costs a boxing).
 
     Compiled because every step of the resolver makes it, and written as numpy it is some
     twenty array calls on 3×3 to 7×7 arrays plus an SVD, whose call overhead outweighs the
     arithmetic; tests/test_extended_jacobian.py checks it against its numpy form."""
     m, n = J.shape
     r = n - m
-    Je = np.empty((n, n))
-    dJe = np.empty(n)
+    out = np.zeros((n + 3, n))
+    Je = out[:n]
+    dJe = out[n]
+    ddq = out[n + 1]
+    g = out[n + 2, m:]
     b = np.empty(n)
-    g = np.empty(r)
     hd = np.zeros(n)  # Hess h q̇
     rd = np.zeros(n)  # (d/dt Hess h) q̇
     for i in range(n):
@@ -140,9 +143,9 @@ def _extended_step(J, dJdq, N, dN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, k
         g[a] = ga
         dJe[m + a] = dga
         b[m + a] = -kv * gdq - kp * ga - dga
-    ddq = np.full(n, np.nan)
+    ddq[:] = np.nan
     if not (np.isfinite(Je).all() and np.isfinite(b).all()):
-        return ddq, np.inf, 0, g, Je, dJe
+        return out, np.inf, 0
     A = Je.copy()
     V = np.eye(n)
     tol = n * 2.220446049250313e-16  # columns orthogonal to round-off
@@ -187,10 +190,10 @@ def _extended_step(J, dJdq, N, dN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, k
     cond = top / low if low > 0.0 else np.inf
     threshold = top / cond_max
     if not (converged and top > 0.0):
-        return ddq, cond, 2, g, Je, dJe
+        return out, cond, 2
     for j in range(n):
         if abs(sigma[j] - threshold) <= band * threshold:
-            return ddq, cond, 2, g, Je, dJe
+            return out, cond, 2
     ddq[:] = 0.0
     status = 0
     for j in range(n):  # q̈ = Σ_kept v_j (u_jᵀ b)/σ_j with u_j σ_j the column j of A
@@ -203,16 +206,15 @@ def _extended_step(J, dJdq, N, dN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, k
         s /= sigma[j] * sigma[j]
         for i in range(n):
             ddq[i] += V[i, j] * s
-    return ddq, cond, status, g, Je, dJe
+    return out, cond, status
 
 
 def _step(model, criterion, method, kin, w, kp, kv):
-    """(h, q̈, cond, status, g, J_e, J̇_e q̇) of :func:`_extended_step` at the state of ``kin``:
-    J's derivatives, the null space with Ṅ, N̈ and the criterion to order 2 along q̇, once."""
+    """(h, out, cond, status) of :func:`_extended_step` at the state of ``kin``: J's
+    derivatives, the null space with Ṅ, N̈ and the criterion to order 2 along q̇, once."""
     q, dq = kin.q, kin.dq
     kd = jacobian_derivatives(model, q)
-    J_dot = kd.H @ dq
-    ns = NULL_SPACE_METHODS[method](kin.J, kd.H, J_dot, kd.T @ dq @ dq)
+    ns = NULL_SPACE_METHODS[method](kin.J, kd.H, kd.H.dot(dq), kd.T.dot(dq).dot(dq))
     d = criterion.evaluate(q, dq, order=2, along=dq)
     return (d.value, *_extended_step(kin.J, kin.dJdq, ns.N, ns.dN, ns.N_dot, ns.N_ddot, d.gradient, d.hessian,
                                       d.hessian_rate, dq, w, float(kp), float(kv), COND_MAX, GUARD_BAND))
@@ -221,9 +223,9 @@ def _step(model, criterion, method, kin, w, kp, kv):
 def extended_terms(model, criterion, method: str, kin) -> ExtendedTerms:
     """h, g, ∂g/∂q, J_e and J̇_e q̇ at the state of ``kin`` (a :class:`Kinematics`), exact
     (module doc). Raises LinAlgError where the split's J_a is exactly singular."""
-    m = len(kin.J)
-    h, _, _, _, g, Je, dJe = _step(model, criterion, method, kin, np.zeros(m), 0.0, 0.0)
-    return ExtendedTerms(h, g, Je[m:], Je, dJe)
+    m, n = kin.J.shape
+    h, out = _step(model, criterion, method, kin, np.zeros(m), 0.0, 0.0)[:2]
+    return ExtendedTerms(h, out[n + 2, m:], out[m:n], out[:n], out[n])
 
 
 def solve_or_lstsq(Je: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, float, bool]:
@@ -370,16 +372,16 @@ class ExtendedJacobian(Resolver):
         kp = task.kp if self.kp_g is None else self.kp_g
         kv = task.kv if self.kv_g is None else self.kv_g
         try:
-            h, ddq, cond, status, g, Je, dJe = _step(self.model, self.criterion, self.method, kin, task.w,
-                                                     kp, kv)
+            h, out, cond, status = _step(self.model, self.criterion, self.method, kin, task.w, kp, kv)
         except np.linalg.LinAlgError:  # no basis: the split's J_a exactly singular
             nan = np.full(len(kin.q), np.nan)
             return ResolverOutput(nan, {"h": np.nan, "g": np.nan, "cond_Je": np.inf, "lstsq": 0.0})
-        fallback = status == 1
+        n = len(kin.q)
+        ddq, g, fallback = out[n + 1], out[n + 2], status == 1  # g: (0, g)
         if status == 2:  # the guard's decision too close to call: LAPACK's SVD takes it
-            m = len(task.w)
-            ddg = -kv * (Je[m:] @ kin.dq) - kp * g
-            ddq, cond, fallback = solve_or_lstsq(Je, np.concatenate([task.w, ddg]) - dJe)
+            Je, m = out[:n], len(task.w)
+            ddg = -kv * (Je[m:] @ kin.dq) - kp * g[m:]
+            ddq, cond, fallback = solve_or_lstsq(Je, np.concatenate([task.w, ddg]) - out[n])
         return ResolverOutput(ddq, {"h": h, "g": float(np.sqrt(g @ g)), "cond_Je": cond,
                                     "lstsq": float(fallback)})
 
