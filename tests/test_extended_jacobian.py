@@ -429,9 +429,9 @@ def test_compiled_solve_matches_lapack():
             U, _, Vt = np.linalg.svd(rng.normal(size=(n, n)))
             s = np.logspace(0, -log_cond, n) * 10.0 ** rng.uniform(-2, 2)
             A, b = (U * s) @ Vt, rng.normal(size=n)
-            out, cond, status = _extended_step(A, np.zeros(n), empty, np.zeros((n, 0, n)), empty, empty,
-                                               np.zeros(n), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n),
-                                               b, 0.0, 0.0, COND_MAX, GUARD_BAND)
+            out, cond, status, _ = _extended_step(A, np.zeros(n), empty, np.zeros((n, 0, n)), empty, empty,
+                                                  np.zeros(n), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n),
+                                                  b, 0.0, 0.0, COND_MAX, GUARD_BAND)
             ddq = out[n + 1]
             want, want_cond, fallback = solve_or_lstsq(A, b)
             assert status == int(fallback)

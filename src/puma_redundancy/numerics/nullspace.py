@@ -37,8 +37,8 @@ differences.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from functools import lru_cache
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -46,8 +46,7 @@ import numpy as np
 from ..errors import InvalidParameter
 
 
-@dataclass(frozen=True)
-class NullSpace:
+class NullSpace(NamedTuple):
     """A null-space basis of J and the derivatives asked of it.
 
     Attributes:

@@ -104,7 +104,7 @@ def _extended_step(J, dJdq, N, dN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, k
     (q̈, cond(J_e), status, g, J_e, J̇_e q̇), status 0 solved, 1 solved with singular
     values dropped, 2 left to :func:`solve_or_lstsq` (J_e zero, the sweeps not converged,
     or a σ within ``band`` (relative) of the threshold); q̈ NaN, cond inf and status 0
-    where a term is not finite. As (out, cond, status), the arrays in one (n + 3, n)
+    where a term is not finite. As (out, cond, status, ‖g‖), the arrays in one (n + 3, n)
     block out = [J_e ; J̇_e q̇ ; q̈ ; (0, g)] (each array a kernel returns costs a boxing).
 
     Compiled because every step of the resolver makes it, and written as numpy it is some
@@ -143,26 +143,27 @@ def _extended_step(J, dJdq, N, dN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, k
         g[a] = ga
         dJe[m + a] = dga
         b[m + a] = -kv * gdq - kp * ga - dga
+    gnorm = np.sqrt(np.sum(g * g))
     ddq[:] = np.nan
     if not (np.isfinite(Je).all() and np.isfinite(b).all()):
-        return out, np.inf, 0
-    A = Je.copy()
-    V = np.eye(n)
+        return out, np.inf, 0, gnorm
+    C = Je.T.copy()  # C[j] the column j of J_e, rotated in place (rows: contiguous loops)
+    W = np.eye(n)  # W[j] the column j of V
     tol = n * 2.220446049250313e-16  # columns orthogonal to round-off
     converged = False
-    norms = np.empty(n)  # the squared column norms: from A at each sweep, updated by its rotations
+    norms = np.empty(n)  # the squared column norms: from C at each sweep, updated by its rotations
     for _ in range(60):
         for j in range(n):
             s = 0.0
             for i in range(n):
-                s += A[i, j] * A[i, j]
+                s += C[j, i] * C[j, i]
             norms[j] = s
         rotated = False
         for p in range(n - 1):
             for q in range(p + 1, n):
                 gamma = 0.0
                 for i in range(n):
-                    gamma += A[i, p] * A[i, q]
+                    gamma += C[p, i] * C[q, i]
                 if not abs(gamma) > tol * np.sqrt(max(norms[p] * norms[q], 0.0)):
                     continue
                 rotated = True
@@ -173,10 +174,11 @@ def _extended_step(J, dJdq, N, dN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, k
                 norms[p] -= t * gamma
                 norms[q] += t * gamma
                 for i in range(n):
-                    x, y = A[i, p], A[i, q]
-                    A[i, p], A[i, q] = c * x - s * y, s * x + c * y
-                    x, y = V[i, p], V[i, q]
-                    V[i, p], V[i, q] = c * x - s * y, s * x + c * y
+                    x, y = C[p, i], C[q, i]
+                    C[p, i], C[q, i] = c * x - s * y, s * x + c * y
+                for i in range(n):
+                    x, y = W[p, i], W[q, i]
+                    W[p, i], W[q, i] = c * x - s * y, s * x + c * y
         if not rotated:
             converged = True
             break
@@ -184,37 +186,39 @@ def _extended_step(J, dJdq, N, dN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, k
     for j in range(n):
         s = 0.0
         for i in range(n):
-            s += A[i, j] * A[i, j]
+            s += C[j, i] * C[j, i]
         sigma[j] = np.sqrt(s)
     top, low = sigma.max(), sigma.min()
     cond = top / low if low > 0.0 else np.inf
     threshold = top / cond_max
     if not (converged and top > 0.0):
-        return out, cond, 2
+        return out, cond, 2, gnorm
     for j in range(n):
         if abs(sigma[j] - threshold) <= band * threshold:
-            return out, cond, 2
+            return out, cond, 2, gnorm
     ddq[:] = 0.0
     status = 0
-    for j in range(n):  # q̈ = Σ_kept v_j (u_jᵀ b)/σ_j with u_j σ_j the column j of A
+    for j in range(n):  # q̈ = Σ_kept v_j (u_jᵀ b)/σ_j with u_j σ_j = C[j]
         if not sigma[j] * cond_max > top:
             status = 1
             continue
         s = 0.0
         for i in range(n):
-            s += A[i, j] * b[i]
+            s += C[j, i] * b[i]
         s /= sigma[j] * sigma[j]
         for i in range(n):
-            ddq[i] += V[i, j] * s
-    return out, cond, status
+            ddq[i] += W[j, i] * s
+    return out, cond, status, gnorm
 
 
 def _step(model, criterion, method, kin, w, kp, kv):
-    """(h, out, cond, status) of :func:`_extended_step` at the state of ``kin``: J's
+    """(h, out, cond, status, ‖g‖) of :func:`_extended_step` at the state of ``kin``: J's
     derivatives, the null space with Ṅ, N̈ and the criterion to order 2 along q̇, once."""
     q, dq = kin.q, kin.dq
     kd = jacobian_derivatives(model, q)
-    ns = NULL_SPACE_METHODS[method](kin.J, kd.H, kd.H.dot(dq), kd.T.dot(dq).dot(dq))
+    n = len(q)
+    J_ddot = ((kd.T.reshape(-1, n) @ dq).reshape(-1, n) @ dq).reshape(kin.J.shape)  # T[q̇, q̇], as matvecs
+    ns = NULL_SPACE_METHODS[method](kin.J, kd.H, kd.H @ dq, J_ddot)
     d = criterion.evaluate(q, dq, order=2, along=dq)
     return (d.value, *_extended_step(kin.J, kin.dJdq, ns.N, ns.dN, ns.N_dot, ns.N_ddot, d.gradient, d.hessian,
                                       d.hessian_rate, dq, w, float(kp), float(kv), COND_MAX, GUARD_BAND))
@@ -372,18 +376,17 @@ class ExtendedJacobian(Resolver):
         kp = task.kp if self.kp_g is None else self.kp_g
         kv = task.kv if self.kv_g is None else self.kv_g
         try:
-            h, out, cond, status = _step(self.model, self.criterion, self.method, kin, task.w, kp, kv)
+            h, out, cond, status, gnorm = _step(self.model, self.criterion, self.method, kin, task.w, kp, kv)
         except np.linalg.LinAlgError:  # no basis: the split's J_a exactly singular
             nan = np.full(len(kin.q), np.nan)
             return ResolverOutput(nan, {"h": np.nan, "g": np.nan, "cond_Je": np.inf, "lstsq": 0.0})
         n = len(kin.q)
-        ddq, g, fallback = out[n + 1], out[n + 2], status == 1  # g: (0, g)
+        ddq, fallback = out[n + 1], status == 1
         if status == 2:  # the guard's decision too close to call: LAPACK's SVD takes it
             Je, m = out[:n], len(task.w)
-            ddg = -kv * (Je[m:] @ kin.dq) - kp * g[m:]
+            ddg = -kv * (Je[m:] @ kin.dq) - kp * out[n + 2, m:]
             ddq, cond, fallback = solve_or_lstsq(Je, np.concatenate([task.w, ddg]) - out[n])
-        return ResolverOutput(ddq, {"h": h, "g": float(np.sqrt(g @ g)), "cond_Je": cond,
-                                    "lstsq": float(fallback)})
+        return ResolverOutput(ddq, {"h": h, "g": gnorm, "cond_Je": cond, "lstsq": float(fallback)})
 
 
 @register_resolver("extended_jacobian_split")
