@@ -97,15 +97,18 @@ def _extended_step(J, dJdq, N, dN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, k
     """The extended system of the module doc and its solve, for any m, n = m + r.
 
     Assembles g = Nᵀ∇h, J_e = [J ; ∂g/∂q], J̇_e q̇ and the right-hand side
-    [w ; −kv ġ − kp g] − J̇_e q̇, and solves the system through a one-sided Jacobi SVD of
-    J_e (Hestenes: plane rotations of the columns until they are orthogonal, V
-    accumulated; σ_j the column norms) with the guard of :func:`solve_or_lstsq`: the
-    σ ≤ σ_max/``cond_max`` dropped (the minimum-norm least-squares solution). Returns
-    (q̈, cond(J_e), status, g, J_e, J̇_e q̇), status 0 solved, 1 solved with singular
-    values dropped, 2 left to :func:`solve_or_lstsq` (J_e zero, the sweeps not converged,
-    or a σ within ``band`` (relative) of the threshold); q̈ NaN, cond inf and status 0
-    where a term is not finite. As (out, cond, status, ‖g‖), the arrays in one (n + 3, n)
-    block out = [J_e ; J̇_e q̇ ; q̈ ; (0, g)] (each array a kernel returns costs a boxing).
+    rhs = [w ; −kv ġ − kp g] − J̇_e q̇, and solves J_e q̈ = rhs by a one-sided Jacobi SVD
+    (Hestenes) of the rows: plane rotations of pairs of equations of [J_e | rhs] until the
+    rows of J_e are orthogonal, row j then σ_j v_jᵀ with right-hand side u_jᵀ rhs, so
+    q̈ = Σ_j v_j u_jᵀ rhs / σ_j with neither U nor V formed. The guard is that of
+    :func:`solve_or_lstsq`: the σ ≤ σ_max/``cond_max`` dropped (the minimum-norm
+    least-squares solution).
+
+    Returns (out, cond(J_e), status, ‖g‖), the arrays in one (n + 3, n) block
+    out = [J_e ; J̇_e q̇ ; q̈ ; (0, g)] (each array a kernel returns costs a boxing); status
+    0 solved, 1 solved with singular values dropped, 2 left to :func:`solve_or_lstsq`
+    (J_e zero, the sweeps not converged, or a σ within ``band`` (relative) of the
+    threshold); q̈ NaN, cond inf and status 0 where a term is not finite.
 
     Compiled because every step of the resolver makes it, and written as numpy it is some
     twenty array calls on 3×3 to 7×7 arrays plus an SVD, whose call overhead outweighs the
@@ -147,11 +150,12 @@ def _extended_step(J, dJdq, N, dN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, k
     ddq[:] = np.nan
     if not (np.isfinite(Je).all() and np.isfinite(b).all()):
         return out, np.inf, 0, gnorm
-    C = Je.T.copy()  # C[j] the column j of J_e, rotated in place (rows: contiguous loops)
-    W = np.eye(n)  # W[j] the column j of V
-    tol = n * 2.220446049250313e-16  # columns orthogonal to round-off
+    C = np.empty((n, n + 1))  # [J_e | b], its rows (equations) rotated in place
+    C[:, :n] = Je
+    C[:, n] = b
+    tol = n * 2.220446049250313e-16  # rows orthogonal to round-off
     converged = False
-    norms = np.empty(n)  # the squared column norms: from C at each sweep, updated by its rotations
+    norms = np.empty(n)  # the squared row norms: from C at each sweep, updated by its rotations
     for _ in range(60):
         for j in range(n):
             s = 0.0
@@ -173,12 +177,9 @@ def _extended_step(J, dJdq, N, dN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, k
                 s = c * t
                 norms[p] -= t * gamma
                 norms[q] += t * gamma
-                for i in range(n):
+                for i in range(n + 1):
                     x, y = C[p, i], C[q, i]
                     C[p, i], C[q, i] = c * x - s * y, s * x + c * y
-                for i in range(n):
-                    x, y = W[p, i], W[q, i]
-                    W[p, i], W[q, i] = c * x - s * y, s * x + c * y
         if not rotated:
             converged = True
             break
@@ -198,16 +199,13 @@ def _extended_step(J, dJdq, N, dN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, k
             return out, cond, 2, gnorm
     ddq[:] = 0.0
     status = 0
-    for j in range(n):  # q̈ = Σ_kept v_j (u_jᵀ b)/σ_j with u_j σ_j = C[j]
+    for j in range(n):  # q̈ = Σ_kept v_j (u_jᵀ b)/σ_j, row j of C = [σ_j v_jᵀ | u_jᵀ b]
         if not sigma[j] * cond_max > top:
             status = 1
             continue
-        s = 0.0
+        s = C[j, n] / (sigma[j] * sigma[j])
         for i in range(n):
-            s += C[j, i] * b[i]
-        s /= sigma[j] * sigma[j]
-        for i in range(n):
-            ddq[i] += W[j, i] * s
+            ddq[i] += C[j, i] * s
     return out, cond, status, gnorm
 
 
