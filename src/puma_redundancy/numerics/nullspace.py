@@ -37,16 +37,16 @@ differences.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from functools import lru_cache
+from typing import NamedTuple
 
+import numba
 import numpy as np
 
 from ..errors import InvalidParameter
 
 
-@dataclass(frozen=True)
-class NullSpace:
+class NullSpace(NamedTuple):
     """A null-space basis of J and the derivatives asked of it.
 
     Attributes:
@@ -69,89 +69,184 @@ def _shape(J: np.ndarray) -> tuple[int, int]:
     return m, n
 
 
-def _directions(H, J_dot, J_ddot, m: int, n: int) -> np.ndarray:
-    """The directions X (p, m, n) whose N′[X] is asked: H's n slices ∂J/∂q_k, then J̇, then J̈."""
-    if J_ddot is not None and J_dot is None:
-        raise InvalidParameter("N̈ needs J̇ as well as J̈")
-    parts = [] if H is None else [H.transpose(2, 0, 1)]
-    parts += [X[None] for X in (J_dot, J_ddot) if X is not None]
-    return np.concatenate(parts) if parts else np.zeros((0, m, n))
-
-
-def _assemble(N, first, n, H, J_dot, J_ddot, second) -> NullSpace:
-    """NullSpace from N and N′ of :func:`_directions` (first, (p, n, r)) and N″[J̇, J̇]."""
-    k = 0
-    dN = None
-    if H is not None:
-        dN, k = first[:n].transpose(1, 2, 0), n
-    N_dot = None if J_dot is None else first[k]
-    N_ddot = None if J_ddot is None else first[k + 1] + second
-    return NullSpace(N, dN, N_dot, N_ddot)
-
-
 def split_null_space(J: np.ndarray, H: np.ndarray | None = None, J_dot: np.ndarray | None = None,
                      J_ddot: np.ndarray | None = None) -> NullSpace:
     """Column-split basis N = [−J_a⁻¹ J_b ; I] of J (m, n) and, given H, J̇, J̈, its
-    derivatives (module doc): one solve with J_a for everything. Raises LinAlgError where
-    J_a is exactly singular."""
-    m, n = _shape(J)
-    r = n - m
-    X = _directions(H, J_dot, J_ddot, m, n)
-    p = len(X)
-    # J_a⁻¹ [J_b | X_1 | … | X_p] in one solve
-    Y = np.linalg.solve(J[:, :m], np.concatenate([J[:, m:], X.transpose(1, 0, 2).reshape(m, p * n)], axis=1))
-    N = np.concatenate([-Y[:, :r], np.eye(r)])
-    P = Y[:, r:].reshape(m, p, n).transpose(1, 0, 2)  # J_a⁻¹ X_p, (p, m, n)
-    first = np.zeros((p, n, r))
-    first[:, :m] = -(P @ N)  # N′[X_p] = [−J_a⁻¹ X_p N ; 0]
-    second = None
-    if J_ddot is not None:  # N″[J̇, J̇] = [−2 J_a⁻¹ J̇ Ṅ ; 0]
-        second = np.zeros((n, r))
-        second[:m] = -2.0 * (P[-2] @ first[-2])
-    return _assemble(N, first, n, H, J_dot, J_ddot, second)
+    derivatives (module doc): one factorisation of J_a for everything. Raises LinAlgError
+    where J_a is exactly singular (a zero pivot)."""
+    return _null_space(J, H, J_dot, J_ddot, False)
 
 
 @lru_cache(maxsize=None)
-def _minor_tables(m: int, n: int, p: int, pairs: bool):
-    """Index tables of the signed minors of an (m, n) matrix with p replacement directions:
-    the columns kept for each minor (n, m), the signs (−1)^i (n,), the row masks of the
-    one-row replacements (m, m, 1) and, with ``pairs``, of the two-row replacements a < b
-    (pairs, m, 1), and the weights W that sum the replaced stacks' minors into N′[X_p]
-    (one row each) and, with ``pairs``, into 2 Σ_{a<b} (a last row)."""
-    cols = np.array([[c for c in range(n) if c != i] for i in range(n)], dtype=np.intp).reshape(n, m)
-    signs = (-1.0) ** np.arange(n)
-    one = np.eye(m, dtype=bool)[:, :, None]
-    ab = [(a, b) for a in range(m) for b in range(a + 1, m)] if pairs else []
-    two = np.zeros((len(ab), m, 1), dtype=bool)
-    for k, (a, b) in enumerate(ab):
-        two[k, [a, b]] = True
-    W = np.zeros((p + pairs, p * m + len(ab)))
+def _minor_tables(m: int, p: int, pairs: bool):
+    """The stacks whose signed minors the minors basis sums, for p directions X_k: J itself
+    (into N), J with row a replaced by row a of X_k for every k and a (into N′[X_k]) and,
+    with ``pairs``, J with rows a < b replaced by those of J̇ = X_{p−2} (twice, into the
+    row of J̈ = X_{p−1}: N̈ = N′[J̈] + N″[J̇, J̇]). As (source, into, weight): source[s, a] the
+    matrix (0: J, 1 + k: X_k) whose row a stack s takes, into[s] its output row
+    (0: N, 1 + k: X_k's), weight[s] its factor."""
+    source, into, weight = [[0] * m], [0], [1.0]
     for k in range(p):
-        W[k, k * m:(k + 1) * m] = 1.0
-    if pairs:
-        W[p, p * m:] = 2.0
-    return cols, signs, one, two, W
+        for a in range(m):
+            source.append([1 + k if c == a else 0 for c in range(m)])
+            into.append(1 + k)
+            weight.append(1.0)
+    for a in range(m if pairs else 0):
+        for b in range(a + 1, m):
+            source.append([p - 1 if c in (a, b) else 0 for c in range(m)])
+            into.append(p)
+            weight.append(2.0)
+    return np.array(source, dtype=np.intp), np.array(into, dtype=np.intp), np.array(weight)
+
+
+_NO_TABLES = (np.zeros((0, 0), dtype=np.intp), np.zeros(0, dtype=np.intp), np.zeros(0))
+
+
+@numba.njit(cache=True)
+def _bases(J, H, J_dot, J_ddot, p, pairs, minors, source, into, weight):
+    """O (1 + p, n, r): O[0] = N and O[1 + k] = N′[X_k] for the p directions X_k: H's
+    slices X_k = H[:, :, k] (k < H.shape[2]), then J̇, then J̈ (the first p of them), with
+    N″[J̇, J̇] added to the last (J̈'s) where ``pairs``; for the basis the flag ``minors``
+    names (module doc), any m and n (the minors n = m + 1).
+
+    * minors: O[into[s], :, 0] += weight[s] · C(stack s) over the stacks of
+      :func:`_minor_tables`, C the signed minors (−1)^i det(stack without column i) and
+      stack s the matrix whose row a is row a of J (source 0) or of X_{source − 1}; each
+      determinant by Gaussian elimination with partial pivoting (LAPACK's getrf method),
+      exactly zero where a pivot is.
+    * split: J_a = P L U once (partial pivoting; LinAlgError at a zero pivot), then the
+      solves N_top = −J_a⁻¹ J_b, N′[X_k]_top = −J_a⁻¹ (X_k N) and, with ``pairs``,
+      N″[J̇, J̇]_top = −2 J_a⁻¹ (J̇ Ṅ); the lower blocks I and 0.
+
+    Compiled because the basis with its derivatives is taken every control step, and as
+    numpy it is one batched det or solve amid a dozen array calls on 2×3 to 3×7 arrays,
+    whose call overhead outweighs the arithmetic; tests/test_nullspace.py checks it
+    against that numpy form."""
+    m, n = J.shape
+    r = n - m
+    nh = H.shape[2]
+    O = np.zeros((p + 1, n, r))
+    M = np.empty((m, m))
+    if minors:
+        for s in range(len(source)):
+            for i in range(n):
+                for a in range(m):
+                    c = 0
+                    for j in range(n):
+                        if j != i:
+                            k = source[s, a] - 1  # the matrix row a comes from: J, or X_k
+                            M[a, c] = (J[a, j] if k < 0 else H[a, j, k] if k < nh
+                                       else J_dot[a, j] if k == nh else J_ddot[a, j])
+                            c += 1
+                det = -1.0 if i % 2 else 1.0
+                for c in range(m):
+                    piv = c
+                    for a in range(c + 1, m):
+                        if abs(M[a, c]) > abs(M[piv, c]):
+                            piv = a
+                    if M[piv, c] == 0.0:
+                        det = 0.0
+                        break
+                    if piv != c:
+                        det = -det
+                        for k in range(c, m):
+                            M[c, k], M[piv, k] = M[piv, k], M[c, k]
+                    det *= M[c, c]
+                    for a in range(c + 1, m):
+                        f = M[a, c] / M[c, c]
+                        for k in range(c + 1, m):
+                            M[a, k] -= f * M[c, k]
+                O[into[s], i, 0] += weight[s] * det
+        return O
+    perm = np.arange(m)
+    for a in range(m):
+        for c in range(m):
+            M[a, c] = J[a, c]
+    for c in range(m):  # J_a = P L U: L's multipliers below the diagonal of M, U on and above
+        piv = c
+        for a in range(c + 1, m):
+            if abs(M[a, c]) > abs(M[piv, c]):
+                piv = a
+        if M[piv, c] == 0.0:
+            raise np.linalg.LinAlgError("Singular matrix")
+        if piv != c:
+            perm[c], perm[piv] = perm[piv], perm[c]
+            for k in range(m):
+                M[c, k], M[piv, k] = M[piv, k], M[c, k]
+        for a in range(c + 1, m):
+            M[a, c] /= M[c, c]
+            for k in range(c + 1, m):
+                M[a, k] -= M[a, c] * M[c, k]
+    for stage in range(3 if pairs else 2):  # J_b, then X_k N for every k, then J̇ Ṅ
+        width = p * r if stage == 1 else r
+        B = np.zeros((m, width))
+        for a in range(m):
+            for j in range(width):
+                if stage == 0:
+                    B[a, j] = J[a, m + j]
+                elif stage == 1:
+                    k, jj = j // r, j % r
+                    for i in range(n):
+                        x = H[a, i, k] if k < nh else J_dot[a, i] if k == nh else J_ddot[a, i]
+                        B[a, j] += x * O[0, i, jj]
+                else:
+                    for i in range(m):
+                        B[a, j] += J_dot[a, i] * O[p - 1, i, j]
+        Y = np.empty((m, width))
+        for a in range(m):
+            for j in range(width):
+                Y[a, j] = B[perm[a], j]
+        for c in range(m):
+            for a in range(c + 1, m):
+                for j in range(width):
+                    Y[a, j] -= M[a, c] * Y[c, j]
+        for a in range(m - 1, -1, -1):
+            for j in range(width):
+                t = Y[a, j]
+                for k in range(a + 1, m):
+                    t -= M[a, k] * Y[k, j]
+                Y[a, j] = t / M[a, a]
+        for a in range(m):
+            for j in range(width):
+                if stage == 0:
+                    O[0, a, j] = -Y[a, j]
+                elif stage == 1:
+                    O[1 + j // r, a, j % r] = -Y[a, j]
+                else:
+                    O[p, a, j] -= 2.0 * Y[a, j]
+        if stage == 0:
+            for j in range(r):
+                O[0, m + j, j] = 1.0
+    return O
+
+
+def _null_space(J, H, J_dot, J_ddot, minors: bool) -> NullSpace:
+    """NullSpace of the basis ``minors`` names from :func:`_bases`, N′ taken along H's
+    slices, J̇ and J̈ (those given)."""
+    m, n = _shape(J)
+    if J_ddot is not None and J_dot is None:
+        raise InvalidParameter("N̈ needs J̇ as well as J̈")
+    pairs = J_ddot is not None
+    p = (0 if H is None else n) + (J_dot is not None) + pairs
+    O = _bases(J, np.zeros((m, n, 0)) if H is None else H, J if J_dot is None else J_dot,
+               J if J_ddot is None else J_ddot, p, pairs, minors,
+               *(_minor_tables(m, p, pairs) if minors else _NO_TABLES))
+    k = 0 if H is None else n
+    return NullSpace(O[0], None if H is None else O[1:n + 1].transpose(1, 2, 0),
+                     None if J_dot is None else O[k + 1], None if J_ddot is None else O[k + 2])
 
 
 def minors_null_space(J: np.ndarray, H: np.ndarray | None = None, J_dot: np.ndarray | None = None,
                       J_ddot: np.ndarray | None = None) -> NullSpace:
     """Signed-minors null vector of J (m, m + 1) as (n, 1) and, given H, J̇, J̈, its
-    derivatives by multilinearity (module doc): every determinant in one batched call."""
+    derivatives by multilinearity (module doc): every minor in one compiled call."""
     m, n = _shape(J)
     if n != m + 1:
         raise InvalidParameter(
             f"the signed-minors null vector needs exactly one degree of redundancy (n = m + 1), "
             f"got J of shape {J.shape}; use the column split for r = {n - m}"
         )
-    X = _directions(H, J_dot, J_ddot, m, n)
-    p, pairs = len(X), J_ddot is not None
-    cols, signs, one, two, W = _minor_tables(m, n, p, pairs)
-    # J; J with row a replaced by row a of X_p, for every p and a; with rows a < b replaced by J̇'s
-    R = np.concatenate([J[None], np.where(one, X[:, None], J).reshape(p * m, m, n)]
-                       + ([np.where(two, J_dot, J)] if pairs else []))
-    D = np.linalg.det(R[:, :, cols].transpose(0, 2, 1, 3)) * signs  # the signed minors of each, (stack, n)
-    sums = (W @ D[1:])[:, :, None]  # N′[X_p] (p, n, 1), then N″[J̇, J̇]
-    return _assemble(D[0][:, None], sums[:p], n, H, J_dot, J_ddot, sums[p] if pairs else None)
+    return _null_space(J, H, J_dot, J_ddot, True)
 
 
 #: name → basis function (J, H=None, J̇=None, J̈=None) -> :class:`NullSpace`; the
