@@ -266,7 +266,10 @@ def test_extended_jacobian_without_obstacle_is_the_zero_weight_penalty(robot, rn
     zero = make_resolver("obstacle_extended_jacobian", obstacle=obstacle, weight=0.0, method=method,
                          link_radius=radii)
     q0 = np.deg2rad([-30.0, 165.0, -5.0]) if model.nq == 3 else panda_q0.copy()
-    free.reset(model, q0)
+    try:
+        free.reset(model, q0)
+    except InvalidParameter as exc:  # the resolver's own reason where its maths does not apply
+        pytest.skip(f"obstacle_extended_jacobian ({method}) on this arm: {exc}")
     zero.reset(model, q0)
     for _ in range(10):
         q, dq = q0 + rng.uniform(-0.3, 0.3, model.nq), rng.uniform(-1.0, 1.0, model.nq)

@@ -61,7 +61,6 @@ def _task_residual(resolver, kin, task, ddq):
 #: Resolvers that do not refuse the Panda at reset but whose maths does not apply to it.
 PUMA_ONLY = {
     "integrable_inverse": "its thesis compliance has one entry per PUMA joint",
-    "extended_jacobian_split": "the column split's J_a (first m columns) is singular on the Panda",
 }
 
 

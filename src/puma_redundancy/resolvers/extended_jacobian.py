@@ -323,6 +323,11 @@ def _gain(name, value):
         raise InvalidParameter(f"{exc} (or None: the task's gain)") from None
 
 
+#: Smallest singular value of the split's J_a, relative to ‖J‖, that counts as invertible:
+#: far above round-off (≈ 1e-16) and far below any usable posture's (the PUMA's ≥ 1e-3).
+SPLIT_RANK_TOL = 1e-9
+
+
 class ExtendedJacobian(Resolver):
     """q̈ = J_e⁻¹([w ; g̈_d] − J̇_e q̇) (module doc).
 
@@ -360,7 +365,27 @@ class ExtendedJacobian(Resolver):
 
     def reset(self, model, q0):
         super().reset(model, q0)
-        self.criterion = self._criterion(model, np.asarray(q0, dtype=float))
+        q0 = np.asarray(q0, dtype=float)
+        self._check_basis(model, q0)
+        self.criterion = self._criterion(model, q0)
+
+    def _check_basis(self, model, q):
+        """Refuse an arm whose null-space basis does not exist: the split's leading m × m block
+        J_a must be invertible somewhere (on the Panda's 3-D task its first three joints' axes
+        meet at the shoulder, so J_a is singular at every q)."""
+        if self.method != "split":
+            return
+        rng = np.random.default_rng(0)  # a few postures: J_a may be singular at q0 alone
+        postures = [q] + [rng.uniform(model.q_min, model.q_max) for _ in range(3)]
+        for p in postures:
+            J = model.jacobian(p)
+            m = len(J)
+            if np.linalg.svd(J[:, :m], compute_uv=False)[-1] > SPLIT_RANK_TOL * max(np.linalg.norm(J, 2), 1e-300):
+                return
+        raise InvalidParameter(
+            f"extended_jacobian_split needs the first {m} columns of J independent (J_a invertible); on this "
+            f"robot's task they are dependent at every posture tried (the first {m} joints cannot move the tool "
+            f"in {m} directions); valid: an arm and task whose leading {m} joints span the task")
 
     def start_configuration(self, model, q):
         """The point of g = 0 with the tool where ``q`` puts it (Newton, see
