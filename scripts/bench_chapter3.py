@@ -27,7 +27,7 @@ except ImportError:  # run from a checkout without installing
 import numpy as np
 
 from puma_redundancy.numerics import qp_backend as qp_solver
-from puma_redundancy.resolvers.base import Resolver
+from puma_redundancy.resolvers.resolver import Resolver
 from puma_redundancy.app.scenarios import run_scenario
 
 SCENARIOS = (

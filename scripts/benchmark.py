@@ -212,7 +212,7 @@ def panda_step_us(model, resolver, dt: float = 1e-3, kp: float = 400.0, kv: floa
     revolution on the Panda; the state is integrated at constant q̈ over each step."""
     from puma_redundancy.control.trajectory import TrapezoidalCircle
     from puma_redundancy.resolvers import TaskCommand
-    from puma_redundancy.resolvers.base import Reference
+    from puma_redundancy.resolvers.resolver import Reference
 
     q = np.array(PANDA_Q0)
     dq = np.zeros_like(q)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from puma_redundancy.criteria import CRITERIA, Criterion, make_criterion
-from puma_redundancy.criteria.base import Derivatives
+from puma_redundancy.criteria.criterion import Derivatives
 from puma_redundancy.criteria.check import check_criterion
 
 #: Random states per criterion and robot.

@@ -13,7 +13,7 @@ from puma_redundancy.errors import InvalidParameter
 from puma_redundancy.robot.model import RobotModel
 from puma_redundancy.robot.plant import Plant
 from puma_redundancy.resolvers import Resolver, ResolverOutput, make_resolver
-from puma_redundancy.resolvers.base import Reference
+from puma_redundancy.resolvers.resolver import Reference
 
 #: The project's gains [1/s², 1/s] (critically damped, 20 rad/s) and step [s].
 KP, KV, DT = 400.0, 40.0, 1e-3

@@ -14,7 +14,7 @@ from .app.scenarios import Result, run_scenario, simulate
 from .control.loop import Payload, Record
 from .control.trajectory import TrapezoidalCircle
 from .criteria import Criterion, make_criterion, register_criterion
-from .criteria.base import Derivatives
+from .criteria.criterion import Derivatives
 from .criteria.check import check_criterion
 from .errors import InvalidParameter, PumaRedundancyError, UnknownName
 from .resolvers import Resolver, ResolverOutput, TaskCommand, VelocityResolver, make_resolver, register_resolver

@@ -26,7 +26,7 @@ import numpy as np
 from ..errors import InvalidParameter
 from ..robot.model import RobotModel
 from ..robot.plant import Plant
-from ..resolvers.base import Resolver, TaskCommand
+from ..resolvers.resolver import Resolver, TaskCommand
 
 
 @dataclass

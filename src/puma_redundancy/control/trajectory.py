@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..resolvers.base import Reference
+from ..resolvers.resolver import Reference
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .base import Criterion
+from .criterion import Criterion
 
 #: Central-difference step [rad or rad/s]: truncation ~s², round-off ~ε/s, balanced near
 #: ε^(1/3) ≈ 6e-6.

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Criterion, Derivatives
+from .criterion import Criterion, Derivatives
 
 
 class ComplianceEnergy(Criterion):

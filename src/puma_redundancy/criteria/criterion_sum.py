@@ -5,7 +5,7 @@ Hessian's rate are the sums of the terms'."""
 from __future__ import annotations
 
 from ..errors import InvalidParameter
-from .base import Criterion, Derivatives
+from .criterion import Criterion, Derivatives
 
 
 class CriterionSum(Criterion):

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Criterion, Derivatives, register_criterion
+from .criterion import Criterion, Derivatives, register_criterion
 from .separable import separable_derivatives
 
 

@@ -41,7 +41,7 @@ import numpy as np
 
 from ..robot import puma560 as P
 from ..errors import InvalidParameter
-from .base import Criterion, register_criterion
+from .criterion import Criterion, register_criterion
 from .separable import separable_derivatives
 
 #: Deceleration coefficients β [1/s] and scale χ of the thesis's h3 run (ch. III; β at

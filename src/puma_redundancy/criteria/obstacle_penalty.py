@@ -62,7 +62,7 @@ from ..errors import InvalidParameter
 from ..numerics.distance import ArmLinks, Quadric, pseudo_distance
 from ..robot import puma560 as P
 from ..robot.model import RobotModel
-from .base import Criterion, Derivatives, register_criterion
+from .criterion import Criterion, Derivatives, register_criterion
 
 #: The obstacle a criterion or resolver built without one uses: the ``obstacle_pinv``
 #: scenario's cylinder (centre [m], radius [m]).
@@ -90,7 +90,7 @@ PENALTIES = ("external", "internal", "bounded_external")
 
 @dataclass(frozen=True)
 class ObstacleDerivatives(Derivatives):
-    """:class:`~.base.Derivatives` of an anti-collision criterion, with each link's
+    """:class:`~.criterion.Derivatives` of an anti-collision criterion, with each link's
     clearance d − rᵢ − r [m] (n,) at the same q (+inf without an obstacle)."""
 
     clearance: np.ndarray | None = None

@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Derivatives
+from .criterion import Derivatives
 
 
 def separable_derivatives(value: float, d1: np.ndarray, d2: np.ndarray | None = None,
                           d3: np.ndarray | None = None, along: np.ndarray | None = None) -> Derivatives:
-    """:class:`~.base.Derivatives` of h = Σ_i f_i(x_i) from h and the per-joint
+    """:class:`~.criterion.Derivatives` of h = Σ_i f_i(x_i) from h and the per-joint
     derivatives f_i′ (``d1``), f_i″ (``d2``, None for first order) and f_i‴ (``d3``), all
     (n,): ∇h = f′, Hess h = diag(f″), its rate along v = diag(f‴ ⊙ v) (None without v)."""
     if d2 is None:

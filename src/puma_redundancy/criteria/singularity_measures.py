@@ -42,7 +42,7 @@ import numpy as np
 
 from ..errors import InvalidParameter
 from ..numerics.kinematic_derivatives import jacobian_derivatives
-from .base import Criterion, Derivatives, register_criterion
+from .criterion import Criterion, Derivatives, register_criterion
 
 
 def levi_civita(k: int) -> np.ndarray:

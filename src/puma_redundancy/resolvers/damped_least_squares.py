@@ -23,7 +23,7 @@ import math
 import numpy as np
 
 from ..errors import InvalidParameter
-from .base import Resolver, ResolverOutput, register_resolver
+from .resolver import Resolver, ResolverOutput, register_resolver
 
 #: Singular value [m/rad] below which damping starts. On the singularity circle the
 #: pseudo-inverse's torques saturate once σ_min falls below 0.037 m/rad; the nominal

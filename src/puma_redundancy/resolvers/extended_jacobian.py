@@ -49,7 +49,7 @@ from ..errors import InvalidParameter
 from ..numerics.kinematic_derivatives import jacobian_derivatives
 from ..numerics.linalg import closest_solution
 from ..numerics.nullspace import NULL_SPACE_METHODS, null_space_minors
-from .base import Resolver, ResolverOutput, register_resolver
+from .resolver import Resolver, ResolverOutput, register_resolver
 
 #: Condition number of J_e from which the solve drops the smallest singular values: beyond
 #: it a 1e-16-accurate solve loses more than 6 significant digits, and the q̈ it gives

@@ -22,7 +22,7 @@ from ..criteria import CRITERIA, make_criterion
 from ..errors import InvalidParameter
 from ..numerics.linalg import closest_solution, null_component, pinv_full_row_rank, truncated_pinv, truncated_solve
 from ..robot.model import Kinematics
-from .base import ResolverOutput, TaskCommand, Resolver, register_resolver
+from .resolver import ResolverOutput, TaskCommand, Resolver, register_resolver
 
 
 class GeneralizedInverse(ABC):

@@ -1,7 +1,7 @@
 r"""Chapter III of the thesis by gradient projection: joint-limit criteria in the null space.
 
 Both resolvers are the thesis's velocity-level laws, embedded in the torque loop as the
-contract documents (:class:`~.base.VelocityResolver`, q̈ = (q̇⁺ − q̇)/Δt):
+contract documents (:class:`~.resolver.VelocityResolver`, q̈ = (q̇⁺ − q̇)/Δt):
 
 * :class:`GradientProjection` (Liégeois 1977): q̇⁺ = J⁺ẋ⁺ + α (I − J⁺J) ∇h(q) with one
   criterion of q (h1, h2, h3 of :mod:`~puma_redundancy.criteria.joint_range`, or any
@@ -46,7 +46,7 @@ from ..checks import number
 from ..errors import InvalidParameter
 from ..numerics.joint_bounds import VELOCITY_MARGIN
 from ..numerics.linalg import closest_solution
-from .base import VelocityResolver, register_resolver
+from .resolver import VelocityResolver, register_resolver
 
 #: The thesis's gains (ch. III): h1 α = −0.5, h2 α = −0.1, h3 α = −0.05; dynamic α
 #: with h1 + h3, α10 = −0.0075, α30 = −0.005.

@@ -82,7 +82,7 @@ from ..criteria.compliance_energy import ComplianceEnergy
 from ..errors import InvalidParameter
 from ..numerics.kinematic_derivatives import jacobian_derivatives
 from ..numerics.linalg import null_component_norm
-from .base import Resolver, ResolverOutput, register_resolver
+from .resolver import Resolver, ResolverOutput, register_resolver
 from .singularity_gradient_projection import damped_acceleration
 
 #: The thesis's joint compliance [rad/(N m)] for the PUMA: 1e-3 diag(0.5, 0.5, 5), the

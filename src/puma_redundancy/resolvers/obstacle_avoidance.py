@@ -35,7 +35,7 @@ from ..criteria.obstacle_penalty import (BAND, DEFAULT_OBSTACLE, SAFETY_DISTANCE
 from ..criteria.posture import Posture
 from ..errors import InvalidParameter
 from ..robot import puma560 as P
-from .base import Resolver, ResolverOutput, register_resolver
+from .resolver import Resolver, ResolverOutput, register_resolver
 from .extended_jacobian import ExtendedJacobian
 from .singularity_gradient_projection import damped_acceleration
 

@@ -41,7 +41,7 @@ from ..criteria.obstacle_penalty import (DEFAULT_OBSTACLE, SAFETY_DISTANCE, chec
 from ..numerics.distance import ArmLinks, Quadric, ball_distance
 from ..numerics.qp_backend import SLACK_WEIGHT
 from ..robot import puma560 as P
-from .base import register_resolver
+from .resolver import register_resolver
 from .qp import POSTURE_DAMPING, POSTURE_STIFFNESS, AccelerationQP
 
 

@@ -8,7 +8,7 @@ r"""Chapter III by optimisation: the task as an equality of a small QP under joi
 
   with Cheng's combined position/velocity/acceleration bounds
   (:func:`~puma_redundancy.numerics.joint_bounds.velocity_step_bounds`), embedded in the torque
-  loop as q̈ = (q̇⁺ − q̇)/Δt (:class:`~.base.VelocityResolver`).
+  loop as q̈ = (q̇⁺ − q̇)/Δt (:class:`~.resolver.VelocityResolver`).
 * :class:`AccelerationQP`, the reference of this chapter (as TSID and OpenSoT do it):
 
       min ½ ‖q̈ − q̈_ref‖²   s.t.   J q̈ = w − J̇q̇,
@@ -63,7 +63,7 @@ from ..numerics.joint_bounds import JointLimits, acceleration_bounds, velocity_s
 from ..numerics.linalg import closest_solution
 from ..numerics.qp_backend import BACKENDS, SLACK_WEIGHT, QPProblem, TaskRelaxingQP
 from ..robot.model import Kinematics
-from .base import Resolver, ResolverOutput, TaskCommand, VelocityResolver, register_resolver
+from .resolver import Resolver, ResolverOutput, TaskCommand, VelocityResolver, register_resolver
 
 
 @runtime_checkable

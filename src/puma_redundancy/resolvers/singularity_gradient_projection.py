@@ -22,7 +22,7 @@ import numpy as np
 from ..criteria import CRITERIA, make_criterion
 from ..errors import InvalidParameter
 from ..numerics.linalg import closest_solution
-from .base import Resolver, ResolverOutput, register_resolver
+from .resolver import Resolver, ResolverOutput, register_resolver
 
 
 def damped_acceleration(kin, task, gradient: np.ndarray, alpha: float, damping: float) -> np.ndarray:

@@ -23,7 +23,7 @@ inverse (J_o P)ᵀ/(|J_o P|² + μ²) (Nakamura's singularity-robust inverse), f
 the self-motion cannot change the clearance; (J_o P)ᵀ = P J_o is J_o's null-space part.
 
 Why not the velocity-level law itself, embedded as q̈ = (q̇⁺ − q̇)/Δt
-(:class:`.base.VelocityResolver`): when the critical point jumps from one link to
+(:class:`.resolver.VelocityResolver`): when the critical point jumps from one link to
 another, J_o jumps and so does q̇⁺, which that embedding turns into a one-step
 acceleration impulse. Measured on the obstacle_pinv circle with the same escape law
 (k_e = 5 1/s): version 2 commands 334 / 241 / 120 N m and saturates on 14 steps (tracking
@@ -47,7 +47,7 @@ from ..errors import InvalidParameter
 from ..numerics.distance import ArmLinks, Links, Quadric, ball_distance
 from ..numerics.linalg import null_component
 from ..robot import puma560 as P
-from .base import Resolver, ResolverOutput, register_resolver
+from .resolver import Resolver, ResolverOutput, register_resolver
 from .obstacle_avoidance import GP_DAMPING
 from .singularity_gradient_projection import damped_acceleration
 

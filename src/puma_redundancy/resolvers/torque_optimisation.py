@@ -44,7 +44,7 @@ import numpy as np
 
 from ..errors import InvalidParameter
 from ..numerics.linalg import closest_solution
-from .base import Resolver, ResolverOutput, register_resolver
+from .resolver import Resolver, ResolverOutput, register_resolver
 
 EPS = np.finfo(float).eps
 
