@@ -30,6 +30,7 @@ from __future__ import annotations
 import argparse
 import fnmatch
 import importlib.util
+import inspect
 import math
 import sys
 import time
@@ -268,14 +269,30 @@ def panda_pink_us(model, steps: int = 2000) -> float:
     return float(np.median(times) * 1e6)
 
 
+#: Parameters the Panda rows give a resolver whose defaults are the planar PUMA's: a ball
+#: obstacle beside the arm [m] (the task is 3-D) with one capsule radius per link, and one
+#: joint compliance per joint (the thesis's shoulder value, 0.5e-3 rad/(N m)).
+PANDA_PARAMS = {
+    "obstacle": {"center": [0.45, 0.25, 0.30], "radius": 0.05},
+    "link_radius": (0.06,) * 7,
+    "compliance": (0.5e-3,) * 7,
+}
+
+
+def panda_resolver(name):
+    """The resolver ``name`` with the :data:`PANDA_PARAMS` its factory takes."""
+    from puma_redundancy.resolvers import RESOLVERS, make_resolver
+
+    takes = inspect.signature(RESOLVERS.get(name)).parameters
+    return make_resolver(name, **{k: v for k, v in PANDA_PARAMS.items() if k in takes})
+
+
 def panda_rows(names, model):
     """name → (step µs, solve µs), or the one-line reason the resolver does not apply."""
-    from puma_redundancy.resolvers import make_resolver
-
     rows = {}
     for name in names:
         try:
-            rows[name] = panda_step_us(model, make_resolver(name))
+            rows[name] = panda_step_us(model, panda_resolver(name))
         except Exception as exc:  # the resolver's own refusal or its maths failing on n = 7, m = 3
             rows[name] = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"[:160]
     return rows

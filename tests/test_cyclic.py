@@ -18,6 +18,7 @@ from puma_redundancy.numerics.linalg import null_component_norm, pinv_full_row_r
 from puma_redundancy.resolvers.integrable_inverse import (THESIS_COMPLIANCE, Z_CRITERION, Z_SIGMA, ComplianceEnergy,
                                                           equilibrium_configuration, equilibrium_terms, integrable_map)
 from puma_redundancy.resolvers.extended_jacobian import optimality, project_onto_optimality
+from puma_redundancy.app.plots import FIGURE_NAMES, REVOLUTIONS_FIGURE, _pyplot, figures
 from puma_redundancy.app.scenarios import get_scenario, resolve_params, run_scenario
 from puma_redundancy.control.trajectory import Reference
 
@@ -338,17 +339,23 @@ def test_baseline_drift_is_reported_and_persists(batch_docs):
     assert len(worst) == 4 and min(worst) > 1e-2  # ≈ 0.05 rad every revolution, no decay to zero
 
 
-def test_revolution_count_is_a_parameter(tmp_path):
-    """Two revolutions of the z-level scenario: two drift rows, and a revolutions figure."""
-    from puma_redundancy.app.plots import FIGURE_NAMES, REVOLUTIONS_FIGURE, plot_run
-
+def test_revolution_count_is_a_parameter():
+    """Two revolutions of the z-level scenario: two drift rows, and a revolutions figure
+    with one curve per revolution, the second's joint path the record's second revolution."""
     r = run_scenario("drift_z_h1", ["trajectory.revolutions=2"])
     drift = r.metrics["cycle_drift_rad"]
     assert r.metrics["steps"] == 8000 and len(drift) == 2
     assert 1e-2 < _worst(drift[0]) and _worst(drift[1]) < 1e-3 * _worst(drift[0])
-    paths = plot_run(r.record, r.params, tmp_path)
-    assert [p.name for p in paths] == [*FIGURE_NAMES, REVOLUTIONS_FIGURE]
-    assert all(p.stat().st_size > 10_000 for p in paths)
+    plt = _pyplot()
+    figs = figures(r.record, r.params, plt=plt)
+    try:
+        assert list(figs) == [*FIGURE_NAMES, REVOLUTIONS_FIGURE]
+        wrist = figs[REVOLUTIONS_FIGURE].axes[4]  # q3 over the phase, one line per revolution
+        assert len(wrist.get_lines()) == 2
+        np.testing.assert_allclose(wrist.get_lines()[1].get_ydata(), np.rad2deg(r.record.q[4000:, 2]))
+    finally:
+        for fig in figs.values():
+            plt.close(fig)
 
 
 def numpy_integrable_step(J, H, T, K, torque, dq, dJdq, w, kp, kv):
