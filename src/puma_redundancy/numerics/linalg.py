@@ -32,9 +32,39 @@ def truncated_solve(J: np.ndarray, sigma_min: float, b: np.ndarray) -> np.ndarra
 
 
 @numba.njit(cache=True)
+def eliminate(A, size):
+    """X (size, width) solving A[:size, :size] X = A[:size, size:] for the augmented
+    matrix A (size, size + width), by Gaussian elimination with partial pivoting (LAPACK's
+    gesv method), overwriting A; LinAlgError where a pivot is exactly zero. The one
+    small dense solve of the compiled kernels."""
+    cols = A.shape[1]
+    for c in range(size):
+        p = c
+        for i in range(c + 1, size):
+            if abs(A[i, c]) > abs(A[p, c]):
+                p = i
+        if not A[p, c] != 0.0:
+            raise np.linalg.LinAlgError("Singular matrix")
+        if p != c:
+            for k in range(c, cols):
+                A[c, k], A[p, k] = A[p, k], A[c, k]
+        for i in range(c + 1, size):
+            f = A[i, c] / A[c, c]
+            for k in range(c, cols):
+                A[i, k] -= f * A[c, k]
+    X = np.empty((size, cols - size))
+    for j in range(cols - size):
+        for i in range(size - 1, -1, -1):
+            s = A[i, size + j]
+            for k in range(i + 1, size):
+                s -= A[i, k] * X[k, j]
+            X[i, j] = s / A[i, i]
+    return X
+
+
+@numba.njit(cache=True)
 def _closest(J, y, v):
-    """v + Jᵀλ with (J Jᵀ) λ = y − J v solved by Gaussian elimination with partial
-    pivoting (LAPACK's gesv method); LinAlgError where a pivot is exactly zero."""
+    """v + Jᵀλ with (J Jᵀ) λ = y − J v solved by :func:`eliminate`."""
     m, n = J.shape
     A = np.empty((m, m + 1))  # [J Jᵀ | y − J v]
     for i in range(m):
@@ -48,26 +78,7 @@ def _closest(J, y, v):
         for j in range(n):
             r -= J[i, j] * v[j]
         A[i, m] = r
-    for c in range(m):
-        p = c
-        for i in range(c + 1, m):
-            if abs(A[i, c]) > abs(A[p, c]):
-                p = i
-        if not A[p, c] != 0.0:
-            raise np.linalg.LinAlgError("Singular matrix")
-        if p != c:
-            for k in range(c, m + 1):
-                A[c, k], A[p, k] = A[p, k], A[c, k]
-        for i in range(c + 1, m):
-            f = A[i, c] / A[c, c]
-            for k in range(c, m + 1):
-                A[i, k] -= f * A[c, k]
-    lam = np.empty(m)
-    for i in range(m - 1, -1, -1):
-        s = A[i, m]
-        for k in range(i + 1, m):
-            s -= A[i, k] * lam[k]
-        lam[i] = s / A[i, i]
+    lam = eliminate(A, m)[:, 0]
     x = v.copy()
     for j in range(n):
         for i in range(m):

@@ -20,7 +20,8 @@ import numpy as np
 
 from ..criteria import CRITERIA, make_criterion
 from ..errors import InvalidParameter
-from ..numerics.linalg import closest_solution, null_component, pinv_full_row_rank, truncated_pinv, truncated_solve
+from ..numerics.linalg import (closest_solution, eliminate, null_component, pinv_full_row_rank, truncated_pinv,
+                              truncated_solve)
 from ..robot.model import Kinematics
 from .resolver import ResolverOutput, TaskCommand, Resolver, register_resolver
 
@@ -127,28 +128,7 @@ def _kkt_solve(M, J, b):
             A[n + a, j] = J[a, j]
         for c in range(k):
             A[n + a, s + c] = b[a, c]
-    for col in range(s):
-        p = col
-        for i in range(col + 1, s):
-            if abs(A[i, col]) > abs(A[p, col]):
-                p = i
-        if not A[p, col] != 0.0:
-            raise np.linalg.LinAlgError("Singular matrix")
-        if p != col:
-            for j in range(col, s + k):
-                A[col, j], A[p, j] = A[p, j], A[col, j]
-        for i in range(col + 1, s):
-            f = A[i, col] / A[col, col]
-            if f != 0.0:
-                for j in range(col, s + k):
-                    A[i, j] -= f * A[col, j]
-    X = np.empty((s, k))
-    for c in range(k):
-        for i in range(s - 1, -1, -1):
-            acc = A[i, s + c]
-            for j in range(i + 1, s):
-                acc -= A[i, j] * X[j, c]
-            X[i, c] = acc / A[i, i]
+    X = eliminate(A, s)
     return X[:n].copy()
 
 

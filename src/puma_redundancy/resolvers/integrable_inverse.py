@@ -81,7 +81,7 @@ from ..criteria import make_criterion
 from ..criteria.compliance_energy import ComplianceEnergy
 from ..errors import InvalidParameter
 from ..numerics.kinematic_derivatives import jacobian_derivatives
-from ..numerics.linalg import null_component_norm
+from ..numerics.linalg import eliminate, null_component_norm
 from .resolver import Resolver, ResolverOutput, register_resolver
 from .singularity_gradient_projection import damped_acceleration
 
@@ -214,28 +214,7 @@ def _integrable_step(J, H, T, K, torque, dq, dJdq, w, kp, kv):
                         t += Jd[a, i] * Gdx[i]
                     S[n + a, N] = -t
                     S[n + a, N + 1] = w[a] - dJdq[a] + t
-        cols = size + width
-        for c in range(size):
-            piv = c
-            for a in range(c + 1, size):
-                if abs(S[a, c]) > abs(S[piv, c]):
-                    piv = a
-            if not S[piv, c] != 0.0:
-                raise np.linalg.LinAlgError("Singular matrix")
-            if piv != c:
-                for k in range(c, cols):
-                    S[c, k], S[piv, k] = S[piv, k], S[c, k]
-            for a in range(c + 1, size):
-                factor = S[a, c] / S[c, c]
-                for k in range(c, cols):
-                    S[a, k] -= factor * S[c, k]
-        X = np.empty((size, width))
-        for a in range(size - 1, -1, -1):
-            for j in range(width):
-                t = S[a, size + j]
-                for k in range(a + 1, size):
-                    t -= S[a, k] * X[k, j]
-                X[a, j] = t / S[a, a]
+        X = eliminate(S, size)
         if stage == 0:
             for a in range(m):
                 f[a] = X[a, 0]

@@ -43,7 +43,7 @@ import numba
 import numpy as np
 
 from ..errors import InvalidParameter
-from ..numerics.linalg import closest_solution
+from ..numerics.linalg import closest_solution, eliminate
 from .resolver import Resolver, ResolverOutput, register_resolver
 
 EPS = np.finfo(float).eps
@@ -145,26 +145,7 @@ def _self_motion_torque(U, s, Vt, M, c, W, b):
         for j in range(n):
             acc += W[j] * MN[j, t] * e[j]
         A[t, r] = -acc
-    for col in range(r):
-        p = col
-        for i in range(col + 1, r):
-            if abs(A[i, col]) > abs(A[p, col]):
-                p = i
-        if not A[p, col] != 0.0:
-            raise np.linalg.LinAlgError("Singular matrix")
-        if p != col:
-            for k in range(col, r + 1):
-                A[col, k], A[p, k] = A[p, k], A[col, k]
-        for i in range(col + 1, r):
-            f = A[i, col] / A[col, col]
-            for k in range(col, r + 1):
-                A[i, k] -= f * A[col, k]
-    y = np.empty(r)
-    for i in range(r - 1, -1, -1):
-        acc = A[i, r]
-        for k in range(i + 1, r):
-            acc -= A[i, k] * y[k]
-        y[i] = acc / A[i, i]
+    y = eliminate(A, r)[:, 0]
     for j in range(n):
         for t in range(r):
             ddq[j] += Vt[m + t, j] * y[t]
