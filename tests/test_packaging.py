@@ -36,3 +36,15 @@ def test_wheel_installs_its_models_and_runs_from_another_folder(tmp_path):
                        text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == ["ok", "50"]
+
+
+def test_the_console_scripts_are_declared_and_their_entry_points_import():
+    """pyproject's [project.scripts] name functions that exist (what pip installs)."""
+    import importlib
+    import tomllib
+
+    scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
+    assert set(scripts) == {"puma-scenario", "puma-batch", "puma-singularity"}
+    for target in scripts.values():
+        module, _, name = target.partition(":")
+        assert callable(getattr(importlib.import_module(module), name))

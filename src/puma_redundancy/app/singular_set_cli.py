@@ -31,7 +31,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _parser():
-    p = _Parser(prog="singularity", description="Classify a configuration of the planar PUMA.")
+    p = _Parser(prog="puma-singularity", description="Classify a configuration of the planar PUMA.")
     p.add_argument("q", nargs="*", help="q1 q2 q3 (degrees unless --rad)")
     p.add_argument("--rad", action="store_true", help="the angles are in radians")
     p.add_argument("--snap", action="store_true", help="classify the nearest singular configuration")
