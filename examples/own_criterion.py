@@ -27,3 +27,10 @@ posture = WeightedPosture(rest=np.deg2rad([-30.0, 165.0, -5.0]), weights=[1.0, 1
 report = pr.check_criterion(posture, robot)
 print("derivatives:", "ok" if report.ok else report.failures,
       {k: f"{v:.1e}" for k, v in report.errors.items()})
+
+# ... and the same object drives gradient projection on the plant: the wrist is held near -5°
+resolver = pr.make_resolver("gradient_projection", criterion=posture, alpha=-2.0)
+result, plain = pr.simulate(resolver), pr.simulate("pinv")
+drift = [abs(r.record.q[:, 2] - posture.rest[2]).max() for r in (result, plain)]
+print(f"gradient projection: {result.record.status}, max tracking error {result.metrics['max_err_mm']:.4f} mm, "
+      f"max |q3 - rest| {drift[0]:.3f} rad (pseudo-inverse: {drift[1]:.3f} rad)")

@@ -22,10 +22,13 @@ def test_own_run():
     assert m and float(m.group(1)) < 0.05 and 0 < float(m.group(2)) < 40, r.stdout
 
 
-def test_own_criterion_passes_the_derivative_check():
+def test_own_criterion_passes_the_derivative_check_and_drives_gradient_projection():
     r = _run("examples/own_criterion.py")
     assert r.returncode == 0, r.stderr
     assert r.stdout.startswith("derivatives: ok"), r.stdout
+    m = re.search(r"max tracking error ([\d.]+) mm, max \|q3 - rest\| ([\d.]+) rad \(pseudo-inverse: ([\d.]+) rad\)",
+                  r.stdout)
+    assert m and float(m.group(1)) < 0.1 and float(m.group(2)) < 0.5 * float(m.group(3)), r.stdout
 
 
 def test_own_resolver_runs_from_the_command_line_as_a_plugin(tmp_path):

@@ -12,10 +12,13 @@ itself or on its generalised inverse (the transpose family: J kJᵀ ≠ I).
 from __future__ import annotations
 
 import inspect
+import re
 
 import numpy as np
 import pytest
 
+from puma_redundancy.criteria import Criterion
+from puma_redundancy.criteria.criterion import Derivatives
 from puma_redundancy.errors import InvalidParameter, UnknownName
 from puma_redundancy.resolvers import (RESOLVERS, Resolver, ResolverOutput, TaskCommand, VelocityResolver,
                                       make_resolver)
@@ -264,3 +267,53 @@ def test_inverse_and_its_apply_match_a_reference(inverse, reference, robot, rng,
         if isinstance(inverse, InertiaWeightedInverse):
             other = x + (np.eye(robot.nq) - np.linalg.pinv(kin.J) @ kin.J) @ rng.normal(size=robot.nq)
             assert x @ kin.M @ (other - x) == pytest.approx(0.0, abs=1e-9 * np.abs(kin.M).max() * (1 + x @ x))
+
+
+class _Quadratic(Criterion):
+    """h = ½ |q − r|² [rad²], a user's criterion object."""
+
+    def __init__(self, rest):
+        self.rest = np.asarray(rest, dtype=float)
+
+    def evaluate(self, q, dq, order=1, along=None):
+        n = len(q)
+        return Derivatives(0.5 * float((q - self.rest) @ (q - self.rest)), q - self.rest,
+                           np.eye(n) if order >= 2 else None, np.zeros((n, n)) if along is not None else None)
+
+
+@pytest.mark.parametrize("name", ["pinv_self_motion", "gradient_projection", "extended_jacobian_minors"])
+def test_a_criterion_object_is_the_resolvers_criterion(name, puma, rng, sample_state):
+    """A Criterion instance in place of a name: the resolver uses it (its q̈ equals the
+    same resolver's with the registered joint_position_norm, h = Σ qᵢ², up to the factor 2
+    that h = ½|q|² differs by, compensated in α where the law is linear in ∇h)."""
+    obj = _Quadratic(np.zeros(3))
+    by_name = make_resolver(name, criterion="joint_position_norm")
+    by_object = make_resolver(name, criterion=obj)
+    if name != "extended_jacobian_minors":  # a gradient law: α∇h, ∇(Σq²) = 2 ∇(½|q|²)
+        alpha = by_name.alpha
+        by_object = make_resolver(name, criterion=obj, alpha=2 * alpha)
+    q, dq = sample_state(puma, rng)
+    by_name.reset(puma, q)
+    by_object.reset(puma, q)
+    kin, task = puma.compute(q, dq), _task(rng, puma.m)
+    np.testing.assert_allclose(by_object.solve(kin, task).ddq, by_name.solve(kin, task).ddq, rtol=1e-9, atol=1e-9)
+    assert by_object.criterion is obj
+
+
+def test_criterion_params_build_the_named_criterion(panda, panda_q0):
+    """criterion_params reach the registered criterion: h3 on the 7-joint Panda needs its β."""
+    with pytest.raises(InvalidParameter, match="h3 needs beta"):
+        make_resolver("gradient_projection", criterion="joint_limits_h3").reset(panda, panda_q0)
+    r = make_resolver("gradient_projection", criterion="joint_limits_h3", criterion_params={"beta": [1.0] * 7})
+    r.reset(panda, panda_q0)
+    np.testing.assert_allclose(r.criterion.c, 0.5 * np.ones(7))  # χ β with the thesis's χ = 0.5
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(criterion=42), "criterion must be a registered name or a Criterion instance, got 42"),
+    (dict(criterion="joint_velocity_norm"), "needs a criterion of q, 'joint_velocity_norm' is of dq"),
+    (dict(criterion=_Quadratic(np.zeros(3)), criterion_params={"a": 1}), "criterion_params go with a criterion name"),
+])
+def test_bad_criterion_arguments_are_one_line(kwargs, message):
+    with pytest.raises(InvalidParameter, match=re.escape(message)):
+        make_resolver("gradient_projection", **kwargs)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import InvalidParameter
 from ..registry import Registry
 
 CRITERIA: Registry = Registry("criterion")
@@ -56,3 +57,25 @@ class Criterion(ABC):
 def make_criterion(name: str, model=None, **params) -> Criterion:
     """Build the registered criterion ``name`` for ``model`` (a RobotModel)."""
     return CRITERIA.get(name)(model=model, **params)
+
+
+def criterion_builder(criterion, params: dict | None = None, variable: str | None = None, who: str = "resolver"):
+    """A function model ↦ Criterion for a resolver's ``criterion`` parameter: a registered
+    name built with ``params`` for the run's model, or a :class:`Criterion` instance used
+    as it is. Checked now, with one-line InvalidParameter: an unknown name (listing the
+    valid ones), ``params`` beside an instance, or a criterion of the wrong ``variable``."""
+    if isinstance(criterion, Criterion):
+        if params:
+            raise InvalidParameter(f"{who}: criterion_params go with a criterion name; an instance carries its own")
+        have = criterion.variable
+        build = (lambda model: criterion)
+    elif isinstance(criterion, str):
+        factory = CRITERIA.get(criterion)  # UnknownName lists the valid ones
+        have = getattr(factory, "variable", variable)
+        params = dict(params or {})
+        build = (lambda model: make_criterion(criterion, model, **params))
+    else:
+        raise InvalidParameter(f"{who} criterion must be a registered name or a Criterion instance, got {criterion!r}")
+    if variable is not None and have != variable:
+        raise InvalidParameter(f"{who} needs a criterion of {variable}, {criterion!r} is of {have}")
+    return build

@@ -44,7 +44,7 @@ import numba
 import numpy as np
 
 from ..checks import number
-from ..criteria import CRITERIA, make_criterion
+from ..criteria import criterion_builder
 from ..errors import InvalidParameter
 from ..numerics.kinematic_derivatives import jacobian_derivatives
 from ..numerics.linalg import closest_solution
@@ -333,7 +333,8 @@ class ExtendedJacobian(Resolver):
 
     Args:
         method: null-space basis, "split" (any redundancy) or "minors" (n = m + 1).
-        criterion: a registered criterion of variable "q" (default h = Σ qᵢ², the thesis's).
+        criterion: a criterion of variable "q": a registered name (default h = Σ qᵢ², the
+            thesis's; built with ``criterion_params``) or a Criterion instance.
         kp_g, kv_g: gains of the g rows [1/s², 1/s]; ``None`` takes the task's kp, kv,
             so the self-motion settles onto g = 0 like the task error (with the project's
             kp = 400, kv = 40: critically damped, time constant 0.05 s).
@@ -341,27 +342,19 @@ class ExtendedJacobian(Resolver):
     Subclasses choose the criterion of a run by overriding :meth:`_criterion`.
     """
 
-    def __init__(self, method: str, criterion: str = "joint_position_norm", kp_g=None, kv_g=None):
+    def __init__(self, method: str, criterion="joint_position_norm", kp_g=None, kv_g=None,
+                 criterion_params: dict | None = None):
         if method not in NULL_SPACE_METHODS:
             raise InvalidParameter(
                 f"unknown null-space method {method!r}; valid: {', '.join(NULL_SPACE_METHODS)}"
             )
-        factory = CRITERIA.get(criterion)  # UnknownName lists the valid ones
-        if getattr(factory, "variable", "q") != "q":
-            raise InvalidParameter(
-                f"the extended Jacobian needs a criterion of q, {criterion!r} is of {factory.variable}"
-            )
-        self.method, self.criterion_name = method, criterion
+        self._build_criterion = criterion_builder(criterion, criterion_params, "q", "the extended Jacobian")
+        self.method = method
         self.kp_g, self.kv_g = _gain("kp_g", kp_g), _gain("kv_g", kv_g)
 
     def _criterion(self, model, q):
-        """The criterion h of a run from q (the registered one; subclasses build their own)."""
-        criterion = make_criterion(self.criterion_name, model)
-        if criterion.variable != "q":
-            raise InvalidParameter(
-                f"the extended Jacobian needs a criterion of q, {self.criterion_name!r} is not"
-            )
-        return criterion
+        """The criterion h of a run from q (the one given; subclasses build their own)."""
+        return self._build_criterion(model)
 
     def reset(self, model, q0):
         super().reset(model, q0)
@@ -413,12 +406,12 @@ class ExtendedJacobian(Resolver):
 
 
 @register_resolver("extended_jacobian_split")
-def extended_jacobian_split(criterion: str = "joint_position_norm", kp_g=None, kv_g=None):
+def extended_jacobian_split(criterion="joint_position_norm", kp_g=None, kv_g=None, criterion_params=None):
     """Extended Jacobian (Baillieul 1985), null space by column split N = [−J_a⁻¹J_b ; I]."""
-    return ExtendedJacobian("split", criterion, kp_g, kv_g)
+    return ExtendedJacobian("split", criterion, kp_g, kv_g, criterion_params)
 
 
 @register_resolver("extended_jacobian_minors")
-def extended_jacobian_minors(criterion: str = "joint_position_norm", kp_g=None, kv_g=None):
+def extended_jacobian_minors(criterion="joint_position_norm", kp_g=None, kv_g=None, criterion_params=None):
     """Extended Jacobian (Baillieul 1985), null vector by signed minors (n = m + 1 only)."""
-    return ExtendedJacobian("minors", criterion, kp_g, kv_g)
+    return ExtendedJacobian("minors", criterion, kp_g, kv_g, criterion_params)

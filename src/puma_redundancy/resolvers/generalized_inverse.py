@@ -18,7 +18,7 @@ from abc import ABC, abstractmethod
 import numba
 import numpy as np
 
-from ..criteria import CRITERIA, make_criterion
+from ..criteria import criterion_builder
 from ..errors import InvalidParameter
 from ..numerics.linalg import (closest_solution, eliminate, null_component, pinv_full_row_rank, truncated_pinv,
                               truncated_solve)
@@ -138,19 +138,20 @@ class GeneralizedInverseResolver(Resolver):
     Args:
         inverse: the generalised inverse.
         alpha: self-motion gain α (0: no self-motion).
-        criterion: name of a registered criterion h.
+        criterion: the criterion h: a registered name (built with ``criterion_params``) or a
+            :class:`~..criteria.Criterion` instance.
     """
 
-    def __init__(self, inverse: GeneralizedInverse, alpha: float = 0.0, criterion: str = "joint_velocity_norm"):
-        CRITERIA.get(criterion)  # an unknown name fails here, listing the valid ones
+    def __init__(self, inverse: GeneralizedInverse, alpha: float = 0.0, criterion="joint_velocity_norm",
+                 criterion_params: dict | None = None):
+        self._build_criterion = criterion_builder(criterion, criterion_params, who="self-motion")
         self.inverse = inverse
         self.alpha = float(alpha)
-        self.criterion_name = criterion
         self.criterion = None
 
     def reset(self, model, q0):
         super().reset(model, q0)
-        self.criterion = make_criterion(self.criterion_name, model) if self.alpha != 0.0 else None
+        self.criterion = self._build_criterion(model) if self.alpha != 0.0 else None
 
     def diagnostic_names(self):
         return ("h",) if self.criterion is not None else ()
@@ -171,48 +172,48 @@ _H = "joint_velocity_norm"
 
 
 @register_resolver("pinv")
-def pinv(alpha: float = 0.0, criterion: str = _H):
+def pinv(alpha: float = 0.0, criterion=_H, criterion_params=None):
     """Pseudo-inverse J⁺ (the thesis, ch. II)."""
-    return GeneralizedInverseResolver(PseudoInverse(), alpha, criterion)
+    return GeneralizedInverseResolver(PseudoInverse(), alpha, criterion, criterion_params)
 
 
 @register_resolver("pinv_self_motion")
-def pinv_self_motion(alpha: float = SELF_MOTION_ALPHA, criterion: str = _H):
+def pinv_self_motion(alpha: float = SELF_MOTION_ALPHA, criterion=_H, criterion_params=None):
     """Pseudo-inverse + self-motion (gradient projection of h)."""
-    return GeneralizedInverseResolver(PseudoInverse(), alpha, criterion)
+    return GeneralizedInverseResolver(PseudoInverse(), alpha, criterion, criterion_params)
 
 
 @register_resolver("svd")
-def svd(alpha: float = 0.0, criterion: str = _H, sigma_min: float = 1e-3):
+def svd(alpha: float = 0.0, criterion=_H, sigma_min: float = 1e-3, criterion_params=None):
     """Truncated-SVD inverse."""
-    return GeneralizedInverseResolver(TruncatedSVD(sigma_min), alpha, criterion)
+    return GeneralizedInverseResolver(TruncatedSVD(sigma_min), alpha, criterion, criterion_params)
 
 
 @register_resolver("svd_self_motion")
-def svd_self_motion(alpha: float = SELF_MOTION_ALPHA, criterion: str = _H, sigma_min: float = 1e-3):
+def svd_self_motion(alpha: float = SELF_MOTION_ALPHA, criterion=_H, sigma_min: float = 1e-3, criterion_params=None):
     """Truncated-SVD inverse + self-motion."""
-    return GeneralizedInverseResolver(TruncatedSVD(sigma_min), alpha, criterion)
+    return GeneralizedInverseResolver(TruncatedSVD(sigma_min), alpha, criterion, criterion_params)
 
 
 @register_resolver("transpose")
-def transpose(alpha: float = 0.0, criterion: str = _H, gain: float = 1.0):
+def transpose(alpha: float = 0.0, criterion=_H, gain: float = 1.0, criterion_params=None):
     """Jacobian transpose (not an exact inverse)."""
-    return GeneralizedInverseResolver(Transpose(gain), alpha, criterion)
+    return GeneralizedInverseResolver(Transpose(gain), alpha, criterion, criterion_params)
 
 
 @register_resolver("transpose_self_motion")
-def transpose_self_motion(alpha: float = SELF_MOTION_ALPHA, criterion: str = _H, gain: float = 1.0):
+def transpose_self_motion(alpha: float = SELF_MOTION_ALPHA, criterion=_H, gain: float = 1.0, criterion_params=None):
     """Jacobian transpose + self-motion."""
-    return GeneralizedInverseResolver(Transpose(gain), alpha, criterion)
+    return GeneralizedInverseResolver(Transpose(gain), alpha, criterion, criterion_params)
 
 
 @register_resolver("weighted")
-def weighted(alpha: float = 0.0, criterion: str = _H):
+def weighted(alpha: float = 0.0, criterion=_H, criterion_params=None):
     """Inertia-weighted (dynamically consistent) inverse, W = M."""
-    return GeneralizedInverseResolver(InertiaWeightedInverse(), alpha, criterion)
+    return GeneralizedInverseResolver(InertiaWeightedInverse(), alpha, criterion, criterion_params)
 
 
 @register_resolver("weighted_self_motion")
-def weighted_self_motion(alpha: float = SELF_MOTION_ALPHA, criterion: str = _H):
+def weighted_self_motion(alpha: float = SELF_MOTION_ALPHA, criterion=_H, criterion_params=None):
     """Inertia-weighted inverse + self-motion."""
-    return GeneralizedInverseResolver(InertiaWeightedInverse(), alpha, criterion)
+    return GeneralizedInverseResolver(InertiaWeightedInverse(), alpha, criterion, criterion_params)

@@ -41,7 +41,7 @@ import math
 import numba
 import numpy as np
 
-from ..criteria import CRITERIA, make_criterion
+from ..criteria import criterion_builder
 from ..checks import number
 from ..errors import InvalidParameter
 from ..numerics.joint_bounds import VELOCITY_MARGIN
@@ -70,12 +70,6 @@ def start_ramp(t: float, ramp_time: float) -> float:
     return 0.5 * (1.0 - math.cos(math.pi * max(t, 0.0) / ramp_time))
 
 
-def _q_criterion(name):
-    factory = CRITERIA.get(name)  # UnknownName lists the valid ones
-    if getattr(factory, "variable", "q") != "q":
-        raise InvalidParameter(
-            f"gradient projection needs a criterion of q, {name!r} is of {factory.variable}")
-    return name
 
 
 def _ramp(value):
@@ -93,22 +87,23 @@ class GradientProjection(VelocityResolver):
     r"""q̇⁺ = J⁺ẋ⁺ + α (I − J⁺J) ∇h(q) (Liégeois 1977; module doc).
 
     Args:
-        criterion: a registered criterion of q.
+        criterion: a criterion of q: a registered name (built with ``criterion_params``) or a
+            :class:`~..criteria.Criterion` instance.
         alpha: gain α [rad²/s] (h is dimensionless, so α∇h is a joint velocity); < 0
             descends h. Default: the thesis's for h1, h2, h3 (:data:`THESIS_ALPHA`), else −0.5.
         ramp_time: [s] the gain rises from 0 over the run's start (:data:`RAMP_TIME`).
     """
 
-    def __init__(self, criterion: str = "joint_limits_h1", alpha: float | None = None,
-                 ramp_time: float = RAMP_TIME):
-        self.criterion_name = _q_criterion(criterion)
-        self.alpha = _number("gradient projection alpha",
-                             THESIS_ALPHA.get(criterion, -0.5) if alpha is None else alpha)
+    def __init__(self, criterion="joint_limits_h1", alpha: float | None = None, ramp_time: float = RAMP_TIME,
+                 criterion_params: dict | None = None):
+        self._build_criterion = criterion_builder(criterion, criterion_params, "q", "gradient projection")
+        default = THESIS_ALPHA.get(criterion, -0.5) if isinstance(criterion, str) else -0.5
+        self.alpha = _number("gradient projection alpha", default if alpha is None else alpha)
         self.ramp_time = _ramp(ramp_time)
 
     def reset(self, model, q0):
         super().reset(model, q0)
-        self.criterion = make_criterion(self.criterion_name, model)
+        self.criterion = self._build_criterion(model)
 
     def diagnostic_names(self):
         return ("h",)
@@ -133,12 +128,12 @@ class DynamicAlpha(VelocityResolver):
         self.ramp_time = _ramp(ramp_time)
         if isinstance(criteria, str) or not len(criteria):
             raise InvalidParameter(
-                f"dynamic alpha criteria must be a non-empty list of names, got {criteria!r}")
-        self.criteria_names = [_q_criterion(c) for c in criteria]
+                f"dynamic alpha criteria must be a non-empty list of names or Criterion instances, got {criteria!r}")
+        self._builders = [criterion_builder(c, None, "q", "dynamic alpha") for c in criteria]
         a0 = np.atleast_1d(np.asarray(alpha0, dtype=float))
-        if a0.shape != (len(self.criteria_names),):
+        if a0.shape != (len(self._builders),):
             raise InvalidParameter(f"dynamic alpha alpha0 needs one value per criterion "
-                                   f"({len(self.criteria_names)}), got {list(np.atleast_1d(alpha0))}")
+                                   f"({len(self._builders)}), got {list(np.atleast_1d(alpha0))}")
         if not np.all((a0 >= -1) & (a0 < 0)) or np.sum(-a0) > 1 + 1e-12:
             raise InvalidParameter(f"dynamic alpha alpha0 must each be in [-1, 0) with sum |alpha0| <= 1 "
                                    f"(so the velocity limits hold), got {a0.tolist()}")
@@ -146,7 +141,7 @@ class DynamicAlpha(VelocityResolver):
 
     def reset(self, model, q0):
         super().reset(model, q0)
-        self.criteria = [make_criterion(c, model) for c in self.criteria_names]
+        self.criteria = [build(model) for build in self._builders]
         self.vmax = np.asarray(model.qdot_max, dtype=float) - VELOCITY_MARGIN
         k = len(self.criteria)
         # M_j, the largest m_j so far; from the smallest positive float, so m_j/M_j is 0
@@ -159,7 +154,7 @@ class DynamicAlpha(VelocityResolver):
         self._h_keys = tuple(f"h_{j + 1}" for j in range(k))
 
     def diagnostic_names(self):
-        k = len(self.criteria_names)
+        k = len(self._builders)
         return tuple(f"alpha_{j + 1}" for j in range(k)) + tuple(f"h_{j + 1}" for j in range(k))
 
     def solve_velocity(self, kin, task, dx_cmd):
@@ -241,10 +236,10 @@ def admissible_gains(p: np.ndarray, Z: np.ndarray, vmax: np.ndarray) -> np.ndarr
 
 
 @register_resolver("gradient_projection")
-def gradient_projection(criterion: str = "joint_limits_h1", alpha: float | None = None,
-                        ramp_time: float = RAMP_TIME):
+def gradient_projection(criterion="joint_limits_h1", alpha: float | None = None, ramp_time: float = RAMP_TIME,
+                        criterion_params=None):
     """Velocity-level gradient projection of a criterion of q (default h1, thesis α)."""
-    return GradientProjection(criterion, alpha, ramp_time)
+    return GradientProjection(criterion, alpha, ramp_time, criterion_params)
 
 
 @register_resolver("dynamic_alpha")
