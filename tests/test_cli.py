@@ -7,12 +7,14 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from puma_redundancy.analysis.metrics import METRIC_KEYS
 from puma_redundancy.app.cli import default_out_dir
 from puma_redundancy.app.plots import FIGURE_NAMES
 from puma_redundancy.app.scenarios import SCENARIOS
+from puma_redundancy.resolvers import RESOLVERS
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "run_scenario.py"
 SHORT = ["--set", "sim.duration=0.3"]
@@ -63,7 +65,7 @@ def test_short_run_writes_json_and_figures(tmp_path):
 def test_no_plots_and_out(tmp_path):
     r = cli("pinv", *SHORT, "--no-plots", "--out", "here", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
-    assert sorted(p.name for p in (tmp_path / "here").iterdir()) == ["metrics.json"]
+    assert sorted(p.name for p in (tmp_path / "here").iterdir()) == ["metrics.json", "record.npz"]
 
 
 @pytest.mark.parametrize("args, message", [
@@ -169,3 +171,25 @@ def test_a_scenario_whose_point_is_a_failure_exits_0(tmp_path):
 def test_help_documents_the_exit_codes(tmp_path):
     r = cli("--help", cwd=tmp_path)
     assert r.returncode == 0 and "exit codes: 0" in r.stdout and "2 bad input" in r.stdout
+
+
+def test_a_run_writes_its_whole_record_readable_with_numpy_alone(tmp_path):
+    r = cli("obstacle_pseudo", *SHORT, "--no-plots", "--out", "o", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((tmp_path / "o" / "metrics.json").read_text())
+    with np.load(tmp_path / "o" / "record.npz") as rec:  # no pickle: plain arrays
+        assert rec["q"].shape == (300, 3) and rec["t"][-1] == pytest.approx(0.299)
+        assert str(rec["status"]) == doc["metrics"]["status"]
+        err = np.abs(rec["x"] - rec["xd"]).max(axis=0) * 1e3
+        assert err[0] == pytest.approx(doc["metrics"]["max_err_x_mm"], rel=1e-12)
+        assert np.nanmin(rec["clearance"]) * 1e3 == pytest.approx(doc["metrics"]["min_clearance_mm"], rel=1e-12)
+        assert {"tau_cmd", "tau_applied", "ddq", "contacts", "diag_h"} <= set(rec.files)
+
+
+def test_list_resolvers_shows_each_with_its_parameters(tmp_path):
+    r = cli("--list-resolvers", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    heads = [ln for ln in r.stdout.splitlines() if not ln.startswith(" ")]
+    assert [h.split("(")[0] for h in heads] == RESOLVERS.names()
+    assert "gradient_projection(criterion='joint_limits_h1', alpha=None, ramp_time=0.25, criterion_params=None)" in heads
+    assert list(tmp_path.iterdir()) == []

@@ -1,7 +1,7 @@
 r"""Command line: run a named scenario, print a one-screen summary, write JSON and figures.
 
     puma-scenario NAME [--set KEY=VALUE ...] [--out DIR] [--json FILE] [--no-plots] [--plugin MODULE ...]
-    puma-scenario --list
+    puma-scenario --list | --list-resolvers
     puma-scenario --describe NAME [--set KEY=VALUE ...]
 
 Plugins: a module that registers resolvers, criteria or scenarios when imported
@@ -22,13 +22,17 @@ import argparse
 import hashlib
 import importlib
 import importlib.util
+import inspect
 import json
 import sys
 import tempfile
 from importlib.metadata import entry_points
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import InvalidParameter
+from ..resolvers import RESOLVERS
 from . import scenarios as S
 from .scenarios.expected import allowed_failures
 from ..analysis.metrics import compute_metrics
@@ -93,6 +97,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--plugin", action="append", default=[], metavar="MODULE",
                    help="import a module (name or .py path) that registers resolvers, criteria or scenarios")
     p.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    p.add_argument("--list-resolvers", action="store_true",
+                   help="list the resolvers with their parameters and defaults, and exit")
     p.add_argument("--describe", metavar="NAME", help="print a scenario's documentation and parameters")
     return p
 
@@ -145,7 +151,7 @@ def summary(result, shown_text: str, out_dir: Path | None, figures: int, verdict
     lines.append(f"phenomenon {shown_text}")
     if out_dir is not None:
         figs = f", {figures} figures" if figures else ""
-        lines.append(f"output     {out_dir}/ (metrics.json{figs})")
+        lines.append(f"output     {out_dir}/ (metrics.json, record.npz{figs})")
     return "\n".join(lines)
 
 
@@ -192,6 +198,35 @@ def default_out_dir(name: str, overrides) -> Path:
     return Path("out") / f"{name}-{digest}"
 
 
+#: The whole record of a run, written beside metrics.json (numpy's .npz: readable with
+#: numpy alone, ``np.load(path)``).
+RECORD_FILE = "record.npz"
+
+
+def save_record(record, path: Path) -> None:
+    """Every per-step array of ``record`` (t, q, q̇, tool position from MuJoCo, xd, q̈, τ
+    commanded and applied, clearances, contacts, step and solve wall times), the limits,
+    the final state and each diagnostic as ``diag_NAME``, in one .npz file."""
+    arrays = {name: getattr(record, name) for name in
+              ("t", "q", "dq", "x", "xd", "ddq", "tau_cmd", "tau_applied", "clearance", "contacts", "q_end",
+               "dq_end", "tau_max", "q_min", "q_max", "qdot_max")}
+    arrays.update({f"diag_{k}": v for k, v in record.diagnostics.items()})
+    np.savez(path, dt=record.dt, status=record.status, **arrays)
+
+
+def resolver_listing() -> str:
+    """One line per registered resolver: its name, its factory's one-line doc and its
+    parameters with their defaults."""
+    lines = []
+    for name in RESOLVERS.names():
+        factory = RESOLVERS.get(name)
+        params = ", ".join(f"{p.name}={p.default!r}" if p.default is not inspect.Parameter.empty else p.name
+                           for p in inspect.signature(factory).parameters.values() if p.name != "self")
+        doc = (inspect.getdoc(factory) or "").splitlines()
+        lines.append(f"{name}({params})" + (f"\n    {doc[0]}" if doc else ""))
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     try:
         return _main(argv)
@@ -209,6 +244,9 @@ def _main(argv) -> int:
         width = max(len(n) for n in S.SCENARIOS.names())
         for n in S.SCENARIOS.names():
             print(f"{n:<{width}}  {S.get_scenario(n).summary}")
+        return 0
+    if args.list_resolvers:
+        print(resolver_listing())
         return 0
     if args.describe:
         s = S.get_scenario(args.describe)
@@ -236,6 +274,7 @@ def _main(argv) -> int:
     text = json.dumps(doc, indent=2, allow_nan=False)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "metrics.json").write_text(text + "\n")
+    save_record(record, out_dir / RECORD_FILE)
     if args.json is not None:
         args.json.write_text(text + "\n")
     figures = 0
