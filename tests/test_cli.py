@@ -38,6 +38,7 @@ def test_describe(tmp_path):
     r = cli("--describe", "drift_pinv", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert "cycle_drift_rad > 0.001" in r.stdout and '"revolutions": 4' in r.stdout
+    assert "resolver: pinv_self_motion(alpha=-2.0, criterion='joint_velocity_norm', criterion_params=None)" in r.stdout
     assert list(tmp_path.iterdir()) == []
 
 
@@ -168,9 +169,14 @@ def test_a_scenario_whose_point_is_a_failure_exits_0(tmp_path):
     assert any(x.startswith("touched the obstacle") and x.endswith("(expected)") for x in doc["reasons"])
 
 
-def test_help_documents_the_exit_codes(tmp_path):
+def test_help_documents_the_keys_and_exit_codes(tmp_path):
     r = cli("--help", cwd=tmp_path)
     assert r.returncode == 0 and "exit codes: 0" in r.stdout and "2 bad input" in r.stdout
+    from puma_redundancy.app.scenarios import LEAVES
+
+    for key in LEAVES:  # every settable key, with its default
+        assert any(ln.split()[:1] == [key] and "(default " in ln for ln in r.stdout.splitlines()), key
+    assert "controller.kp                task position gain [1/s²] (default 400.0)" in r.stdout
 
 
 def test_a_run_writes_its_whole_record_readable_with_numpy_alone(tmp_path):

@@ -85,8 +85,10 @@ class _Parser(argparse.ArgumentParser):
 
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="puma-scenario", description="Run a named planar-PUMA scenario.",
-                epilog="exit codes: 0 the run finished and its scenario's claim holds; 1 it diverged or the "
-                       "claim does not hold (the verdict's reasons are printed first; outputs are written); "
+                formatter_class=argparse.RawDescriptionHelpFormatter,
+                epilog="override keys (--set KEY=VALUE, VALUE as JSON):\n" + S.key_listing() + "\n\n"
+                       "exit codes: 0 the run finished and its scenario's claim holds; 1 it diverged or the\n"
+                       "claim does not hold (the verdict's reasons are printed first; outputs are written);\n"
                        "2 bad input or an output that cannot be written (one line, nothing run or written)")
     p.add_argument("name", nargs="?", help="scenario name (see --list)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
@@ -214,17 +216,18 @@ def save_record(record, path: Path) -> None:
     np.savez(path, dt=record.dt, status=record.status, **arrays)
 
 
+def resolver_signature(name: str) -> str:
+    """``name(param=default, ...)`` of a registered resolver, then its factory's one-line doc."""
+    factory = RESOLVERS.get(name)
+    params = ", ".join(f"{p.name}={p.default!r}" if p.default is not inspect.Parameter.empty else p.name
+                       for p in inspect.signature(factory).parameters.values() if p.name != "self")
+    doc = (inspect.getdoc(factory) or "").splitlines()
+    return f"{name}({params})" + (f"\n    {doc[0]}" if doc else "")
+
+
 def resolver_listing() -> str:
-    """One line per registered resolver: its name, its factory's one-line doc and its
-    parameters with their defaults."""
-    lines = []
-    for name in RESOLVERS.names():
-        factory = RESOLVERS.get(name)
-        params = ", ".join(f"{p.name}={p.default!r}" if p.default is not inspect.Parameter.empty else p.name
-                           for p in inspect.signature(factory).parameters.values() if p.name != "self")
-        doc = (inspect.getdoc(factory) or "").splitlines()
-        lines.append(f"{name}({params})" + (f"\n    {doc[0]}" if doc else ""))
-    return "\n".join(lines)
+    """Every registered resolver with its parameters and defaults (:func:`resolver_signature`)."""
+    return "\n".join(resolver_signature(name) for name in RESOLVERS.names())
 
 
 def main(argv=None) -> int:
@@ -254,6 +257,7 @@ def _main(argv) -> int:
         metric, op, thr = s.key_metric
         print(f"{s.name}: {s.summary}\n\n{s.doc}\n\nphenomenon: {metric} {op} {thr:g}\n"
               f"scenario parameters: {json.dumps(s.params)}\n"
+              f"resolver: {resolver_signature(params['resolver'])}\n"
               f"resolved parameters:\n{json.dumps(params, indent=2)}")
         return 0
     if args.name is None:

@@ -190,6 +190,42 @@ LEAVES = {
     "controller.kv": _nonneg,
     "resolver": _name,
 }
+#: What each settable leaf is, with its unit (``--help`` lists them with their defaults).
+KEY_HELP = {
+    "trajectory.center": "circle centre (x, z) [m]",
+    "trajectory.radius": "circle radius [m]",
+    "trajectory.period": "duration of one revolution [s]",
+    "trajectory.revolutions": "revolutions, back to back",
+    "trajectory.accel_time": "acceleration (and deceleration) phase of the velocity law [s]",
+    "trajectory.start_angle_deg": "where on the circle the tool starts [deg]",
+    "trajectory.direction": "+1 counter-clockwise in (x, z), -1 clockwise",
+    "initial.q_deg": "seed of the start configuration [deg] (projected onto the start point)",
+    "initial.check_limits": "refuse a start outside the joint ranges",
+    "obstacle.center": "cylinder centre (x, z) [m]; setting it alone adds an obstacle",
+    "obstacle.radius": "cylinder radius [m]",
+    "payload.mass": "point mass at the tool [kg]",
+    "payload.time": "when the payload is attached [s]",
+    "sim.dt": "control and plant step [s]",
+    "sim.duration": "run length [s]; null: the trajectory's",
+    "controller.kp": "task position gain [1/s²]",
+    "controller.kv": "task velocity gain [1/s]",
+    "resolver": "registered resolver name (--list-resolvers)",
+}
+assert set(KEY_HELP) == set(LEAVES)
+
+
+def key_listing() -> str:
+    """The settable keys, one per line, with their defaults and units."""
+    lines = []
+    for key in LEAVES:
+        group, _, leaf = key.rpartition(".")
+        node = DEFAULTS if not group else (DEFAULTS[group] or {})
+        default = node.get(leaf, DEFAULT_OBSTACLE_RADIUS if key == "obstacle.radius" else None)
+        lines.append(f"  {key:<28} {KEY_HELP[key]} (default {json.dumps(default)})")
+    lines.append(f"  {'resolver_params.NAME':<28} a parameter of the resolver (--list-resolvers), as JSON")
+    return "\n".join(lines)
+
+
 #: Keys that are not leaves: the whole obstacle (null or {center, radius}), the whole
 #: resolver_params dict, and any resolver_params.NAME (checked by the resolver itself).
 VALID_KEYS = sorted([*LEAVES, "obstacle", "resolver_params", "resolver_params.NAME"])
