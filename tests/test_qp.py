@@ -12,7 +12,8 @@ import qpsolvers
 from puma_redundancy.errors import InvalidParameter
 from puma_redundancy.numerics.joint_bounds import (POSITION_MARGIN, VELOCITY_MARGIN, JointLimits,
                                                    acceleration_bounds, velocity_step_bounds)
-from puma_redundancy.numerics.qp_backend import (FEAS_TOL, ProxsuiteBackend, QPProblem, TaskRelaxingQP,
+from puma_redundancy.numerics.linalg import closest_solution
+from puma_redundancy.numerics.qp_backend import (FEAS_TOL, ProxsuiteBackend, QPProblem, QPSolution, TaskRelaxingQP,
                                                  _accept_on_task, _equality_minimiser)
 from puma_redundancy.resolvers import TaskCommand, make_resolver
 from puma_redundancy.resolvers.qp import TORQUE_MARGIN, AccelerationQP, ConstraintProvider
@@ -578,14 +579,15 @@ def test_qp_linear_terms_are_the_posture_tasks(robot, rng, sample_state):
 
 def test_conflicting_provider_triggers_the_documented_fallback(robot, rng, sample_state):
     """A provider row no q̈ inside the joint bounds can meet: the QP is counted as failed
-    and falls back to the joint bounds alone (level 2); the run goes on."""
+    and falls back to the joint bounds and torque rows without the provider (level 1); the
+    run goes on."""
     q, _ = sample_state(robot, rng)
     r = AccelerationQP(extra_constraints=[_JointCap(0, -1e3)])  # q̈1 ≤ −1000, the box is ±10
     r.reset(robot, q)
     kin = robot.compute(q, np.zeros(robot.nq))
     task = _hold_task(kin, np.zeros(robot.m))
     out = r.solve(kin, task)
-    assert out.diagnostics["qp_failed"] == 1.0 and out.diagnostics["fallback"] == 2.0
+    assert out.diagnostics["qp_failed"] == 1.0 and out.diagnostics["fallback"] == 1.0
     p = r.problem(kin, task)
     assert np.all(out.ddq >= p.lb - FEAS_TOL) and np.all(out.ddq <= p.ub + FEAS_TOL)
 
@@ -680,3 +682,39 @@ def test_phase_zero_leaves_other_problems_to_the_solver(rng, n, m, k):
     assert _equality_minimiser(singular) is None
     with pytest.raises(np.linalg.LinAlgError):  # the solver's x, refused by the acceptance
         qp.solve(singular)
+
+
+@pytest.mark.parametrize("mass", [27.0, 35.0, 40.0, 60.0])
+def test_no_commanded_torque_leaves_its_limits_whatever_the_payload(mass):
+    """The torque guarantee: with torque rows the acceleration QP never commands a torque
+    beyond its limit, even where the payload makes its problem infeasible (the fallback
+    keeps the torque box, then clips the torque); those steps are counted."""
+    r = run_scenario("qp_acceleration_payload", [f"payload.mass={mass}"])
+    rec = r.record
+    assert r.metrics["status"] == "ok"
+    assert np.all(np.abs(rec.tau_cmd) <= rec.tau_max), np.abs(rec.tau_cmd).max(axis=0)
+    assert r.metrics["tau_saturated_steps"] == [0, 0, 0]
+    failed = int(np.nansum(rec.diagnostics["qp_failed"]))
+    assert failed == r.metrics["qp_failed_steps"]
+    if mass >= 40.0:  # no in-range posture holds the mass: the fallback is really exercised
+        assert failed > 0
+
+
+def test_the_last_fallback_clips_the_torque_into_its_box(puma, rng, sample_state, monkeypatch):
+    """Where every QP level fails, the command is the task's minimum-norm q̈ with its torque
+    clipped: |M q̈ + nle| within the limits, and equal to that q̈ where it already was."""
+    resolver = make_resolver("qp_acceleration")
+    q, dq = sample_state(puma, rng)
+    resolver.reset(puma, q)
+    monkeypatch.setattr(resolver.qp, "solve", lambda p, key=None, check=False: QPSolution(None, True, np.nan, 0))
+    kin = puma.compute(q, dq)
+    for scale in (1.0, 1e4):  # a modest and a huge task acceleration
+        task = _task(rng, puma.m)
+        task = task.__class__(task.t, task.dt, task.ref, task.ref_next, scale * task.w, task.kp, task.kv)
+        out = resolver.solve(kin, task)
+        assert out.diagnostics["fallback"] == 3.0 and out.diagnostics["qp_failed"] == 1.0
+        tau = kin.M @ out.ddq + kin.nle
+        assert np.all(np.abs(tau) <= puma.tau_max + 1e-9)
+        wanted = closest_solution(kin.J, task.w - kin.dJdq)
+        if np.all(np.abs(kin.M @ wanted + kin.nle) < puma.tau_max - 1e-3):
+            np.testing.assert_allclose(out.ddq, wanted, rtol=1e-10, atol=1e-10)

@@ -35,10 +35,12 @@ first a hard equality; when no q̈ meets it within the constraints, it becomes a
 high weight (diagnostic ``relaxed`` = 1). **Failures**: if even the relaxed problem has
 no solution (its inequalities contradict each other, e.g. braking a joint in time needs
 a torque beyond its limit, or the solver fails), ``qp_failed`` = 1 and the documented
-fallback applies, in this order, each with the task relaxed: (1) drop the torque rows
-(the plant then clips the torque), (2) keep only the joint bounds, (3) the
-minimum-norm solution of the task clipped into the joint bounds. ``fallback`` records
-the level used (0: none). The velocity QP has one fallback, the minimum-norm velocity
+fallback applies, each with the task relaxed: (1) drop the provider rows; with torque
+rows, which it keeps to the end (the torque guarantee: no commanded torque beyond its
+limit), (2) keep only the torque box, (3) the task's minimum-norm q̈ with its torque
+clipped into the box, q̈ = M⁻¹(clip(τ) − nle); without torque rows, (2) the minimum-norm
+solution of the task clipped into the joint bounds. ``fallback`` records the level used
+(0: none). The velocity QP has one fallback, the minimum-norm velocity
 clipped into Cheng's bounds (``fallback`` = 3). A run never stops on a QP.
 
 **Extension point** (chapter V adds an obstacle velocity damper this way): an
@@ -47,8 +49,8 @@ clipped into Cheng's bounds (``fallback`` = 3). A run never stops on a QP.
 the QP's variable q̈ (n columns, any number of rows, possibly 0). E.g.
 ``AccelerationQP(extra_constraints=[ObstacleDamper(...)])``. A provider may also define
 ``reset(model, q0)``, called from the resolver's :meth:`~AccelerationQP.reset`. The
-provider rows are hard constraints, like the joint bounds; the fallback drops them only
-at level (2).
+provider rows are hard constraints, like the joint bounds; the fallback drops them at
+level (1).
 """
 
 from __future__ import annotations
@@ -186,8 +188,12 @@ class _QPResolver:
 
 #: Fallback levels of :meth:`AccelerationQP.solve`: (torque rows, provider rows) kept, and
 #: the warm-start key of each.
-_LEVELS = ((True, True), (False, True), (False, False))
-_LEVEL_KEYS = tuple(f"acc{level}" for level in range(len(_LEVELS)))
+#: The acceleration QP's levels, (torque rows, provider rows, joint bounds), tried in turn
+#: until one solves: the provider rows go first, then (with torque rows) the joint bounds,
+#: so the torque box is the last constraint kept (the torque guarantee).
+_LEVELS_WITH_TORQUE = ((True, True, True), (True, False, True), (True, False, False))
+_LEVELS_WITHOUT_TORQUE = ((False, True, True), (False, False, True))
+_LEVEL_KEYS = ("acc0", "acc1", "acc2")
 
 
 class AccelerationQP(_QPResolver, Resolver):
@@ -226,14 +232,19 @@ class AccelerationQP(_QPResolver, Resolver):
         self.tau_max = np.asarray(model.tau_max, dtype=float)
         room = self.tau_max - TORQUE_MARGIN
         self._tau_lo, self._tau_hi = -room, room  # τ bounds of the torque rows, before − nle
+        self._free = np.full(model.nq, -np.inf)  # no joint bounds (the torque-box level)
         for c in self.extra_constraints:
             if hasattr(c, "reset"):
                 c.reset(model, q0)
 
     def problem(self, kin: Kinematics, task: TaskCommand, torque: bool = True,
-                extra: bool = True) -> QPProblem:
-        """The QP of one step (rows of the torque limits and providers as asked)."""
-        lb, ub = acceleration_bounds(self.limits, kin.q, kin.dq, task.dt)
+                extra: bool = True, bounds: bool = True) -> QPProblem:
+        """The QP of one step (rows of the torque limits and providers, and the joint
+        bounds, as asked)."""
+        if bounds:
+            lb, ub = acceleration_bounds(self.limits, kin.q, kin.dq, task.dt)
+        else:
+            lb, ub = self._free, -self._free
         if self.kd_posture == 0.0 and self.kp_posture == 0.0:
             g = self._zero_cost
         else:  # the cost's linear term −q̈_ref = k_d q̇ + k_p (q − q̄)
@@ -265,14 +276,25 @@ class AccelerationQP(_QPResolver, Resolver):
 
     def solve(self, kin, task):
         iters = 0
-        for level, (torque, extra) in enumerate(_LEVELS):
-            p = self.problem(kin, task, torque, extra)
+        levels = _LEVELS_WITH_TORQUE if self.torque_limits else _LEVELS_WITHOUT_TORQUE
+        for level, (torque, extra, bounds) in enumerate(levels):
+            p = self.problem(kin, task, torque, extra, bounds)
             sol = self.qp.solve(p, key=_LEVEL_KEYS[level], check=False)
             iters += sol.iterations
             if sol.x is not None:
                 return ResolverOutput(sol.x, self._diag(sol.relaxed, level, sol.slack, iters))
-        ddq, slack = self._clipped_min_norm(p)  # level 3
-        return ResolverOutput(ddq, self._diag(True, 3, slack, iters))
+        if self.torque_limits:  # the task's minimum-norm q̈, its torque clipped into the box
+            ddq = self._torque_clipped(kin, closest_solution(p.A, p.b))
+            slack = float(np.linalg.norm(p.A @ ddq - p.b))
+        else:  # the minimum-norm task solution clipped into the joint bounds
+            ddq, slack = self._clipped_min_norm(p)
+        return ResolverOutput(ddq, self._diag(True, len(levels), slack, iters))
+
+    def _torque_clipped(self, kin, ddq):
+        """q̈ = M⁻¹(clip(M q̈ + nle, ±τ_max') − nle): the command whose torque is the given
+        one's clipped into the torque rows' box, so no commanded torque leaves its limits."""
+        tau = np.clip(kin.M @ ddq + kin.nle, self._tau_lo, self._tau_hi)
+        return np.linalg.solve(kin.M, tau - kin.nle)
 
 
 class VelocityQP(_QPResolver, VelocityResolver):
