@@ -277,17 +277,40 @@ def numpy_minors_null_space(J, H, J_dot, J_ddot):
     return D[0][:, None], first[:n].T[:, None, :], first[n][:, None], (first[n + 1] + second)[:, None]
 
 
-@pytest.mark.parametrize("shape", [(1, 2), (2, 3), (3, 4), (5, 6)])
+@pytest.mark.parametrize("shape", [(1, 2), (2, 3), (3, 4), (5, 6), (6, 7)])
 def test_compiled_minors_match_numpy(shape):
-    """The compiled signed minors with their derivatives against the batched-det numpy
-    form, on random matrices and on a rank-deficient J (a zero row: N exactly 0)."""
+    """The compiled signed minors with their derivatives (Jacobi's formula on the bordered
+    matrix) against the batched-det numpy form of the multilinear sums, on random matrices
+    and on a nearly rank-deficient J (one row scaled by 1e-6, cond(J) ≈ 1e6): the
+    formula goes through A⁻¹, so its error is ≈ ε cond(J) of the largest entry, the
+    bound its docstring states."""
     m, n = shape
     rng = np.random.default_rng(m)
-    for J in (rng.normal(size=(m, n)), np.vstack([np.zeros((1, n)), rng.normal(size=(m - 1, n))])):
+    for scale in (1.0, 1e-6):
+        J = rng.normal(size=(m, n))
+        J[0] *= scale
         H, J_dot, J_ddot = rng.normal(size=(m, n, n)), rng.normal(size=(m, n)), rng.normal(size=(m, n))
         ns = NULL_SPACE_METHODS["minors"](J, H, J_dot, J_ddot)
         want_all = numpy_minors_null_space(J, H, J_dot, J_ddot)
+        bound = 100 * np.finfo(float).eps * np.linalg.cond(J)
         for got, want in zip((ns.N, ns.dN, ns.N_dot, ns.N_ddot), want_all):
             assert got.shape == want.shape
-            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-13 * max(1.0, np.abs(want).max()))
-    assert np.all(NULL_SPACE_METHODS["minors"](np.vstack([np.zeros((1, n)), rng.normal(size=(m - 1, n))])).N == 0.0)
+            np.testing.assert_allclose(got, want, rtol=0, atol=bound * max(1.0, np.abs(want).max()))
+
+
+@pytest.mark.parametrize("shape", [(1, 2), (2, 3), (3, 4), (5, 6)])
+def test_minors_where_J_loses_rank(shape):
+    """A zero row: N is exactly 0 and ∂N/∂q, Ṅ still match the multilinear sums (the
+    adjugate is applied without division); N̈ (the bordered matrix's inverse) is refused
+    with LinAlgError rather than returned as NaN."""
+    m, n = shape
+    rng = np.random.default_rng(m)
+    J = np.vstack([np.zeros((1, n)), rng.normal(size=(m - 1, n))])
+    H, J_dot, J_ddot = rng.normal(size=(m, n, n)), rng.normal(size=(m, n)), rng.normal(size=(m, n))
+    ns = NULL_SPACE_METHODS["minors"](J, H, J_dot)
+    N, dN, N_dot, _ = numpy_minors_null_space(J, H, J_dot, J_ddot)
+    assert np.all(ns.N == 0.0)
+    for got, want in ((ns.dN, dN), (ns.N_dot, N_dot)):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-13 * max(1.0, np.abs(want).max()))
+    with pytest.raises(np.linalg.LinAlgError, match="full row rank"):
+        NULL_SPACE_METHODS["minors"](J, H, J_dot, J_ddot)

@@ -29,7 +29,6 @@ import numba
 import numpy as np
 import pinocchio as pin
 
-from ..robot.task import skew
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -54,11 +53,11 @@ class JacobianDerivatives(NamedTuple):
 
 
 @numba.njit(cache=True)
-def _turn(out, w, a, u0, u1, u2):
-    """out[:] = ω_a × u, ω_a the column a of w (3, n)."""
-    out[0] = w[1, a] * u2 - w[2, a] * u1
-    out[1] = w[2, a] * u0 - w[0, a] * u2
-    out[2] = w[0, a] * u1 - w[1, a] * u0
+def _turn(X, c, w, a, u0, u1, u2):
+    """X[c:c + 3] = ω_a × u, ω_a the column a of w (3, n); X a 1-D view of one index tuple."""
+    X[c] = w[1, a] * u2 - w[2, a] * u1
+    X[c + 1] = w[2, a] * u0 - w[0, a] * u2
+    X[c + 2] = w[0, a] * u1 - w[1, a] * u0
 
 
 @numba.njit(cache=True)
@@ -84,50 +83,95 @@ def _sorted4(i, k, l, p):
 
 
 @numba.njit(cache=True)
-def chain_derivatives(w, Jv, rows, order, along):
-    """(J, H, T, T_rate) of a revolute chain from its world axes w (3, n) and linear
-    Jacobian Jv (3, n), restricted to the task ``rows`` (module doc): the nested cross
-    products X_k of sorted joint indices are formed once each and indexed by the sorted
-    tuple. T (m, n, n, n) is formed for order ≥ 2, T_rate (along a joint direction, the
-    same shape) for ``along`` of length n; either is an empty (m, 0, 0, 0) array when not
-    asked for. The one compiled kernel of this module: numpy's broadcasting over the
-    n⁴ index grid costs more in call overhead than the arithmetic for an arm's few joints."""
-    n = w.shape[1]
-    m = rows.shape[0]
-    X2 = np.zeros((3, n, n))  # ω_a × J_b, a ≤ b
+def _mapped(C, nz, count, X, r):
+    """Row r of C applied to the stacked three-vectors X (S,): Σ over C's nonzeros."""
+    s = 0.0
+    for t in range(count[r]):
+        s += C[r, nz[r, t]] * X[nz[r, t]]
+    return s
+
+
+@numba.njit(cache=True)
+def chain_derivatives(J6, vectors, C, order, along):
+    """(J, H, T, T_rate) of the task coordinates x = C [p ; r₁ ; … ; r_k] of a revolute
+    chain (module doc), from the tool frame's world-aligned Jacobian J6 (6, n) (linear rows
+    first), the tool-fixed unit vectors ``vectors`` (k, 3) and the task's map C
+    (m, 3 + 3k).
+
+    The derivative columns of the point (J_i) and of each vector (ω_i × rⱼ) are stacked as
+    S = 3 + 3k rows; their nested cross products X of sorted joint indices are formed once
+    each for the whole stack, mapped by C's nonzeros, and indexed by the sorted tuple. T
+    (m, n, n, n) is formed for order ≥ 2, T_rate (along a joint direction, the same shape)
+    for ``along`` of length n; either is an empty (m, 0, 0, 0) array when not asked for.
+    The one compiled kernel of this module: numpy's broadcasting over the n⁴ index grid
+    costs more in call overhead than the arithmetic for an arm's few joints."""
+    n = J6.shape[1]
+    S = 3 + 3 * vectors.shape[0]
+    m = C.shape[0]
+    w = J6[3:]
+    nz = np.zeros((m, S), dtype=np.int64)  # C's nonzero columns per row
+    count = np.zeros(m, dtype=np.int64)
+    for r in range(m):
+        for c in range(S):
+            if C[r, c] != 0.0:
+                nz[r, count[r]] = c
+                count[r] += 1
+    X1 = np.empty((n, S))  # the stacked first derivatives: J_i, then ω_i × rⱼ
+    for i in range(n):
+        for c in range(3):
+            X1[i, c] = J6[c, i]
+        for j in range(vectors.shape[0]):
+            _turn(X1[i], 3 + 3 * j, w, i, vectors[j, 0], vectors[j, 1], vectors[j, 2])
+    J = np.empty((m, n))
+    for r in range(m):
+        for i in range(n):
+            J[r, i] = _mapped(C, nz, count, X1[i], r)
+    X2 = np.empty((n, n, S))  # ω_a × X1_b, a ≤ b
     for a in range(n):
         for b in range(a, n):
-            _turn(X2[:, a, b], w, a, Jv[0, b], Jv[1, b], Jv[2, b])
-    J = np.empty((m, n))
+            for c in range(0, S, 3):
+                _turn(X2[a, b], c, w, a, X1[b, c], X1[b, c + 1], X1[b, c + 2])
+    Y2 = np.empty((m, n, n))
+    for a in range(n):
+        for b in range(a, n):
+            for r in range(m):
+                Y2[r, a, b] = _mapped(C, nz, count, X2[a, b], r)
     H = np.empty((m, n, n))
     for r in range(m):
         for i in range(n):
-            J[r, i] = Jv[rows[r], i]
             for k in range(n):
-                H[r, i, k] = X2[rows[r], min(i, k), max(i, k)]
+                H[r, i, k] = Y2[r, min(i, k), max(i, k)]
     with_rate = along.shape[0] == n
     if order < 2 and not with_rate:
         return J, H, np.zeros((m, 0, 0, 0)), np.zeros((m, 0, 0, 0))
-    X3 = np.zeros((3, n, n, n))  # ω_a × (ω_b × J_c), a ≤ b ≤ c
+    X3 = np.empty((n, n, n, S))  # ω_a × X2_bc, a ≤ b ≤ c
+    Y3 = np.empty((m, n, n, n))
     for a in range(n):
         for b in range(a, n):
-            for c in range(b, n):
-                _turn(X3[:, a, b, c], w, a, X2[0, b, c], X2[1, b, c], X2[2, b, c])
+            for d in range(b, n):
+                for c in range(0, S, 3):
+                    _turn(X3[a, b, d], c, w, a, X2[b, d, c], X2[b, d, c + 1], X2[b, d, c + 2])
+                for r in range(m):
+                    Y3[r, a, b, d] = _mapped(C, nz, count, X3[a, b, d], r)
     T = np.empty((m, n, n, n))
     for r in range(m):
         for i in range(n):
             for k in range(n):
                 for l in range(n):
                     a, b, c = _sorted3(i, k, l)
-                    T[r, i, k, l] = X3[rows[r], a, b, c]
+                    T[r, i, k, l] = Y3[r, a, b, c]
     if not with_rate:
         return J, H, T, np.zeros((m, 0, 0, 0))
-    X4 = np.zeros((3, n, n, n, n))  # ω_a × (ω_b × (ω_c × J_d)), a ≤ b ≤ c ≤ d
+    Y4 = np.empty((m, n, n, n, n))  # C (ω_a × X3_bcd), a ≤ b ≤ c ≤ d
+    X4 = np.empty(S)
     for a in range(n):
         for b in range(a, n):
             for c in range(b, n):
                 for d in range(c, n):
-                    _turn(X4[:, a, b, c, d], w, a, X3[0, b, c, d], X3[1, b, c, d], X3[2, b, c, d])
+                    for e in range(0, S, 3):
+                        _turn(X4, e, w, a, X3[b, c, d, e], X3[b, c, d, e + 1], X3[b, c, d, e + 2])
+                    for r in range(m):
+                        Y4[r, a, b, c, d] = _mapped(C, nz, count, X4, r)
     rate = np.zeros((m, n, n, n))
     for r in range(m):
         for i in range(n):
@@ -136,7 +180,7 @@ def chain_derivatives(w, Jv, rows, order, along):
                     s = 0.0
                     for p in range(n):
                         a, b, c, d = _sorted4(i, k, l, p)
-                        s += X4[rows[r], a, b, c, d] * along[p]
+                        s += Y4[r, a, b, c, d] * along[p]
                     rate[r, i, k, l] = s
     return J, H, T, rate
 
@@ -144,31 +188,21 @@ def chain_derivatives(w, Jv, rows, order, along):
 _NO_DIRECTION = np.zeros(0)
 
 
-def _mapped(C: np.ndarray, X: np.ndarray) -> np.ndarray:
-    """C applied to the first axis of X: (k, 3) with (3, ...) -> (k, ...)."""
-    return (C @ X.reshape(3, -1)).reshape((C.shape[0],) + X.shape[1:])
-_ALL_ROWS = np.arange(3, dtype=np.int64)
-
-
 def jacobian_derivatives(model, q: np.ndarray, order: int = 2, along: np.ndarray | None = None
                          ) -> JacobianDerivatives:
     """J and ∂J/∂q of ``model`` (a :class:`~puma_redundancy.robot.model.RobotModel`, revolute
     joints) at ``q`` [rad]; with ``order=2`` also ∂²J/∂q²; with ``along`` = v also the rate
-    of ∂²J/∂q² along v (module doc). Exact, from one frame Jacobian.
+    of ∂²J/∂q² along v (module doc). Exact, from one frame Jacobian and one call of
+    :func:`chain_derivatives`.
 
-    The task's orientation coordinates are linear maps Cⱼ of tool-fixed unit vectors rⱼ
-    (:mod:`..robot.task`); a tool-fixed vector turns with every joint like the tool point
-    moves, ∂rⱼ/∂q_i = ω_i × rⱼ, so :func:`chain_derivatives` of the columns ω_i × rⱼ gives
-    its derivatives, mapped by Cⱼ."""
+    The task's coordinates are a linear map C of the tool point and of tool-fixed unit
+    vectors rⱼ (:mod:`..robot.task`); a tool-fixed vector turns with every joint like the
+    tool point moves, ∂rⱼ/∂q_i = ω_i × rⱼ, so the same nested cross products give its
+    derivatives."""
     q = np.asarray(q, dtype=float)
     J6 = pin.computeFrameJacobian(model.model, model.data, q, model.frame_id, _LWA)
     v = _NO_DIRECTION if along is None else np.asarray(along, dtype=float)
-    w = J6[3:]
-    parts = [chain_derivatives(w, J6[:3], model.task.rows, order, v)]
-    if model.task.terms:
-        R = model.data.oMf[model.frame_id].rotation
-        # the columns ω_i × rⱼ = −[rⱼ]× ω_i
-        turned = [(C, chain_derivatives(w, -skew(R[:, j]) @ w, _ALL_ROWS, order, v)) for j, C in model.task.terms]
-        parts.append(tuple(sum(_mapped(C, d[i]) for C, d in turned) for i in range(4)))
-    J, H, T, rate = (np.concatenate([p[i] for p in parts]) if len(parts) > 1 else parts[0][i] for i in range(4))
+    task = model.task
+    vectors = model.data.oMf[model.frame_id].rotation.T[task.tool_axes]
+    J, H, T, rate = chain_derivatives(J6, vectors, task.row_map, order, v)
     return JacobianDerivatives(J, H, T if T.shape[1] else None, rate if rate.shape[1] else None)

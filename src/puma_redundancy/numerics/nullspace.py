@@ -23,7 +23,9 @@ N″[X, X] for the second one:
 * split: N′[X] = [ −J_a⁻¹ X N ; 0 ],  N″[X, X] = [ −2 J_a⁻¹ X N′[X] ; 0 ]
   (from J N = 0 with the lower block constant);
 * minors: C is linear in each row, so N′[X] = Σ_a C(…, x_a, …) (row a of J replaced by
-  row a of X) and N″[X, X] = 2 Σ_{a<b} C(…, x_a, …, x_b, …); no inverse is needed.
+  row a of X) and N″[X, X] = 2 Σ_{a<b} C(…, x_a, …, x_b, …); these sums are evaluated at
+  once by Jacobi's formula for the adjugate of the bordered matrix [J ; yᵀ], y the unit
+  null vector (:func:`_minors_bases`).
 
 With the kinematic Hessian H[:, i, k] = ∂J_i/∂q_k (m, n, n) and T = ∂²J/∂q² (m, n, n, n)
 (:func:`.kinematic_derivatives.jacobian_derivatives`), the joint derivatives are
@@ -37,7 +39,6 @@ differences.
 
 from __future__ import annotations
 
-from functools import lru_cache
 from typing import NamedTuple
 
 import numba
@@ -77,87 +78,164 @@ def split_null_space(J: np.ndarray, H: np.ndarray | None = None, J_dot: np.ndarr
     return _null_space(J, H, J_dot, J_ddot, False)
 
 
-@lru_cache(maxsize=None)
-def _minor_tables(m: int, p: int, pairs: bool):
-    """The stacks whose signed minors the minors basis sums, for p directions X_k: J itself
-    (into N), J with row a replaced by row a of X_k for every k and a (into N′[X_k]) and,
-    with ``pairs``, J with rows a < b replaced by those of J̇ = X_{p−2} (twice, into the
-    row of J̈ = X_{p−1}: N̈ = N′[J̈] + N″[J̇, J̇]). As (source, into, weight): source[s, a] the
-    matrix (0: J, 1 + k: X_k) whose row a stack s takes, into[s] its output row
-    (0: N, 1 + k: X_k's), weight[s] its factor."""
-    source, into, weight = [[0] * m], [0], [1.0]
-    for k in range(p):
-        for a in range(m):
-            source.append([1 + k if c == a else 0 for c in range(m)])
-            into.append(1 + k)
-            weight.append(1.0)
-    for a in range(m if pairs else 0):
-        for b in range(a + 1, m):
-            source.append([p - 1 if c in (a, b) else 0 for c in range(m)])
-            into.append(p)
-            weight.append(2.0)
-    return np.array(source, dtype=np.intp), np.array(into, dtype=np.intp), np.array(weight)
-
-
-_NO_TABLES = (np.zeros((0, 0), dtype=np.intp), np.zeros(0, dtype=np.intp), np.zeros(0))
+@numba.njit(cache=True)
+def _direction(H, J_dot, J_ddot, k, X):
+    """X[:] = the direction X_k (m, n) of the bases: H[:, :, k], then J̇, then J̈."""
+    nh = H.shape[2]
+    for a in range(X.shape[0]):
+        for i in range(X.shape[1]):
+            X[a, i] = H[a, i, k] if k < nh else J_dot[a, i] if k == nh else J_ddot[a, i]
 
 
 @numba.njit(cache=True)
-def _bases(J, H, J_dot, J_ddot, p, pairs, minors, source, into, weight):
-    """O (1 + p, n, r): O[0] = N and O[1 + k] = N′[X_k] for the p directions X_k: H's
-    slices X_k = H[:, :, k] (k < H.shape[2]), then J̇, then J̈ (the first p of them), with
-    N″[J̇, J̇] added to the last (J̈'s) where ``pairs``; for the basis the flag ``minors``
-    names (module doc), any m and n (the minors n = m + 1).
+def _reflect(M, first, c, v, vv):
+    """M[first:] ← M[first:] (I − 2 v vᵀ / vᵀv), v nonzero on columns c… only."""
+    for a in range(first, M.shape[0]):
+        t = 0.0
+        for j in range(c, M.shape[1]):
+            t += M[a, j] * v[j]
+        t *= 2.0 / vv
+        for j in range(c, M.shape[1]):
+            M[a, j] -= t * v[j]
 
-    * minors: O[into[s], :, 0] += weight[s] · C(stack s) over the stacks of
-      :func:`_minor_tables`, C the signed minors (−1)^i det(stack without column i) and
-      stack s the matrix whose row a is row a of J (source 0) or of X_{source − 1}; each
-      determinant by Gaussian elimination with partial pivoting (LAPACK's getrf method),
-      exactly zero where a pivot is.
-    * split: J_a = P L U once (partial pivoting; LinAlgError at a zero pivot), then the
-      solves N_top = −J_a⁻¹ J_b, N′[X_k]_top = −J_a⁻¹ (X_k N) and, with ``pairs``,
-      N″[J̇, J̇]_top = −2 J_a⁻¹ (J̇ Ṅ); the lower blocks I and 0.
+
+@numba.njit(cache=True)
+def _adjugate_times(L, before, after, between, x, u, y):
+    """y[:] = adj(L) x for the lower-triangular L (m, m), given the products of its
+    diagonal d before each index, after it and strictly between two (``before``,
+    ``after``, ``between``): forward substitution scaled by the pivots so that no division
+    is left, u_i = Π_{k<i} d_k x_i − Σ_{j<i} L_ij (Π_{j<k<i} d_k) u_j and
+    (adj L x)_i = Π_{k>i} d_k u_i; exact where L is singular as well."""
+    for i in range(L.shape[0]):
+        t = before[i] * x[i]
+        for j in range(i):
+            t -= L[i, j] * between[j, i] * u[j]
+        u[i] = t
+        y[i] = after[i] * t
+
+
+@numba.njit(cache=True)
+def _minors_bases(J, H, J_dot, J_ddot, p, pairs):
+    """O (1 + p, n, 1): O[0] = N and O[1 + k] = N′[X_k] of the signed minors (module doc)
+    for the p directions X_k (:func:`_direction`), with N″[J̇, J̇] added to the last
+    (J̈'s) where ``pairs``; J (m, m + 1).
+
+    J Q = [L 0] by m Householder reflections from the right (Q orthogonal, L lower
+    triangular). The generalised cross product turns with Q, C(J) = det Q · Q C([L 0]),
+    and the signed minors of [L 0] + X̃ (X̃ = X Q) are those of a triangular block with
+    one zero column: C([L 0]) = (−1)^m det L e_n and, by multilinearity,
+
+        C′[X̃] = (−1)^m [ −adj(L) x̃_n ; tr(adj(L) X̃_m) ]
+
+    (x̃_n the last column of X̃, X̃_m the others), the adjugate applied without division
+    (:func:`_adjugate_times`), so N and N′ are exact polynomials in J, valid where J loses
+    rank too (the singular-set analysis takes ∂N/∂q there). The second derivative is
+    Jacobi's formula for the adjugate of the bordered matrix [J ; yᵀ] (y = Q e_n): with
+    Z = L⁻¹ X̃, W = Z_m, z = z_n,
+
+        C″[X̃, X̃] = (−1)^m det L ((tr² W − tr W²) e_n − 2 tr W [z ; 0] + 2 [W z ; 0]);
+
+    it needs L⁻¹ (J of full rank: LinAlgError otherwise; the extended Jacobian takes it
+    only along q̇, for N̈). One factorisation for N and every direction, O(m n²) a
+    direction; N is backward stable, N′ and N″ accurate to ≈ ε cond(J) of their size.
 
     Compiled because the basis with its derivatives is taken every control step, and as
-    numpy it is one batched det or solve amid a dozen array calls on 2×3 to 3×7 arrays,
-    whose call overhead outweighs the arithmetic; tests/test_nullspace.py checks it
-    against that numpy form."""
+    numpy it is a dozen array calls on 2×3 to 6×7 arrays per direction, whose call
+    overhead outweighs the arithmetic; tests/test_nullspace.py checks it against the
+    multilinear sums of minors in numpy."""
+    m, n = J.shape
+    O = np.zeros((p + 1, n, 1))
+    L = J.copy()  # becomes [L 0]
+    Q = np.eye(n)
+    sign = -1.0 if m % 2 else 1.0  # (−1)^m det Q
+    v = np.empty(n)
+    for c in range(m):  # reflect row c's entries beyond c onto column c
+        alpha = 0.0
+        for j in range(c, n):
+            alpha += L[c, j] * L[c, j]
+        if alpha == 0.0:
+            continue
+        alpha = np.sqrt(alpha)
+        for j in range(c, n):
+            v[j] = L[c, j]
+        v[c] += alpha if v[c] >= 0.0 else -alpha
+        vv = 0.0
+        for j in range(c, n):
+            vv += v[j] * v[j]
+        _reflect(L, c, c, v, vv)
+        _reflect(Q, 0, c, v, vv)
+        sign = -sign
+    before, after = np.ones(m), np.ones(m)
+    between = np.ones((m, m))  # Π_{j<k<i} d_k
+    for i in range(1, m):
+        before[i] = before[i - 1] * L[i - 1, i - 1]
+        after[m - 1 - i] = after[m - i] * L[m - i, m - i]
+        for j in range(i - 1):
+            between[j, i] = between[j, i - 1] * L[i - 1, i - 1]
+    det = before[m - 1] * L[m - 1, m - 1]
+    for i in range(n):
+        O[0, i, 0] = sign * det * Q[i, m]
+    X, Xt, Y = np.empty((m, n)), np.empty((n, m)), np.empty((n, m))  # X, X̃ᵀ, (adj L X̃)ᵀ
+    u, out = np.empty(m), np.empty(n)
+    for k in range(p):
+        _direction(H, J_dot, J_ddot, k, X)
+        for j in range(n):
+            for a in range(m):
+                t = 0.0
+                for i in range(n):
+                    t += X[a, i] * Q[i, j]
+                Xt[j, a] = t
+            _adjugate_times(L, before, after, between, Xt[j], u, Y[j])
+        tr = 0.0
+        for a in range(m):
+            tr += Y[a, a]
+            out[a] = -Y[m, a]
+        out[m] = tr
+        for i in range(n):
+            t = 0.0
+            for a in range(n):
+                t += Q[i, a] * out[a]
+            O[1 + k, i, 0] += sign * t
+        if not (pairs and k == p - 2):
+            continue
+        if det == 0.0:  # J̇'s second derivative, into J̈'s slot
+            raise np.linalg.LinAlgError("the signed minors' second derivative needs J of full row rank")
+        trW, trW2 = tr / det, 0.0  # W = Y_mᵀ / det, z = Y[m] / det
+        for a in range(m):
+            for b in range(m):
+                trW2 += Y[b, a] * Y[a, b]
+        trW2 /= det * det
+        for a in range(m):
+            t = 0.0
+            for b in range(m):
+                t += Y[b, a] * Y[m, b]
+            out[a] = 2.0 * (t / det - trW * Y[m, a])
+        out[m] = (trW * trW - trW2) * det
+        for i in range(n):
+            t = 0.0
+            for a in range(n):
+                t += Q[i, a] * out[a]
+            O[p, i, 0] += sign * t
+    return O
+
+
+@numba.njit(cache=True)
+def _split_bases(J, H, J_dot, J_ddot, p, pairs):
+    """O (1 + p, n, r): O[0] = N and O[1 + k] = N′[X_k] of the column split (module doc) for
+    the p directions X_k (:func:`_direction`), with N″[J̇, J̇] added to the last (J̈'s)
+    where ``pairs``, any m and n: J_a = P L U once (partial pivoting; LinAlgError at a zero
+    pivot), then the solves N_top = −J_a⁻¹ J_b, N′[X_k]_top = −J_a⁻¹ (X_k N) and, with
+    ``pairs``, N″[J̇, J̇]_top = −2 J_a⁻¹ (J̇ Ṅ); the lower blocks I and 0.
+
+    Compiled because the basis with its derivatives is taken every control step, and as
+    numpy it is one solve amid a dozen array calls on 2×3 to 6×7 arrays, whose call
+    overhead outweighs the arithmetic; tests/test_nullspace.py checks it against that
+    numpy form."""
     m, n = J.shape
     r = n - m
     nh = H.shape[2]
     O = np.zeros((p + 1, n, r))
     M = np.empty((m, m))
-    if minors:
-        for s in range(len(source)):
-            for i in range(n):
-                for a in range(m):
-                    c = 0
-                    for j in range(n):
-                        if j != i:
-                            k = source[s, a] - 1  # the matrix row a comes from: J, or X_k
-                            M[a, c] = (J[a, j] if k < 0 else H[a, j, k] if k < nh
-                                       else J_dot[a, j] if k == nh else J_ddot[a, j])
-                            c += 1
-                det = -1.0 if i % 2 else 1.0
-                for c in range(m):
-                    piv = c
-                    for a in range(c + 1, m):
-                        if abs(M[a, c]) > abs(M[piv, c]):
-                            piv = a
-                    if M[piv, c] == 0.0:
-                        det = 0.0
-                        break
-                    if piv != c:
-                        det = -det
-                        for k in range(c, m):
-                            M[c, k], M[piv, k] = M[piv, k], M[c, k]
-                    det *= M[c, c]
-                    for a in range(c + 1, m):
-                        f = M[a, c] / M[c, c]
-                        for k in range(c + 1, m):
-                            M[a, k] -= f * M[c, k]
-                O[into[s], i, 0] += weight[s] * det
-        return O
     perm = np.arange(m)
     for a in range(m):
         for c in range(m):
@@ -221,16 +299,16 @@ def _bases(J, H, J_dot, J_ddot, p, pairs, minors, source, into, weight):
 
 
 def _null_space(J, H, J_dot, J_ddot, minors: bool) -> NullSpace:
-    """NullSpace of the basis ``minors`` names from :func:`_bases`, N′ taken along H's
-    slices, J̇ and J̈ (those given)."""
+    """NullSpace of the basis ``minors`` names, N′ taken along H's slices, J̇ and J̈
+    (those given)."""
     m, n = _shape(J)
     if J_ddot is not None and J_dot is None:
         raise InvalidParameter("N̈ needs J̇ as well as J̈")
     pairs = J_ddot is not None
     p = (0 if H is None else n) + (J_dot is not None) + pairs
-    O = _bases(J, np.zeros((m, n, 0)) if H is None else H, J if J_dot is None else J_dot,
-               J if J_ddot is None else J_ddot, p, pairs, minors,
-               *(_minor_tables(m, p, pairs) if minors else _NO_TABLES))
+    O = (_minors_bases if minors else _split_bases)(
+        J, np.zeros((m, n, 0)) if H is None else H, J if J_dot is None else J_dot,
+        J if J_ddot is None else J_ddot, p, pairs)
     k = 0 if H is None else n
     return NullSpace(O[0], None if H is None else O[1:n + 1].transpose(1, 2, 0),
                      None if J_dot is None else O[k + 1], None if J_ddot is None else O[k + 2])

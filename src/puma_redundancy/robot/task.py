@@ -95,6 +95,13 @@ class Task:
         else:
             self.terms = ()
         self.m = len(self.rows) + ORIENTATION_DIMS[kind]
+        #: The tool axes j of the terms, and the map C (m, 3 + 3k) of x = C [p ; r_j₁ ; …]:
+        #: the position rows select p's axes, the orientation rows stack the Cⱼ.
+        self.tool_axes = np.array([j for j, _ in self.terms], dtype=np.int64)
+        self.row_map = np.zeros((self.m, 3 + 3 * len(self.terms)))
+        self.row_map[np.arange(len(self.rows)), self.rows] = 1.0
+        for t, (_, C) in enumerate(self.terms):
+            self.row_map[len(self.rows):, 3 + 3 * t:6 + 3 * t] = C
 
     @property
     def position_dims(self) -> int:
