@@ -139,3 +139,38 @@ def test_weighted_min_norm_solves_the_weighted_problem(shape):
         np.testing.assert_allclose(J @ x, r, atol=1e-10 * max(1.0, np.abs(r).max()))
     with pytest.raises(np.linalg.LinAlgError):
         weighted_min_norm(np.zeros(shape), np.eye(n), np.ones(m))
+
+
+def _cofactor_adjugate(M):
+    """adj(M) by its definition: adj[j, i] = (−1)^(i+j) det(M without row i and column j)."""
+    k = len(M)
+    adj = np.empty((k, k))
+    for i in range(k):
+        for j in range(k):
+            minor = np.delete(np.delete(M, i, axis=0), j, axis=1)
+            adj[j, i] = (-1) ** (i + j) * (np.linalg.det(minor) if k > 1 else 1.0)
+    return adj
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 5, 6])
+def test_adjugate_by_its_definition(k):
+    """adjugate (LU with partial pivoting, division-free triangular adjugate) against the
+    cofactors by numpy's det, on a random M, on M of rank k − 1 (adj of rank 1, det 0) and
+    of rank k − 2 (adj = 0); and the triangular helper on a lower and an upper triangle
+    with a zero pivot."""
+    from puma_redundancy.numerics.linalg import adjugate, triangular_adjugate_times
+
+    rng = np.random.default_rng(k)
+    for rank in (k, k - 1, k - 2):
+        if rank < 0:
+            continue
+        M = rng.normal(size=(k, rank)) @ rng.normal(size=(rank, k)) if rank < k else rng.normal(size=(k, k))
+        out = np.empty((k, k))
+        det = adjugate(M, out, np.empty((k + 4, k)))
+        np.testing.assert_allclose(out, _cofactor_adjugate(M), rtol=0, atol=1e-12 * max(1.0, np.abs(M).max()) ** k)
+        assert det == pytest.approx(np.linalg.det(M), abs=1e-12 * max(1.0, np.abs(M).max()) ** k)
+    for T in (np.tril(rng.normal(size=(k, k))), np.triu(rng.normal(size=(k, k)))):
+        T[k // 2, k // 2] = 0.0
+        x, y = rng.normal(size=k), np.empty(k)
+        triangular_adjugate_times(T, bool(np.allclose(T, np.tril(T))), x, y, np.empty(k))
+        np.testing.assert_allclose(y, _cofactor_adjugate(T) @ x, rtol=0, atol=1e-12)

@@ -94,9 +94,9 @@ def _numpy_minor_gradients(minors, J, H):
 
 @pytest.mark.parametrize("m, n", [(2, 3), (3, 7), (4, 5)])
 def test_minor_gradients_kernel_matches_numpy(m, n, rng):
-    """The compiled minors, cofactors and gradients (each minor's, and the squared sum's
-    value and gradient) against their numpy form, every block size k = 1 … m, random J
-    and H (also a J of rank < m)."""
+    """The compiled minors, cofactors (LU adjugates) and gradients (each minor's, and the
+    squared sum's value and gradient) against their numpy form (the ε ⊗ ε tensors), every
+    block size k = 1 … m, random J and H (also a J of rank < m: singular blocks)."""
     for k in range(1, m + 1):
         minors = JacobianMinors.all_of_size(m, n, k)
         for trial in range(5):
@@ -104,7 +104,7 @@ def test_minor_gradients_kernel_matches_numpy(m, n, rng):
             if trial == 4:
                 J[-1] = J[0]
             want = _numpy_minor_gradients(minors, J, H)
-            args = (J.reshape(-1), H.reshape(m * n, n), minors._flat, minors._perms, minors._signs)
+            args = (J.reshape(-1), H.reshape(m * n, n), minors._flat, k)
             got = _minor_gradients(*args, True)
             for g, w in zip(got[:3], want):
                 np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-13)

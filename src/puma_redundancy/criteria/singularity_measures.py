@@ -3,7 +3,9 @@ J(q) (m, n) that vanish at a singularity and grow away from it, to be maximised 
 self-motion. All are criteria of q, written with the minors of J:
 
 * ``manipulability``: w = √det(JJᵀ) (Yoshikawa 1985) [m^m/rad^m]; by Cauchy–Binet
-  det(JJᵀ) = E_m, the sum of the squared m×m minors of J, so w = √E_m;
+  det(JJᵀ) = E_m, the sum of the squared m×m minors of J, so w = √E_m. It is not
+  differentiable where J loses rank, so its derivatives come from the Gram matrix
+  G = JJᵀ instead (:func:`_log_det_gram`), whose inverse exists wherever they do;
 * ``trace_criterion``: the thesis's trace criterion (ch. IV), h = 1 / tr(JJᵀ) [rad²/m²]
   = 1/(Me11 + Me22) with Me = JJᵀ; tr(JJᵀ) = Σ σ_i² = E_1, the sum of J's squared entries,
   so h = 1/E_1. It does not vanish at a singularity (tr JJᵀ = σ_1² stays positive there
@@ -18,16 +20,20 @@ self-motion. All are criteria of q, written with the minors of J:
   degree of redundancy (n = m + 1; the criterion the thesis attributes to Chang 1989)
   [(m/rad)^(m n)].
 
-Here E_k = Σ_{R, S} det(J[R, S])² over all k-row sets R and k-column sets S. A minor
-D = det M of the k×k block M = J[R, S] is differentiated through the derivatives of the
-determinant in the entries of M, with the Levi-Civita symbol ε of rank k (no inverse, so
-they hold where M is singular):
+Here E_k = Σ_{R, S} det(J[R, S])² over all k-row sets R and k-column sets S; by
+Cauchy–Binet on each row set, E_k = Σ_R det(G[R, R]), the sum of the k×k principal minors
+of the Gram matrix G = JJᵀ (:func:`gram_derivatives`), which the inverse trace sums: m + 1
+blocks of G instead of the C(m, k) C(n, k) blocks of J. A minor D = det M of a k×k block M
+(of J or of G) is differentiated through the derivatives of the determinant in the
+entries of M, with the Levi-Civita symbol ε of rank k (no inverse, so they hold where M
+is singular):
 
     det M = (1/k!) ε_{a…} ε_{b…} M_{a₁b₁} ⋯ M_{a_k b_k},
     C_j = ∂^j det / ∂M_{a₁b₁} ⋯ ∂M_{a_j b_j} = (1/(k − j)!) ε ε M_{a_{j+1} b_{j+1}} ⋯ M_{a_k b_k}
           (zero for j > k),
 
-so with ∂_q M from ∂J/∂q and ∂²J/∂q² (:func:`..numerics.kinematic_derivatives.jacobian_derivatives`)
+so with ∂_q M from ∂J/∂q and ∂²J/∂q² (:func:`..numerics.kinematic_derivatives.jacobian_derivatives`;
+for G's blocks from those of G)
 
     ∇D = C₁ : ∂M,   Hess D = C₁ : ∂²M + C₂ : (∂M ⊗ ∂M),
 
@@ -48,7 +54,8 @@ import numba
 import numpy as np
 
 from ..errors import InvalidParameter
-from ..numerics.kinematic_derivatives import jacobian_derivatives
+from ..numerics.linalg import adjugate
+from ..numerics.kinematic_derivatives import JacobianDerivatives, jacobian_derivatives
 from .criterion import Criterion, Derivatives, register_criterion
 
 
@@ -62,58 +69,43 @@ def levi_civita(k: int) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _minor_gradients(Jf, Hf, flat, perms, signs, per_minor):
+def _minor_gradients(Jf, Hf, flat, k, per_minor):
     r"""(D (p,), C₁, G, E = Σ_t D_t²) of the minors D_t = det M_t of the k×k blocks M_t of
     J, given as J's entries Jf (m n,) and their gradients Hf (m n, n) (J and H flattened)
     with the blocks' entries ``flat`` (p, k²) into them, row-major in the block.
 
-    By the permutation expansion det M = Σ_σ sgn σ Π_a M_{a σ(a)} over the k!
-    permutations ``perms`` (k!, k) with their ``signs``: C₁[a, b] = ∂det/∂M_{ab} is the
-    sum of the terms with σ(a) = b without their factor M_{ab} (the products of the
-    factors before and after it), D = C₁ : M / k (Euler) and ∇D = C₁ : ∂M. With
-    ``per_minor``: C₁ as (p, k²) and G = ∇D_t as (p, n); else C₁ is empty and G is
-    ∇E = 2 Σ_t D_t ∇D_t as (1, n), contracted with Hf once as W · Hf, W = 2 Σ_t D_t C₁_t
-    in J's entries.
+    C₁[a, b] = ∂det/∂M_{ab} = adj(M)_{ba}, the cofactors, by
+    :func:`..numerics.linalg.adjugate` (O(k³), exact where a block is singular, as the
+    minors of a regular J often are), and ∇D = C₁ : ∂M. With ``per_minor``: C₁ as (p, k²)
+    and G = ∇D_t as (p, n); else C₁ is empty and G is ∇E = 2 Σ_t D_t ∇D_t as (1, n),
+    contracted with Hf once as W · Hf, W = 2 Σ_t D_t C₁_t in J's entries.
 
-    Compiled: the minors are many k×k blocks (35 of 3×3 for a 3-D task on a 7-joint arm)
-    whose determinant tensors numpy computes in several array calls per block size at
-    every control step; tests/test_singularity.py checks it against their numpy form."""
+    Compiled: the minors are many k×k blocks (126 of 5×5 for a 6-D task on a 7-joint arm)
+    whose cofactors numpy computes in several array calls per block at every control
+    step; tests/test_singularity.py checks it against their numpy form."""
     p, K = flat.shape
-    k = perms.shape[1]
     n = Hf.shape[1]
     D = np.zeros(p)
     C1 = np.zeros((p if per_minor else 0, K))
     G = np.zeros((p if per_minor else 1, n))
     W = np.zeros(Jf.shape[0])  # 2 Σ_t D_t C₁_t in J's entries (without per_minor)
-    B = np.empty(K)  # the block M_t
-    c1 = np.empty(K)  # its C₁
-    before = np.empty(k + 1)  # sgn σ times the products of the first i factors of a term
+    B = np.empty((k, k))  # the block M_t
+    adj, work = np.empty((k, k)), np.empty((k + 4, k))
     E = 0.0
     for t in range(p):
         for j in range(K):
-            B[j] = Jf[flat[t, j]]
-            c1[j] = 0.0
-        for s in range(perms.shape[0]):
-            before[0] = signs[s]
-            for i in range(k):
-                before[i + 1] = before[i] * B[i * k + perms[s, i]]
-            after = 1.0
-            for a in range(k - 1, -1, -1):
-                c1[a * k + perms[s, a]] += before[a] * after
-                after *= B[a * k + perms[s, a]]
-        d = 0.0
-        for j in range(K):
-            d += c1[j] * B[j]
-        d /= k
+            B[j // k, j % k] = Jf[flat[t, j]]
+        d = adjugate(B, adj, work)
         D[t] = d
         E += d * d
         for j in range(K):
+            c = adj[j % k, j // k]  # C₁ at entry (a, b) = (j // k, j % k)
             if per_minor:
-                C1[t, j] = c1[j]
+                C1[t, j] = c
                 for l in range(n):
-                    G[t, l] += c1[j] * Hf[flat[t, j], l]
+                    G[t, l] += c * Hf[flat[t, j], l]
             else:
-                W[flat[t, j]] += 2.0 * d * c1[j]
+                W[flat[t, j]] += 2.0 * d * c
     if not per_minor:
         for r in range(W.shape[0]):
             w = W[r]
@@ -147,11 +139,7 @@ class JacobianMinors:
         self.p, self.k = rows.shape
         k, K = self.k, self.k ** 2
         self._flat = (rows[:, :, None] * n + cols[:, None, :]).reshape(self.p, K).astype(np.intp)  # into J.ravel()
-        eps = levi_civita(k)
-        perms = list(itertools.permutations(range(k)))
-        self._perms = np.array(perms, dtype=np.intp).reshape(len(perms), k)
-        self._signs = np.array([eps[perm] for perm in perms])
-        self._eps = eps
+        self._eps = levi_civita(k)
 
     @functools.cached_property
     def _top(self) -> np.ndarray:
@@ -172,6 +160,12 @@ class JacobianMinors:
         pairs = list(itertools.product(itertools.combinations(range(m), k), itertools.combinations(range(n), k)))
         return cls([r for r, _ in pairs], [c for _, c in pairs], n)
 
+    @classmethod
+    def principal_of_size(cls, m: int, k: int) -> "JacobianMinors":
+        """Every k×k principal minor of an (m, m) matrix (the Gram matrix JJᵀ)."""
+        sets = list(itertools.combinations(range(m), k))
+        return cls(sets, sets, m)
+
     def _det_tensors(self, M: np.ndarray, C1: np.ndarray) -> list:
         """[None, C_1, …, C_k] of the flat blocks M (p, K) (class doc) with the given C_1:
         C_j as (p, K^j) for 1 < j < k, C_k the constant (K^(k−1), K)."""
@@ -187,24 +181,23 @@ class JacobianMinors:
 
     def squared_gradient(self, d):
         """(E = Σ_p D_p², ∇E (n,)) from ``d`` (J and H)."""
-        m, n = d.J.shape
-        _, _, G, E = _minor_gradients(d.J.reshape(-1), d.H.reshape(m * n, n), self._flat, self._perms,
-                                      self._signs, False)
+        size, n = d.J.size, d.H.shape[-1]
+        _, _, G, E = _minor_gradients(d.J.reshape(-1), d.H.reshape(size, n), self._flat, self.k, False)
         return E, G[0]
 
     def evaluate(self, d, along: np.ndarray | None = None):
         """(D (p,), ∇D (p, n), Hess D (p, n, n) or None, its rate along v (p, n, n) or None)
         from ``d`` (:class:`~..numerics.kinematic_derivatives.JacobianDerivatives`, with T
-        for the Hessians and T_rate for the rates)."""
-        m, n = d.J.shape
-        D, C1, G, _ = _minor_gradients(d.J.reshape(-1), d.H.reshape(m * n, n), self._flat, self._perms,
-                                       self._signs, True)
+        for the Hessians and T_rate for the rates; the matrix of any shape, the last axis
+        of H the joints)."""
+        size, n = d.J.size, d.H.shape[-1]
+        D, C1, G, _ = _minor_gradients(d.J.reshape(-1), d.H.reshape(size, n), self._flat, self.k, True)
         if d.T is None:
             return D, G, None, None
         p, k, K, idx = self.p, self.k, self.k ** 2, self._flat
-        M, dM = d.J.reshape(-1)[idx], d.H.reshape(m * n, n)[idx]  # (p, K), (p, K, n)
+        M, dM = d.J.reshape(-1)[idx], d.H.reshape(size, n)[idx]  # (p, K), (p, K, n)
         C = self._det_tensors(M, C1)
-        ddM = d.T.reshape(m * n, n * n)[idx]  # (p, K, n²)
+        ddM = d.T.reshape(size, n * n)[idx]  # (p, K, n²)
         dMt = dM.transpose(0, 2, 1)
         HD = (C1[:, None, :] @ ddM).reshape(p, n, n)
         C2 = C[2].reshape(-1, K, K) if k >= 2 else None  # (p, K, K), or (1, K, K) for k = 2
@@ -215,7 +208,7 @@ class JacobianMinors:
         v = np.asarray(along, dtype=float)
         ddM = ddM.reshape(p, K, n, n)
         Mv, dMv = dM @ v, ddM @ v  # rates of M and ∂M along v
-        RD = (C1[:, None, :] @ d.T_rate.reshape(m * n, n * n)[idx]).reshape(p, n, n)
+        RD = (C1[:, None, :] @ d.T_rate.reshape(size, n * n)[idx]).reshape(p, n, n)
         if C2 is not None:
             C1v = (C2 @ Mv[:, :, None])[:, :, 0]  # Ċ₁ = C₂ : Ṁ
             RD += (C1v[:, None, :] @ ddM.reshape(p, K, n * n)).reshape(p, n, n)
@@ -240,6 +233,32 @@ def _squared_sum(minors: JacobianMinors, d, along) -> Derivatives:
     GG = Gv.T @ G
     rate = 2.0 * (GG + GG.T + np.einsum("p,pql->ql", Dv, HD) + np.einsum("p,pql->ql", D, RD))
     return Derivatives(value, grad, hess, rate)
+
+
+def gram_derivatives(d, along) -> JacobianDerivatives:
+    r"""G = J Jᵀ (m, m) and its derivatives in q in the layout of ``d`` (G[a, b] as J's
+    entries, the joints last): ∂_k G = H_k Jᵀ + J H_kᵀ, ∂_kl G = T_kl Jᵀ + H_k H_lᵀ + (…)ᵀ
+    and the rate of ∂_kl G along v by the product rule (J̇ = H v, Ḣ_k = T_k v)."""
+    J, H = d.J, d.H
+    A = np.einsum("aik,bi->abk", H, J)
+    dG = A + A.transpose(1, 0, 2)
+    if d.T is None:
+        return JacobianDerivatives(J @ J.T, dG)
+    B = np.einsum("aikl,bi->abkl", d.T, J) + np.einsum("aik,bil->abkl", H, H)
+    ddG = B + B.transpose(1, 0, 2, 3)
+    if d.T_rate is None:
+        return JacobianDerivatives(J @ J.T, dG, ddG)
+    Jd, Hd = H @ along, d.T @ along  # J̇ (m, n), Ḣ (m, n, n)
+    R = (np.einsum("aikl,bi->abkl", d.T_rate, J) + np.einsum("aikl,bi->abkl", d.T, Jd)
+         + np.einsum("aik,bil->abkl", Hd, H) + np.einsum("aik,bil->abkl", H, Hd))
+    return JacobianDerivatives(J @ J.T, dG, ddG, R + R.transpose(1, 0, 2, 3))
+
+
+def _plain_sum(minors: JacobianMinors, d, along) -> Derivatives:
+    """E = Σ_p D_p with its derivatives, from the minors'."""
+    D, G, HD, RD = minors.evaluate(d, along)
+    return Derivatives(float(D.sum()), G.sum(axis=0), None if HD is None else HD.sum(axis=0),
+                       None if RD is None else RD.sum(axis=0))
 
 
 def _compose(psi: tuple[float, float, float, float], s: Derivatives, along) -> Derivatives:
@@ -278,6 +297,53 @@ def _quotient(a: Derivatives, b: Derivatives, along) -> Derivatives:
     X = np.outer(hess @ along, b.gradient) + np.outer(grad, b.hessian @ along)
     rate = (a.hessian_rate - h * b.hessian_rate - hv * b.hessian - bv * hess - X - X.T) / b.value
     return Derivatives(h, grad, hess, rate)
+
+
+def _log_det_gram(d, along) -> Derivatives:
+    r"""f = log det G, G = J Jᵀ (m, m), with its gradient, Hessian and their rate along v,
+    from ``d`` (J, H, T, T_rate) by Jacobi's formula d log det G = tr(G⁻¹ dG):
+
+        ∂_k f = 2 K : H_k,   K = G⁻¹ J (the transposed pseudo-inverse),
+        ∂_kl f = 2 K : T_kl + 2 (G⁻¹ H_k) : H_l − tr(P_k P_l),   P_k = G⁻¹ ∂_k G,
+
+    with H_k = ∂J/∂q_k, T_kl = ∂²J/∂q_k∂q_l and ∂_k G = H_k Jᵀ + J H_kᵀ; the rate
+    differentiates each factor along v (K̇ = G⁻¹(J̇ − Ġ K), (G⁻¹)˙ = −G⁻¹ Ġ G⁻¹). Any m and
+    n, O(n² m²) per order. G⁻¹ and K come from the SVD J = U Σ Vᵀ (G⁻¹ = U Σ⁻² Uᵀ,
+    K = U Σ⁻¹ Vᵀ), so f = 2 Σ log σ_i keeps its accuracy down to round-off-level σ_min, as
+    the value √det G = Π σ_i does. Raises LinAlgError where a σ_i is 0 (J of rank < m,
+    where log det G has no value)."""
+    J = d.J
+    U, sigma, Vt = np.linalg.svd(J, full_matrices=False)
+    if not sigma[-1] > 0.0:
+        raise np.linalg.LinAlgError("log det JJᵀ has no value where J loses rank")
+    value = 2.0 * float(np.sum(np.log(sigma)))
+    Gi = (U / sigma**2) @ U.T
+    K = (U / sigma) @ Vt
+    Hk = d.H.transpose(2, 0, 1)  # (n, m, n): H_k
+    grad = 2.0 * np.einsum("ai,kai->k", K, Hk)
+    if d.T is None:
+        return Derivatives(value, grad)
+    A = Hk @ J.T
+    Gk = A + A.transpose(0, 2, 1)  # ∂_k G
+    P = Gi @ Gk
+    GiH = Gi @ Hk
+    hess = (2.0 * np.einsum("ai,aikl->kl", K, d.T) + 2.0 * np.einsum("kai,lai->kl", GiH, Hk)
+            - np.einsum("kab,lba->kl", P, P))
+    if d.T_rate is None:
+        return Derivatives(value, grad, hess)
+    v = along
+    Jd = d.H @ v  # J̇
+    Hd = (d.T @ v).transpose(2, 0, 1)  # Ḣ_k
+    Gd = Jd @ J.T
+    Gd = Gd + Gd.T  # Ġ
+    Gid = -Gi @ Gd @ Gi  # (G⁻¹)˙
+    Kd = Gi @ (Jd - Gd @ K)
+    B = Hd @ J.T + Hk @ Jd.T
+    Pd = Gid @ Gk + Gi @ (B + B.transpose(0, 2, 1))
+    X = np.einsum("kai,lai->kl", Gid @ Hk + Gi @ Hd, Hk) + np.einsum("kai,lai->kl", GiH, Hd)
+    Y = np.einsum("kab,lba->kl", Pd, P)
+    rate = 2.0 * (np.einsum("ai,aikl->kl", Kd, d.T) + np.einsum("ai,aikl->kl", K, d.T_rate)) + 2.0 * X - Y - Y.T
+    return Derivatives(value, grad, hess, rate)
 
 
 class _AllBut:
@@ -341,21 +407,20 @@ class _JacobianCriterion(Criterion):
 
 @register_criterion("manipulability")
 class Manipulability(_JacobianCriterion):
-    r"""w = √det(JJᵀ) = √E_m (Yoshikawa 1985; Cauchy–Binet, module doc): the volume of the
-    velocity ellipsoid, zero exactly at the singularities, where it is not differentiable
-    (LinAlgError)."""
-
-    def __init__(self, model=None):
-        super().__init__(model)
-        self._minors = JacobianMinors.all_of_size(model.m, model.nq, model.m)
+    r"""w = √det(JJᵀ) (Yoshikawa 1985): the volume of the velocity ellipsoid, zero exactly at
+    the singularities, where it is not differentiable (LinAlgError). w = exp(f/2) with
+    f = log det JJᵀ (:func:`_log_det_gram`), by the chain rule with ψ(s) = e^{s/2}:
+    ψ′ = w/2, ψ″ = w/4, ψ‴ = w/8."""
 
     def evaluate(self, q, dq, order=1, along=None):
         d, along = self._derivatives(q, order, along)
-        E = _squared_sum(self._minors, d, along)
-        if not E.value > 0.0:
-            raise np.linalg.LinAlgError("the manipulability is not differentiable where J loses rank (w = 0)")
-        w = math.sqrt(E.value)
-        return _compose((w, 0.5 / w, -0.25 / (w * E.value), 0.375 / (w * E.value * E.value)), E, along)
+        try:
+            f = _log_det_gram(d, along)
+        except np.linalg.LinAlgError:
+            raise np.linalg.LinAlgError(
+                "the manipulability is not differentiable where J loses rank (w = 0)") from None
+        w = math.exp(0.5 * f.value)  # = Π σ_i
+        return _compose((w, 0.5 * w, 0.25 * w, 0.125 * w), f, along)
 
 
 @register_criterion("trace_criterion")
@@ -387,16 +452,17 @@ class InverseTraceCriterion(_JacobianCriterion):
 
     def __init__(self, model=None):
         super().__init__(model)
-        m, n = model.m, model.nq
-        self._top = JacobianMinors.all_of_size(m, n, m)
-        self._sub = JacobianMinors.all_of_size(m, n, m - 1) if m > 1 else None  # E_0 = 1
+        m = model.m
+        self._top = JacobianMinors.principal_of_size(m, m)
+        self._sub = JacobianMinors.principal_of_size(m, m - 1) if m > 1 else None  # E_0 = 1
 
     def evaluate(self, q, dq, order=1, along=None):
         d, along = self._derivatives(q, order, along)
-        top = _squared_sum(self._top, d, along)
+        g = gram_derivatives(d, along)
+        top = _plain_sum(self._top, g, along)
         if self._sub is None:
             return top
-        return _quotient(top, _squared_sum(self._sub, d, along), along)
+        return _quotient(top, _plain_sum(self._sub, g, along), along)
 
 
 @register_criterion("minors_product")

@@ -63,6 +63,79 @@ def eliminate(A, size):
 
 
 @numba.njit(cache=True)
+def triangular_adjugate_times(T, lower, x, y, u):
+    """y[:] = adj(T) x for a triangular T (k, k), lower or upper (``lower``), without a
+    division: substitution scaled by the pivots d, u_i = Π_{j<i} d_j x_i − Σ_{j<i} T_ij
+    (Π_{j<l<i} d_l) u_j and (adj T x)_i = Π_{j>i} d_j u_i (indices in the order of the
+    substitution; for invertible T, u_i = Π_{j≤i} d_j (T⁻¹x)_i). Exact where T is singular
+    as well: the adjugate is a polynomial in T. Only T's triangle and diagonal are read;
+    u (k,) is scratch."""
+    k = T.shape[0]
+    before = 1.0
+    for s in range(k):
+        i = s if lower else k - 1 - s
+        t = before * x[i]
+        between = 1.0
+        for s2 in range(s - 1, -1, -1):
+            j = s2 if lower else k - 1 - s2
+            t -= T[i, j] * between * u[j]
+            between *= T[j, j]
+        u[i] = t
+        before *= T[i, i]
+    after = 1.0
+    for s in range(k - 1, -1, -1):
+        i = s if lower else k - 1 - s
+        y[i] = after * u[i]
+        after *= T[i, i]
+
+
+@numba.njit(cache=True)
+def adjugate(M, out, work):
+    """out[:] = adj(M) (k, k) of a square M, and returns det M: P M = L U by Gaussian
+    elimination with partial pivoting (L unit lower), so M = Pᵀ L U and
+    adj(M) = adj(U) adj(L) adj(Pᵀ) = det P · adj(U) L⁻¹ P, with adj(U) applied without
+    division (:func:`triangular_adjugate_times`). O(k³), and backward stable where M is
+    singular or nearly so, where det M · M⁻¹ is not: a zero pivot leaves a zero column of
+    multipliers. ``work`` (k + 4, k) is scratch (the factors, the permutation, two
+    columns), so that a loop over many blocks allocates nothing."""
+    k = M.shape[0]
+    A, perm, col, y, u = work[:k], work[k], work[k + 1], work[k + 2], work[k + 3]
+    for i in range(k):
+        perm[i] = i
+        for j in range(k):
+            A[i, j] = M[i, j]
+    sign = 1.0
+    for c in range(k):
+        p = c
+        for i in range(c + 1, k):
+            if abs(A[i, c]) > abs(A[p, c]):
+                p = i
+        if p != c:
+            sign = -sign
+            perm[c], perm[p] = perm[p], perm[c]
+            for j in range(k):
+                A[c, j], A[p, j] = A[p, j], A[c, j]
+        for i in range(c + 1, k):
+            f = A[i, c] / A[c, c] if A[c, c] != 0.0 else 0.0
+            A[i, c] = f
+            for j in range(c + 1, k):
+                A[i, j] -= f * A[c, j]
+    det = sign
+    for c in range(k):
+        det *= A[c, c]
+    for j in range(k):  # column j of det P · L⁻¹ P (P[i, perm[i]] = 1), then adj(U) of it
+        for i in range(k):
+            t = sign if perm[i] == j else 0.0
+            for b in range(i):
+                t -= A[i, b] * col[b]
+            col[i] = t
+        triangular_adjugate_times(A, False, col, y, u)
+        for i in range(k):
+            out[i, j] = y[i]
+    return det
+
+
+@numba.njit(cache=True)
 def _closest(J, y, v):
     """v + Jᵀλ with (J Jᵀ) λ = y − J v solved by :func:`eliminate`."""
     m, n = J.shape

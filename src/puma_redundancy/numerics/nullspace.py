@@ -45,6 +45,7 @@ import numba
 import numpy as np
 
 from ..errors import InvalidParameter
+from .linalg import triangular_adjugate_times
 
 
 class NullSpace(NamedTuple):
@@ -100,21 +101,6 @@ def _reflect(M, first, c, v, vv):
 
 
 @numba.njit(cache=True)
-def _adjugate_times(L, before, after, between, x, u, y):
-    """y[:] = adj(L) x for the lower-triangular L (m, m), given the products of its
-    diagonal d before each index, after it and strictly between two (``before``,
-    ``after``, ``between``): forward substitution scaled by the pivots so that no division
-    is left, u_i = Π_{k<i} d_k x_i − Σ_{j<i} L_ij (Π_{j<k<i} d_k) u_j and
-    (adj L x)_i = Π_{k>i} d_k u_i; exact where L is singular as well."""
-    for i in range(L.shape[0]):
-        t = before[i] * x[i]
-        for j in range(i):
-            t -= L[i, j] * between[j, i] * u[j]
-        u[i] = t
-        y[i] = after[i] * t
-
-
-@numba.njit(cache=True)
 def _minors_bases(J, H, J_dot, J_ddot, p, pairs):
     """O (1 + p, n, 1): O[0] = N and O[1 + k] = N′[X_k] of the signed minors (module doc)
     for the p directions X_k (:func:`_direction`), with N″[J̇, J̇] added to the last
@@ -128,8 +114,9 @@ def _minors_bases(J, H, J_dot, J_ddot, p, pairs):
         C′[X̃] = (−1)^m [ −adj(L) x̃_n ; tr(adj(L) X̃_m) ]
 
     (x̃_n the last column of X̃, X̃_m the others), the adjugate applied without division
-    (:func:`_adjugate_times`), so N and N′ are exact polynomials in J, valid where J loses
-    rank too (the singular-set analysis takes ∂N/∂q there). The second derivative is
+    (:func:`.linalg.triangular_adjugate_times`), so N and N′ are exact polynomials in J,
+    valid where J loses rank too (the singular-set analysis takes ∂N/∂q there). The
+    second derivative is
     Jacobi's formula for the adjugate of the bordered matrix [J ; yᵀ] (y = Q e_n): with
     Z = L⁻¹ X̃, W = Z_m, z = z_n,
 
@@ -165,18 +152,14 @@ def _minors_bases(J, H, J_dot, J_ddot, p, pairs):
         _reflect(L, c, c, v, vv)
         _reflect(Q, 0, c, v, vv)
         sign = -sign
-    before, after = np.ones(m), np.ones(m)
-    between = np.ones((m, m))  # Π_{j<k<i} d_k
-    for i in range(1, m):
-        before[i] = before[i - 1] * L[i - 1, i - 1]
-        after[m - 1 - i] = after[m - i] * L[m - i, m - i]
-        for j in range(i - 1):
-            between[j, i] = between[j, i - 1] * L[i - 1, i - 1]
-    det = before[m - 1] * L[m - 1, m - 1]
+    det = 1.0
+    for c in range(m):
+        det *= L[c, c]
+    L = L[:, :m].copy()
     for i in range(n):
         O[0, i, 0] = sign * det * Q[i, m]
     X, Xt, Y = np.empty((m, n)), np.empty((n, m)), np.empty((n, m))  # X, X̃ᵀ, (adj L X̃)ᵀ
-    u, out = np.empty(m), np.empty(n)
+    out, scratch = np.empty(n), np.empty(m)
     for k in range(p):
         _direction(H, J_dot, J_ddot, k, X)
         for j in range(n):
@@ -185,7 +168,7 @@ def _minors_bases(J, H, J_dot, J_ddot, p, pairs):
                 for i in range(n):
                     t += X[a, i] * Q[i, j]
                 Xt[j, a] = t
-            _adjugate_times(L, before, after, between, Xt[j], u, Y[j])
+            triangular_adjugate_times(L, True, Xt[j], Y[j], scratch)
         tr = 0.0
         for a in range(m):
             tr += Y[a, a]
