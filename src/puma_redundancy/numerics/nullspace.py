@@ -156,48 +156,72 @@ def _minors_bases(J, H, J_dot, J_ddot, p, pairs):
     for c in range(m):
         det *= L[c, c]
     L = L[:, :m].copy()
+    y = Q[:, m].copy()  # the unit null vector
     for i in range(n):
-        O[0, i, 0] = sign * det * Q[i, m]
-    X, Xt, Y = np.empty((m, n)), np.empty((n, m)), np.empty((n, m))  # X, X̃ᵀ, (adj L X̃)ᵀ
-    out, scratch = np.empty(n), np.empty(m)
+        O[0, i, 0] = sign * det * y[i]
+    if p == 0:
+        return O
+    adj = np.empty((m, m))  # adj(L)ᵀ, row j = adj(L) e_j
+    e, scratch = np.zeros(m), np.empty(m)
+    for j in range(m):
+        e[j] = 1.0
+        triangular_adjugate_times(L, True, e, adj[j], scratch)
+        e[j] = 0.0
+    Phi = np.zeros((n, m))  # Q_m adj(L): tr(adj(L) X̃_m) = Σ X Φᵀ, Q_m adj(L) x̃_n = Φ X y
+    for i in range(n):
+        for b in range(m):
+            for a in range(m):
+                Phi[i, b] += Q[i, a] * adj[b, a]
+    X, Xy = np.empty((m, n)), np.empty(m)
     for k in range(p):
         _direction(H, J_dot, J_ddot, k, X)
-        for j in range(n):
-            for a in range(m):
-                t = 0.0
-                for i in range(n):
-                    t += X[a, i] * Q[i, j]
-                Xt[j, a] = t
-            triangular_adjugate_times(L, True, Xt[j], Y[j], scratch)
         tr = 0.0
         for a in range(m):
-            tr += Y[a, a]
-            out[a] = -Y[m, a]
-        out[m] = tr
-        for i in range(n):
             t = 0.0
-            for a in range(n):
-                t += Q[i, a] * out[a]
+            for i in range(n):
+                t += X[a, i] * y[i]
+                tr += X[a, i] * Phi[i, a]
+            Xy[a] = t
+        for i in range(n):  # N′ = (−1)^m det Q · Q [−adj(L) X y ; tr(adj(L) X̃_m)]
+            t = tr * y[i]
+            for a in range(m):
+                t -= Phi[i, a] * Xy[a]
             O[1 + k, i, 0] += sign * t
         if not (pairs and k == p - 2):
             continue
         if det == 0.0:  # J̇'s second derivative, into J̈'s slot
             raise np.linalg.LinAlgError("the signed minors' second derivative needs J of full row rank")
-        trW, trW2 = tr / det, 0.0  # W = Y_mᵀ / det, z = Y[m] / det
+        W, z = np.zeros((m, m)), np.zeros(m)  # L⁻¹ X̃_m = adj(L) X Q_m / det, L⁻¹ x̃_n
         for a in range(m):
             for b in range(m):
-                trW2 += Y[b, a] * Y[a, b]
-        trW2 /= det * det
+                z[a] += adj[b, a] * Xy[b] / det
+        AX = np.zeros((m, n))
+        for a in range(m):
+            for c in range(m):
+                for i in range(n):
+                    AX[a, i] += adj[c, a] * X[c, i]
+        for a in range(m):
+            for b in range(m):
+                t = 0.0
+                for i in range(n):
+                    t += AX[a, i] * Q[i, b]
+                W[a, b] = t / det
+        trW, trW2 = 0.0, 0.0
+        for a in range(m):
+            trW += W[a, a]
+            for b in range(m):
+                trW2 += W[a, b] * W[b, a]
+        top = np.empty(m)  # the first m entries of C″ / (−1)^m, then the last
         for a in range(m):
             t = 0.0
             for b in range(m):
-                t += Y[b, a] * Y[m, b]
-            out[a] = 2.0 * (t / det - trW * Y[m, a])
-        out[m] = (trW * trW - trW2) * det
+                t += W[a, b] * z[b]
+            top[a] = 2.0 * det * (t - trW * z[a])
+        last = det * (trW * trW - trW2)
         for i in range(n):
-            t = 0.0
-            for a in range(n):
-                t += Q[i, a] * out[a]
+            t = last * y[i]
+            for a in range(m):
+                t += Q[i, a] * top[a]
             O[p, i, 0] += sign * t
     return O
 
