@@ -75,21 +75,59 @@ def test_jacobian_minors_against_determinants_and_finite_differences(robot, rng,
             assert _rel_err(RD, _fd(lambda s: ev(q + s[0] * v)[2], np.zeros(1))[..., 0]) < 1e-8
 
 
+def _levi_civita(k: int) -> np.ndarray:
+    """The Levi-Civita symbol of rank k, ε (k,) * k: the sign of each permutation, 0 elsewhere."""
+    eps = np.zeros((k,) * k)
+    for perm in itertools.permutations(range(k)):
+        eps[perm] = -1.0 if sum(a > b for a, b in itertools.combinations(perm, 2)) % 2 else 1.0
+    return eps
+
+
+def _numpy_det_tensors(minors, M):
+    """[C_0 = det, C_1, …, C_k] of the flat blocks M (p, K) in numpy, from the top tensor
+    C_k = ε ⊗ ε down by Euler's theorem for homogeneous polynomials,
+    C_j = (C_{j+1} : M)/(k − j): the reference of the compiled cofactors."""
+    p, k, K = minors.p, minors.k, minors.k ** 2
+    eps = _levi_civita(k)
+    pairs = [x for i in range(k) for x in (i, k + i)]
+    top = np.einsum(eps, list(range(k)), eps, list(range(k, 2 * k)), pairs).reshape(K ** (k - 1), K)
+    C = [None] * (k + 1)
+    C[k] = np.broadcast_to(top.reshape(-1), (p, K ** k))
+    for j in range(k - 1, -1, -1):
+        C[j] = (C[j + 1].reshape(p, K ** j, K) @ M[:, :, None]).reshape(p, -1) / (k - j)
+    return C
+
+
 def _numpy_minor_gradients(minors, J, H):
-    """(D, C₁, ∇D) of the minors in numpy, by the determinant tensors from the top
-    ε ⊗ ε down (Euler's theorem, C_j = (C_{j+1} : M)/(k − j)), the reference of the
+    """(D, C₁, ∇D) of the minors in numpy (:func:`_numpy_det_tensors`), the reference of the
     compiled _minor_gradients."""
     m, n = J.shape
-    p, k, K, idx = minors.p, minors.k, minors.k ** 2, minors._flat
+    idx = minors._flat
     M, dM = J.reshape(-1)[idx], H.reshape(m * n, n)[idx]
-    C = [None] * (k + 1)
-    C[k] = minors._top
-    C[k - 1] = M @ minors._top.T
-    for j in range(k - 2, 0, -1):
-        C[j] = (C[j + 1].reshape(p, K ** j, K) @ M[:, :, None]).reshape(p, -1) / (k - j)
-    C[0] = (C[1] * M).sum(axis=-1) / k
-    C1 = np.broadcast_to(C[1], (p, K))
-    return C[0], C1, (C1[:, None, :] @ dM)[:, 0]
+    C = _numpy_det_tensors(minors, M)
+    return C[0][:, 0], C[1], (C[1][:, None, :] @ dM)[:, 0]
+
+
+@pytest.mark.parametrize("m, n", [(3, 4), (4, 5)])
+def test_cofactor_tensors_match_euler(m, n, rng):
+    """C₂ and C₃ by deleted rows and columns (adjugates) against the ε ⊗ ε construction,
+    every block size, a random J and one of rank < m (singular blocks)."""
+    from puma_redundancy.criteria.singularity_measures import _cofactor_tensors
+
+    for k in range(1, m + 1):
+        minors = JacobianMinors.all_of_size(m, n, k)
+        for trial in range(2):
+            J = rng.normal(size=(m, n))
+            if trial:
+                J[-1] = J[0]
+            M = J.reshape(-1)[minors._flat]
+            C = _numpy_det_tensors(minors, M)
+            C2, C3 = _cofactor_tensors(M, k, True)
+            np.testing.assert_allclose(C2.reshape(minors.p, -1), C[2] if k >= 2 else 0.0, rtol=0, atol=1e-12)
+            if k >= 3:
+                np.testing.assert_allclose(C3.reshape(minors.p, -1), C[3], rtol=0, atol=1e-12)
+            else:
+                assert not C3.any()
 
 
 @pytest.mark.parametrize("m, n", [(2, 3), (3, 7), (4, 5)])

@@ -25,14 +25,15 @@ Cauchy–Binet on each row set, E_k = Σ_R det(G[R, R]), the sum of the k×k pri
 of the Gram matrix G = JJᵀ (:func:`gram_derivatives`), which the inverse trace sums: m + 1
 blocks of G instead of the C(m, k) C(n, k) blocks of J. A minor D = det M of a k×k block M
 (of J or of G) is differentiated through the derivatives of the determinant in the
-entries of M, with the Levi-Civita symbol ε of rank k (no inverse, so they hold where M
-is singular):
+entries of M, which are signed minors of M itself (Laplace's expansion; no inverse, so
+they hold where M is singular):
 
-    det M = (1/k!) ε_{a…} ε_{b…} M_{a₁b₁} ⋯ M_{a_k b_k},
-    C_j = ∂^j det / ∂M_{a₁b₁} ⋯ ∂M_{a_j b_j} = (1/(k − j)!) ε ε M_{a_{j+1} b_{j+1}} ⋯ M_{a_k b_k}
-          (zero for j > k),
+    C_j = ∂^j det / ∂M_{a₁b₁} ⋯ ∂M_{a_j b_j}
+        = ± det(M without rows a₁ … a_j and columns b₁ … b_j)   (distinct a's and b's; else 0),
 
-so with ∂_q M from ∂J/∂q and ∂²J/∂q² (:func:`..numerics.kinematic_derivatives.jacobian_derivatives`;
+C₁ = adj(M)ᵀ and each C_{j+1} the C_j of the blocks with one row and column deleted, all
+from one adjugate routine (:func:`..numerics.linalg.adjugate`: LU with a division-free
+triangular adjugate), and with ∂_q M from ∂J/∂q and ∂²J/∂q² (:func:`..numerics.kinematic_derivatives.jacobian_derivatives`;
 for G's blocks from those of G)
 
     ∇D = C₁ : ∂M,   Hess D = C₁ : ∂²M + C₂ : (∂M ⊗ ∂M),
@@ -46,7 +47,6 @@ come from one compiled loop over the blocks (:func:`_minor_gradients`).
 
 from __future__ import annotations
 
-import functools
 import itertools
 import math
 
@@ -57,15 +57,6 @@ from ..errors import InvalidParameter
 from ..numerics.linalg import adjugate
 from ..numerics.kinematic_derivatives import JacobianDerivatives, jacobian_derivatives
 from .criterion import Criterion, Derivatives, register_criterion
-
-
-def levi_civita(k: int) -> np.ndarray:
-    """The Levi-Civita symbol of rank k, ε (k,) * k: the sign of each permutation, 0 elsewhere."""
-    eps = np.zeros((k,) * k)
-    for perm in itertools.permutations(range(k)):
-        inversions = sum(a > b for a, b in itertools.combinations(perm, 2))
-        eps[perm] = -1.0 if inversions % 2 else 1.0
-    return eps
 
 
 @numba.njit(cache=True)
@@ -115,9 +106,59 @@ def _minor_gradients(Jf, Hf, flat, k, per_minor):
     return D, C1, G, E
 
 
-#: Largest ε ⊗ ε tensor [entries] :class:`JacobianMinors` builds for Hessians: 4 × 4 minors
-#: (a 4-D task) take 16⁴ = 65536; 5 × 5 ones 25⁵ ≈ 1e7 (75 MB), the limit; 6 × 6 ones 2.2e9.
-MAX_TOP_ENTRIES = 10_000_000
+@numba.njit(cache=True)
+def _cofactor_tensors(Mf, k, third):
+    r"""(C₂ (p, K, K), C₃ (p, K², K) or empty) of the flat k×k blocks Mf (p, K), K = k²:
+    the second and third derivatives of det in the block's entries, by deleting rows and
+    columns, C₂[(a, b), (c, d)] = (−1)^(a+b) C₁(M without row a, column b)[c′, d′] (c ≠ a,
+    d ≠ b; c′, d′ the indices left) and C₃ the same one level down, each C₁ an adjugate
+    (:func:`..numerics.linalg.adjugate`): exact where a block is singular, O(k⁴ (k−1)³)
+    for C₃, and no tensor beyond the block's own K³ entries (the ε ⊗ ε tensor of Euler's
+    construction has K^k: 2.2e9 for 6 × 6 blocks)."""
+    p, K = Mf.shape
+    C2 = np.zeros((p, K, K))
+    C3 = np.zeros((p, K * K if third else 0, K if third else 0))
+    if k < 2:
+        return C2, C3
+    k1, k2 = k - 1, max(k - 2, 0)
+    S, adjS, workS = np.empty((k1, k1)), np.empty((k1, k1)), np.empty((k1 + 4, k1))
+    S2, adjS2, workS2 = np.empty((k2, k2)), np.empty((k2, k2)), np.empty((k2 + 4, k2))
+    for t in range(p):
+        for a in range(k):
+            for b in range(k):
+                sab = -1.0 if (a + b) % 2 else 1.0
+                for i in range(k1):  # S = the block without row a, column b
+                    for j in range(k1):
+                        S[i, j] = Mf[t, (i + (i >= a)) * k + j + (j >= b)]
+                adjugate(S, adjS, workS)
+                for c in range(k):
+                    if c == a:
+                        continue
+                    ci = c - (c > a)
+                    for d in range(k):
+                        if d == b:
+                            continue
+                        di = d - (d > b)
+                        C2[t, a * k + b, c * k + d] = sab * adjS[di, ci]
+                        if not third:
+                            continue
+                        scd = sab * (-1.0 if (ci + di) % 2 else 1.0)
+                        for i in range(k2):  # S2 = S without row ci, column di
+                            for j in range(k2):
+                                S2[i, j] = S[i + (i >= ci), j + (j >= di)]
+                        adjugate(S2, adjS2, workS2)
+                        for e in range(k):
+                            if e == a or e == c:
+                                continue
+                            ei = e - (e > a)
+                            ei -= ei > ci
+                            for f in range(k):
+                                if f == b or f == d:
+                                    continue
+                                fi = f - (f > b)
+                                fi -= fi > di
+                                C3[t, (a * k + b) * K + c * k + d, e * k + f] = scd * adjS2[fi, ei]
+    return C2, C3
 
 
 class JacobianMinors:
@@ -125,9 +166,8 @@ class JacobianMinors:
     sets, and their derivatives in q (module doc).
 
     The minors, C₁ and the gradients come from :func:`_minor_gradients`. For the Hessians
-    the blocks are held flat, M (p, K) with K = k², and C_j as (p, K^j); the top tensor
-    C_k = ε ⊗ ε is constant (built here) and each lower one down to C₂ follows from the
-    one above by Euler's theorem for homogeneous polynomials, C_j = (C_{j+1} : M) / (k − j).
+    the blocks are held flat, M (p, K) with K = k², and C₂, C₃ come from
+    :func:`_cofactor_tensors`.
 
     Args:
         rows, cols: the row and column sets, (p, k) integer arrays (rows of J, joints).
@@ -139,20 +179,6 @@ class JacobianMinors:
         self.p, self.k = rows.shape
         k, K = self.k, self.k ** 2
         self._flat = (rows[:, :, None] * n + cols[:, None, :]).reshape(self.p, K).astype(np.intp)  # into J.ravel()
-        self._eps = levi_civita(k)
-
-    @functools.cached_property
-    def _top(self) -> np.ndarray:
-        """C_k = ε ⊗ ε as (K^(k−1), K), K = k²: built when a Hessian is first asked for (it
-        has k^(2k) entries: 46656 for a 3-D task, 2.2e9 for a 6-D one, beyond any memory:
-        the Hessians of the 6 × 6 minors are not available this way, their gradients are)."""
-        k, K, eps = self.k, self.k ** 2, self._eps
-        if K ** k > MAX_TOP_ENTRIES:
-            raise InvalidParameter(
-                f"the Hessian of {k}x{k} Jacobian minors needs a tensor of {K ** k:.3g} entries; valid: a "
-                f"first-order use (gradient projection) of this criterion, or a task of at most 4 coordinates")
-        pairs = [x for i in range(k) for x in (i, k + i)]
-        return np.einsum(eps, list(range(k)), eps, list(range(k, 2 * k)), pairs).reshape(K ** (k - 1), K)
 
     @classmethod
     def all_of_size(cls, m: int, n: int, k: int) -> "JacobianMinors":
@@ -165,19 +191,6 @@ class JacobianMinors:
         """Every k×k principal minor of an (m, m) matrix (the Gram matrix JJᵀ)."""
         sets = list(itertools.combinations(range(m), k))
         return cls(sets, sets, m)
-
-    def _det_tensors(self, M: np.ndarray, C1: np.ndarray) -> list:
-        """[None, C_1, …, C_k] of the flat blocks M (p, K) (class doc) with the given C_1:
-        C_j as (p, K^j) for 1 < j < k, C_k the constant (K^(k−1), K)."""
-        k, K, p = self.k, self.k ** 2, self.p
-        C = [None] * (k + 1)
-        C[k] = self._top
-        if k >= 3:
-            C[k - 1] = M @ self._top.T
-        for j in range(k - 2, 1, -1):
-            C[j] = (C[j + 1].reshape(p, K ** j, K) @ M[:, :, None]).reshape(p, -1) / (k - j)
-        C[1] = C1
-        return C
 
     def squared_gradient(self, d):
         """(E = Σ_p D_p², ∇E (n,)) from ``d`` (J and H)."""
@@ -196,26 +209,22 @@ class JacobianMinors:
             return D, G, None, None
         p, k, K, idx = self.p, self.k, self.k ** 2, self._flat
         M, dM = d.J.reshape(-1)[idx], d.H.reshape(size, n)[idx]  # (p, K), (p, K, n)
-        C = self._det_tensors(M, C1)
+        C2, C3 = _cofactor_tensors(M, k, along is not None and k >= 3)
         ddM = d.T.reshape(size, n * n)[idx]  # (p, K, n²)
         dMt = dM.transpose(0, 2, 1)
-        HD = (C1[:, None, :] @ ddM).reshape(p, n, n)
-        C2 = C[2].reshape(-1, K, K) if k >= 2 else None  # (p, K, K), or (1, K, K) for k = 2
-        if C2 is not None:
-            HD += dMt @ C2 @ dM
+        HD = (C1[:, None, :] @ ddM).reshape(p, n, n) + dMt @ C2 @ dM
         if along is None:
             return D, G, HD, None
         v = np.asarray(along, dtype=float)
         ddM = ddM.reshape(p, K, n, n)
         Mv, dMv = dM @ v, ddM @ v  # rates of M and ∂M along v
         RD = (C1[:, None, :] @ d.T_rate.reshape(size, n * n)[idx]).reshape(p, n, n)
-        if C2 is not None:
-            C1v = (C2 @ Mv[:, :, None])[:, :, 0]  # Ċ₁ = C₂ : Ṁ
-            RD += (C1v[:, None, :] @ ddM.reshape(p, K, n * n)).reshape(p, n, n)
-            S = dMv.transpose(0, 2, 1) @ C2 @ dM
-            RD += S + S.transpose(0, 2, 1)
+        C1v = (C2 @ Mv[:, :, None])[:, :, 0]  # Ċ₁ = C₂ : Ṁ
+        RD += (C1v[:, None, :] @ ddM.reshape(p, K, n * n)).reshape(p, n, n)
+        S = dMv.transpose(0, 2, 1) @ C2 @ dM
+        RD += S + S.transpose(0, 2, 1)
         if k >= 3:
-            C2v = (C[3].reshape(-1, K * K, K) @ Mv[:, :, None]).reshape(-1, K, K)  # Ċ₂ = C₃ : Ṁ
+            C2v = (C3 @ Mv[:, :, None]).reshape(p, K, K)  # Ċ₂ = C₃ : Ṁ
             RD += dMt @ C2v @ dM
         return D, G, HD, RD
 
