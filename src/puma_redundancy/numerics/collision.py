@@ -135,7 +135,7 @@ def obstacle_geometry(obstacle: Obstacle) -> pin.GeometryObject:
 
 class CollisionDistance(LinkDistance):
     """The clearance of every plant link geom to a 3-D obstacle, with ∂c/∂q = −n̂ᵀJ_p₁ and
-    κ ≈ −n̂ᵀ J̇_p₁ q̇ (module doc), from coal through ``pin.computeDistances``.
+    κ = q̇ᵀ Hess c q̇ (module doc), from coal through ``pin.computeDistances``.
 
     Args:
         model: the controller's Pinocchio model (``pin.Model``; the joints of ``loaded``).
@@ -144,8 +144,7 @@ class CollisionDistance(LinkDistance):
         obstacle: the :class:`..robot.plant.Obstacle` (3-D).
 
     Attributes:
-        names: the link geoms' names (L,); witnesses: after each call, the witness points
-            on the links and on the obstacle (2, L, 3) [m] and the normals n̂ (L, 3).
+        names: the link geoms' names (L,).
     """
 
     def __init__(self, model: pin.Model, loaded, obstacle: Obstacle):
@@ -164,61 +163,68 @@ class CollisionDistance(LinkDistance):
         for request in self.geometry_data.distanceRequests:
             request.gjk_tolerance = request.epa_tolerance = GJK_TOLERANCE
             request.enable_signed_distance = True
-        joints = [int(self.geometry.geometryObjects[k].parentJoint) for k in range(self.links)]
+        #: the Pinocchio joint that carries each link geom
+        self.joints = [int(self.geometry.geometryObjects[k].parentJoint) for k in range(self.links)]
         #: support (L, n): 1 where joint k moves link geom i (k on the chain to its joint)
         self.support = np.array([[1.0 if k + 1 in model.supports[j] else 0.0 for k in range(model.nv)]
-                                 for j in joints])
+                                 for j in self.joints])
         kind, size, _, _ = obstacle.geom()
         #: c + s: from the obstacle's core (a sphere's centre, a capsule's or cylinder's axis,
         #: a box shrunk by its smallest half-extent) to the link surface
         s = min(size[:3]) if kind == _G.mjGEOM_BOX else size[0]
         self.offset = np.full(self.links, float(s))
-        self.witnesses = np.zeros((2, self.links, 3))
-        self.normals = np.zeros((self.links, 3))
 
-    def _distances(self, q) -> np.ndarray:
-        """Every link's signed clearance [m] at q; the witnesses and normals stored."""
-        model, data, gm, gd = self.model, self.data, self.geometry, self.geometry_data
-        pin.forwardKinematics(model, data, q)
-        pin.updateGeometryPlacements(model, data, gm, gd)
-        pin.computeDistances(gm, gd)
-        value = np.empty(self.links)
-        for k, res in enumerate(gd.distanceResults):
-            value[k] = res.min_distance
-            self.witnesses[0, k] = res.getNearestPoint1()
-            self.witnesses[1, k] = res.getNearestPoint2()
-            self.normals[k] = res.normal
-        return value
+    def _place(self, q, dq=None) -> None:
+        """Forward kinematics (with joint velocities where ``dq`` is given) and the geoms'
+        placements at q."""
+        if dq is None:
+            pin.forwardKinematics(self.model, self.data, q)
+        else:
+            pin.forwardKinematics(self.model, self.data, q, dq)
+        pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data)
 
-    def _gradient(self, q) -> np.ndarray:
-        """∂c/∂q = −n̂ᵀ(J_v − [p₁]× J_ω) (L, n) at q, after :meth:`_distances` at q: the
-        world-frame joint Jacobian's columns (spatial velocity at the world origin) of the
-        joints supporting each link."""
-        J = pin.computeJointJacobians(self.model, self.data, q)
-        n_hat, p1 = self.normals, self.witnesses[0]
-        return -(n_hat @ J[:3] + np.cross(p1, n_hat) @ J[3:]) * self.support
+    def _slopes(self, q, dq, rows) -> np.ndarray:
+        """ċ = −n̂ · (velocity of the link's witness point) for the link geoms ``rows`` at
+        (q, q̇), one distance query per row: the point moves with its joint's spatial
+        velocity (v, ω) at the world origin, ṗ = v + ω × p."""
+        self._place(q, dq)
+        gm, gd, data = self.geometry, self.geometry_data, self.data
+        out = np.empty(len(rows))
+        for i, k in enumerate(rows):
+            res = pin.computeDistance(gm, gd, k)
+            j = self.joints[k]
+            motion = data.oMi[j].act(data.v[j])
+            out[i] = -float(res.normal @ (motion.linear + pin.skew(motion.angular) @ res.getNearestPoint1()))
+        return out
 
-    def _slope(self, q, dq) -> np.ndarray:
-        """∇c(q)·q̇ (L,)."""
-        self._distances(q)
-        return self._gradient(q) @ dq
-
-    def __call__(self, q, dq=None, order: int = 1) -> Clearances:
+    def __call__(self, q, dq=None, order: int = 1, rates_for=None) -> Clearances:
         """Clearances (L,) [m]; at order 1 ∂c/∂q and, where q̇ is given, κ = q̇ᵀ Hess c q̇ by
-        the central difference of ∇c·q̇ along q̇ (step :data:`CURVATURE_STEP` [rad] in q)."""
+        the central difference of ċ = ∇c·q̇ along q̇ (step :data:`CURVATURE_STEP` [rad] in
+        q). ``rates_for``: a function of the clearances (L,) giving the links (a boolean
+        mask) whose ∂c/∂q and κ are wanted, the others' rows left NaN (the distance queries
+        of κ are per link: a resolver that uses the links near the obstacle only asks for
+        them); default every link."""
         q = np.asarray(q, dtype=float)
-        value = self._distances(q)
+        self._place(q)
+        pin.computeDistances(self.geometry, self.geometry_data)
+        results = self.geometry_data.distanceResults
+        value = np.array([results[k].min_distance for k in range(self.links)])
         if order < 1:
             return Clearances(value, None, None, self.offset)
-        gradient = self._gradient(q)
-        witnesses, normals = self.witnesses.copy(), self.normals.copy()
+        rows = list(range(self.links)) if rates_for is None else np.flatnonzero(rates_for(value)).tolist()
+        J = pin.computeJointJacobians(self.model, self.data, q)
+        gradient = np.full((self.links, self.model.nv), np.nan)
+        for k in rows:
+            n_hat, p1 = results[k].normal, results[k].getNearestPoint1()
+            gradient[k] = -(n_hat @ J[:3] + (pin.skew(p1) @ n_hat) @ J[3:]) * self.support[k]
         curvature = None
         if dq is not None:
             dq = np.asarray(dq, dtype=float)
             speed = float(np.linalg.norm(dq))
-            curvature = np.zeros(self.links)
-            if speed > 0:
+            curvature = np.full(self.links, np.nan)
+            curvature[rows] = 0.0
+            if speed > 0 and len(rows):
                 step = (CURVATURE_STEP / speed) * dq
-                curvature = (self._slope(q + step, dq) - self._slope(q - step, dq)) * (speed / (2.0 * CURVATURE_STEP))
-            self.witnesses[:], self.normals[:] = witnesses, normals
+                curvature[rows] = ((self._slopes(q + step, dq, rows) - self._slopes(q - step, dq, rows))
+                                   * (speed / (2.0 * CURVATURE_STEP)))
         return Clearances(value, gradient, curvature, self.offset)

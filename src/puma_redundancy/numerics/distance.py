@@ -591,12 +591,14 @@ class LinkDistance:
     for :class:`Clearances` of its L elements (order 0: values only; order 1: with ∇c,
     and κ where q̇ is given). :attr:`links` of the elements are the arm's links (the
     smallest link clearance is the run's clearance); any after them are extra
-    candidates of a critical point (the planar arm's joints)."""
+    candidates of a critical point (the planar arm's joints). ``rates_for``, a function of
+    the clearances (L,) giving a boolean mask, names the elements whose ∇c and κ the caller
+    uses; an implementation may leave the others' rows NaN (default: every element)."""
 
     #: how many of the elements are links (the first ones)
     links: int
 
-    def __call__(self, q, dq=None, order: int = 1) -> Clearances:  # pragma: no cover
+    def __call__(self, q, dq=None, order: int = 1, rates_for=None) -> Clearances:  # pragma: no cover
         raise NotImplementedError
 
 
@@ -622,7 +624,9 @@ class CapsuleDistance(LinkDistance):
         self.surface = self.radii + self.radius  # c = d − rᵢ − r
         self.offset = self.surface
 
-    def __call__(self, q, dq=None, order: int = 1) -> Clearances:
+    def __call__(self, q, dq=None, order: int = 1, rates_for=None) -> Clearances:
+        """Clearances with every element's rates (one compiled pass; ``rates_for`` is not
+        needed to save work here)."""
         along = None if dq is None else np.asarray(dq, dtype=float)
         links = Links(self.arm, self.arm.pose(q), self.start, self.end, self.radii, along)
         m = ball_distance(links, self.ball, order)

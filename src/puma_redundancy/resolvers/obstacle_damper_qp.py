@@ -85,7 +85,7 @@ class ObstacleDamper:
     def _minima(self, q, dq=None):
         """(the links' :class:`..numerics.distance.Clearances`, with their gradients and
         q̇ᵀ Hess q̇ where the joint rates ``dq`` are given, every clearance dᵢ [m])."""
-        m = self.distance(q, dq, 0 if dq is None else 1)
+        m = self.distance(q, dq, 0 if dq is None else 1, rates_for=lambda c: c < self.influence_distance)
         return m, m.value
 
     def clearances(self, kin) -> np.ndarray:

@@ -153,11 +153,17 @@ class ObstacleTaskPriority(Resolver):
         link (version 2) or joint (version 1, 0 = the elbow on the planar PUMA); activation: α_h."""
         return ("clearance", "critical_index", "activation")
 
+    def _is_critical(self, gap: np.ndarray) -> np.ndarray:
+        """The mask of the critical point's row among the elements' clearances ``gap``."""
+        mask = np.zeros(len(gap), dtype=bool)
+        mask[self._first + int(gap[self._first:].argmin())] = True
+        return mask
+
     def _critical(self, q, dq=None):
         """(the elements' :class:`..numerics.distance.Clearances`, with their gradients and
         q̇ᵀ Hess q̇ where the joint rates ``dq`` are given, d [m], the critical point's row
         in them, its index among the candidates, every link's clearance [m])."""
-        m = self.distance(q, dq, 0 if dq is None else 1)
+        m = self.distance(q, dq, 0 if dq is None else 1, rates_for=self._is_critical)
         gap = m.value
         crit = gap[self._first:]
         i = int(crit.argmin())
