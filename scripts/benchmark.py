@@ -70,11 +70,13 @@ PEERS = {"mink_ik": "mink", "pink_ik": "pink"}
 #: What the Panda rows give a resolver whose defaults are the planar PUMA's (where its
 #: factory takes them): a ball obstacle beside the arm [m], below the pose circle (which
 #: runs 0.59 m up), in the plant too; one capsule radius per link; one joint compliance
-#: per joint (the thesis's shoulder value, 0.5e-3 rad/(N m)).
+#: per joint (the thesis's shoulder value, 0.5e-3 rad/(N m)); the distance of the links'
+#: collision geometry (the pseudo-distance is the planar capsules').
 PANDA_OVERRIDES = {
     "obstacle": ("obstacle", {"center": [0.45, 0.25, 0.30], "radius": 0.05}),
     "link_radius": ("resolver_params.link_radius", [0.06] * 7),
     "compliance": ("resolver_params.compliance", [0.5e-3] * 7),
+    "distance": ("resolver_params.distance", "euclidean_segment"),
 }
 
 

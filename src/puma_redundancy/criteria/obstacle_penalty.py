@@ -503,13 +503,23 @@ class ClearancePenalty(Criterion):
             raise InvalidParameter("the collision distances give no Hessian; valid: a first-order method "
                                    "(gradient projection, task priority, the damper QP) on a 3-D obstacle")
         L = self.distance.links
-        c = self.distance(q, order=1)
+        c = self.distance(q, order=1, rates_for=self._acting)
         clearance = c.value[:L]
         self._last = (q, clearance)
         u = (clearance + self.offset) / self.safety_radius
         p, dp, _ = self.penalty_function(1.0 - u * u)
-        grad = (self.weight * dp * (-2.0 * u / self.safety_radius)) @ c.gradient[:L]
-        return ObstacleDerivatives(float(self.weight @ p), grad, clearance=clearance)
+        slope = self.weight * dp * (-2.0 * u / self.safety_radius)
+        acting = slope != 0.0
+        return ObstacleDerivatives(float(self.weight @ p), slope[acting] @ c.gradient[:L][acting],
+                                   clearance=clearance)
+
+    def _acting(self, c: np.ndarray) -> np.ndarray:
+        """The elements whose penalty has a nonzero slope at clearances c (the links within
+        the penalty's reach): the only gradients :meth:`evaluate` sums."""
+        u = (c[:self.distance.links] + self.offset) / self.safety_radius
+        mask = np.zeros(len(c), dtype=bool)
+        mask[:self.distance.links] = self.weight * self.penalty_function(1.0 - u * u)[1] != 0.0
+        return mask
 
 
 def obstacle_criterion(model, obstacle, robot=None, **params) -> Criterion:
