@@ -61,6 +61,13 @@ def _turn(X, c, w, a, u0, u1, u2):
 
 
 @numba.njit(cache=True)
+def _symmetric3(X, r, a, b, c, value):
+    """X[r] at every ordering of the indices (a, b, c): a tensor symmetric in its last three."""
+    X[r, a, b, c] = X[r, a, c, b] = X[r, b, a, c] = value
+    X[r, b, c, a] = X[r, c, a, b] = X[r, c, b, a] = value
+
+
+@numba.njit(cache=True)
 def _sorted3(i, k, l):
     a, b, c = min(i, k), max(i, k), l
     if c < a:
@@ -154,12 +161,11 @@ def chain_derivatives(J6, vectors, C, order, along):
                 for r in range(m):
                     Y3[r, a, b, d] = _mapped(C, nz, count, X3[a, b, d], r)
     T = np.empty((m, n, n, n))
-    for r in range(m):
-        for i in range(n):
-            for k in range(n):
-                for l in range(n):
-                    a, b, c = _sorted3(i, k, l)
-                    T[r, i, k, l] = Y3[r, a, b, c]
+    for a in range(n):
+        for b in range(a, n):
+            for c in range(b, n):
+                for r in range(m):
+                    _symmetric3(T, r, a, b, c, Y3[r, a, b, c])
     if not with_rate:
         return J, H, T, np.zeros((m, 0, 0, 0))
     Y4 = np.empty((m, n, n, n, n))  # C (ω_a × X3_bcd), a ≤ b ≤ c ≤ d
@@ -172,16 +178,16 @@ def chain_derivatives(J6, vectors, C, order, along):
                         _turn(X4, e, w, a, X3[b, c, d, e], X3[b, c, d, e + 1], X3[b, c, d, e + 2])
                     for r in range(m):
                         Y4[r, a, b, c, d] = _mapped(C, nz, count, X4, r)
-    rate = np.zeros((m, n, n, n))
-    for r in range(m):
-        for i in range(n):
-            for k in range(n):
-                for l in range(n):
+    rate = np.empty((m, n, n, n))
+    for i in range(n):
+        for k in range(i, n):
+            for l in range(k, n):
+                for r in range(m):
                     s = 0.0
                     for p in range(n):
                         a, b, c, d = _sorted4(i, k, l, p)
                         s += Y4[r, a, b, c, d] * along[p]
-                    rate[r, i, k, l] = s
+                    _symmetric3(rate, r, i, k, l, s)
     return J, H, T, rate
 
 
