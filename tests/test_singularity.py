@@ -143,14 +143,17 @@ def test_minor_gradients_kernel_matches_numpy(m, n, rng):
                 J[-1] = J[0]
             want = _numpy_minor_gradients(minors, J, H)
             args = (J.reshape(-1), H.reshape(m * n, n), minors._flat, k)
-            got = _minor_gradients(*args, True)
+            got = _minor_gradients(*args, True, True)
             for g, w in zip(got[:3], want):
                 np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-13)
-            D, C1, G, E = _minor_gradients(*args, False)
+            D, C1, G, E = _minor_gradients(*args, False, True)
             np.testing.assert_allclose(D, want[0], rtol=1e-12, atol=1e-13)
             assert C1.size == 0
             assert E == pytest.approx(want[0] @ want[0], rel=1e-12) and got[3] == E
             np.testing.assert_allclose(G[0], 2.0 * want[0] @ want[2], rtol=1e-11, atol=1e-12)
+            _, _, G, E = _minor_gradients(*args, False, False)  # the plain sum Σ D
+            assert E == pytest.approx(want[0].sum(), rel=1e-12, abs=1e-13)
+            np.testing.assert_allclose(G[0], want[2].sum(axis=0), rtol=1e-11, atol=1e-12)
 
 
 # -- the singular set ------------------------------------------------------------------------

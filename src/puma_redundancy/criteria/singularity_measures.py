@@ -3,9 +3,7 @@ J(q) (m, n) that vanish at a singularity and grow away from it, to be maximised 
 self-motion. All are criteria of q, written with the minors of J:
 
 * ``manipulability``: w = √det(JJᵀ) (Yoshikawa 1985) [m^m/rad^m]; by Cauchy–Binet
-  det(JJᵀ) = E_m, the sum of the squared m×m minors of J, so w = √E_m. It is not
-  differentiable where J loses rank, so its derivatives come from the Gram matrix
-  G = JJᵀ instead (:func:`_log_det_gram`), whose inverse exists wherever they do;
+  det(JJᵀ) = E_m, the sum of the squared m×m minors of J, so w = √E_m;
 * ``trace_criterion``: the thesis's trace criterion (ch. IV), h = 1 / tr(JJᵀ) [rad²/m²]
   = 1/(Me11 + Me22) with Me = JJᵀ; tr(JJᵀ) = Σ σ_i² = E_1, the sum of J's squared entries,
   so h = 1/E_1. It does not vanish at a singularity (tr JJᵀ = σ_1² stays positive there
@@ -60,7 +58,7 @@ from .criterion import Criterion, Derivatives, register_criterion
 
 
 @numba.njit(cache=True)
-def _minor_gradients(Jf, Hf, flat, k, per_minor):
+def _minor_gradients(Jf, Hf, flat, k, per_minor, squared):
     r"""(D (p,), C₁, G, E = Σ_t D_t²) of the minors D_t = det M_t of the k×k blocks M_t of
     J, given as J's entries Jf (m n,) and their gradients Hf (m n, n) (J and H flattened)
     with the blocks' entries ``flat`` (p, k²) into them, row-major in the block.
@@ -68,8 +66,9 @@ def _minor_gradients(Jf, Hf, flat, k, per_minor):
     C₁[a, b] = ∂det/∂M_{ab} = adj(M)_{ba}, the cofactors, by
     :func:`..numerics.linalg.adjugate` (O(k³), exact where a block is singular, as the
     minors of a regular J often are), and ∇D = C₁ : ∂M. With ``per_minor``: C₁ as (p, k²)
-    and G = ∇D_t as (p, n); else C₁ is empty and G is ∇E = 2 Σ_t D_t ∇D_t as (1, n),
-    contracted with Hf once as W · Hf, W = 2 Σ_t D_t C₁_t in J's entries.
+    and G = ∇D_t as (p, n); else C₁ is empty and G is the gradient of the sum, as (1, n):
+    with ``squared`` of E = Σ_t D_t², ∇E = 2 Σ_t D_t ∇D_t, contracted with Hf once as
+    W · Hf, W = 2 Σ_t D_t C₁_t in J's entries; without, of E = Σ_t D_t (W = Σ_t C₁_t).
 
     Compiled: the minors are many k×k blocks (126 of 5×5 for a 6-D task on a 7-joint arm)
     whose cofactors numpy computes in several array calls per block at every control
@@ -88,7 +87,7 @@ def _minor_gradients(Jf, Hf, flat, k, per_minor):
             B[j // k, j % k] = Jf[flat[t, j]]
         d = adjugate(B, adj, work)
         D[t] = d
-        E += d * d
+        E += d * d if squared else d
         for j in range(K):
             c = adj[j % k, j // k]  # C₁ at entry (a, b) = (j // k, j % k)
             if per_minor:
@@ -96,7 +95,7 @@ def _minor_gradients(Jf, Hf, flat, k, per_minor):
                 for l in range(n):
                     G[t, l] += c * Hf[flat[t, j], l]
             else:
-                W[flat[t, j]] += 2.0 * d * c
+                W[flat[t, j]] += 2.0 * d * c if squared else c
     if not per_minor:
         for r in range(W.shape[0]):
             w = W[r]
@@ -192,10 +191,10 @@ class JacobianMinors:
         sets = list(itertools.combinations(range(m), k))
         return cls(sets, sets, m)
 
-    def squared_gradient(self, d):
-        """(E = Σ_p D_p², ∇E (n,)) from ``d`` (J and H)."""
+    def sum_gradient(self, d, squared: bool):
+        """(E, ∇E (n,)) of E = Σ_p D_p² (``squared``) or Σ_p D_p from ``d`` (J and H)."""
         size, n = d.J.size, d.H.shape[-1]
-        _, _, G, E = _minor_gradients(d.J.reshape(-1), d.H.reshape(size, n), self._flat, self.k, False)
+        _, _, G, E = _minor_gradients(d.J.reshape(-1), d.H.reshape(size, n), self._flat, self.k, False, squared)
         return E, G[0]
 
     def evaluate(self, d, along: np.ndarray | None = None):
@@ -204,7 +203,7 @@ class JacobianMinors:
         for the Hessians and T_rate for the rates; the matrix of any shape, the last axis
         of H the joints)."""
         size, n = d.J.size, d.H.shape[-1]
-        D, C1, G, _ = _minor_gradients(d.J.reshape(-1), d.H.reshape(size, n), self._flat, self.k, True)
+        D, C1, G, _ = _minor_gradients(d.J.reshape(-1), d.H.reshape(size, n), self._flat, self.k, True, True)
         if d.T is None:
             return D, G, None, None
         p, k, K, idx = self.p, self.k, self.k ** 2, self._flat
@@ -232,7 +231,7 @@ class JacobianMinors:
 def _squared_sum(minors: JacobianMinors, d, along) -> Derivatives:
     """E = Σ_p D_p² with its derivatives, from the minors' (module doc)."""
     if d.T is None:
-        return Derivatives(*minors.squared_gradient(d))
+        return Derivatives(*minors.sum_gradient(d, True))
     D, G, HD, RD = minors.evaluate(d, along)
     value, grad = float(D @ D), 2.0 * (D @ G)
     hess = 2.0 * (G.T @ G + np.einsum("p,pql->ql", D, HD))
@@ -249,7 +248,7 @@ def gram_derivatives(d, along) -> JacobianDerivatives:
     entries, the joints last): ∂_k G = H_k Jᵀ + J H_kᵀ, ∂_kl G = T_kl Jᵀ + H_k H_lᵀ + (…)ᵀ
     and the rate of ∂_kl G along v by the product rule (J̇ = H v, Ḣ_k = T_k v)."""
     J, H = d.J, d.H
-    A = np.einsum("aik,bi->abk", H, J)
+    A = (H.transpose(0, 2, 1) @ J.T).transpose(0, 2, 1)  # [a, b, k] = Σ_i H[a, i, k] J[b, i]
     dG = A + A.transpose(1, 0, 2)
     if d.T is None:
         return JacobianDerivatives(J @ J.T, dG)
@@ -265,6 +264,8 @@ def gram_derivatives(d, along) -> JacobianDerivatives:
 
 def _plain_sum(minors: JacobianMinors, d, along) -> Derivatives:
     """E = Σ_p D_p with its derivatives, from the minors'."""
+    if d.T is None:
+        return Derivatives(*minors.sum_gradient(d, False))
     D, G, HD, RD = minors.evaluate(d, along)
     return Derivatives(float(D.sum()), G.sum(axis=0), None if HD is None else HD.sum(axis=0),
                        None if RD is None else RD.sum(axis=0))
@@ -306,53 +307,6 @@ def _quotient(a: Derivatives, b: Derivatives, along) -> Derivatives:
     X = np.outer(hess @ along, b.gradient) + np.outer(grad, b.hessian @ along)
     rate = (a.hessian_rate - h * b.hessian_rate - hv * b.hessian - bv * hess - X - X.T) / b.value
     return Derivatives(h, grad, hess, rate)
-
-
-def _log_det_gram(d, along) -> Derivatives:
-    r"""f = log det G, G = J Jᵀ (m, m), with its gradient, Hessian and their rate along v,
-    from ``d`` (J, H, T, T_rate) by Jacobi's formula d log det G = tr(G⁻¹ dG):
-
-        ∂_k f = 2 K : H_k,   K = G⁻¹ J (the transposed pseudo-inverse),
-        ∂_kl f = 2 K : T_kl + 2 (G⁻¹ H_k) : H_l − tr(P_k P_l),   P_k = G⁻¹ ∂_k G,
-
-    with H_k = ∂J/∂q_k, T_kl = ∂²J/∂q_k∂q_l and ∂_k G = H_k Jᵀ + J H_kᵀ; the rate
-    differentiates each factor along v (K̇ = G⁻¹(J̇ − Ġ K), (G⁻¹)˙ = −G⁻¹ Ġ G⁻¹). Any m and
-    n, O(n² m²) per order. G⁻¹ and K come from the SVD J = U Σ Vᵀ (G⁻¹ = U Σ⁻² Uᵀ,
-    K = U Σ⁻¹ Vᵀ), so f = 2 Σ log σ_i keeps its accuracy down to round-off-level σ_min, as
-    the value √det G = Π σ_i does. Raises LinAlgError where a σ_i is 0 (J of rank < m,
-    where log det G has no value)."""
-    J = d.J
-    U, sigma, Vt = np.linalg.svd(J, full_matrices=False)
-    if not sigma[-1] > 0.0:
-        raise np.linalg.LinAlgError("log det JJᵀ has no value where J loses rank")
-    value = 2.0 * float(np.sum(np.log(sigma)))
-    Gi = (U / sigma**2) @ U.T
-    K = (U / sigma) @ Vt
-    Hk = d.H.transpose(2, 0, 1)  # (n, m, n): H_k
-    grad = 2.0 * np.einsum("ai,kai->k", K, Hk)
-    if d.T is None:
-        return Derivatives(value, grad)
-    A = Hk @ J.T
-    Gk = A + A.transpose(0, 2, 1)  # ∂_k G
-    P = Gi @ Gk
-    GiH = Gi @ Hk
-    hess = (2.0 * np.einsum("ai,aikl->kl", K, d.T) + 2.0 * np.einsum("kai,lai->kl", GiH, Hk)
-            - np.einsum("kab,lba->kl", P, P))
-    if d.T_rate is None:
-        return Derivatives(value, grad, hess)
-    v = along
-    Jd = d.H @ v  # J̇
-    Hd = (d.T @ v).transpose(2, 0, 1)  # Ḣ_k
-    Gd = Jd @ J.T
-    Gd = Gd + Gd.T  # Ġ
-    Gid = -Gi @ Gd @ Gi  # (G⁻¹)˙
-    Kd = Gi @ (Jd - Gd @ K)
-    B = Hd @ J.T + Hk @ Jd.T
-    Pd = Gid @ Gk + Gi @ (B + B.transpose(0, 2, 1))
-    X = np.einsum("kai,lai->kl", Gid @ Hk + Gi @ Hd, Hk) + np.einsum("kai,lai->kl", GiH, Hd)
-    Y = np.einsum("kab,lba->kl", Pd, P)
-    rate = 2.0 * (np.einsum("ai,aikl->kl", Kd, d.T) + np.einsum("ai,aikl->kl", K, d.T_rate)) + 2.0 * X - Y - Y.T
-    return Derivatives(value, grad, hess, rate)
 
 
 class _AllBut:
@@ -416,20 +370,23 @@ class _JacobianCriterion(Criterion):
 
 @register_criterion("manipulability")
 class Manipulability(_JacobianCriterion):
-    r"""w = √det(JJᵀ) (Yoshikawa 1985): the volume of the velocity ellipsoid, zero exactly at
-    the singularities, where it is not differentiable (LinAlgError). w = exp(f/2) with
-    f = log det JJᵀ (:func:`_log_det_gram`), by the chain rule with ψ(s) = e^{s/2}:
-    ψ′ = w/2, ψ″ = w/4, ψ‴ = w/8."""
+    r"""w = √det(JJᵀ) = √E_m (Yoshikawa 1985; Cauchy–Binet, module doc): the volume of the
+    velocity ellipsoid, zero exactly at the singularities, where it is not differentiable
+    (LinAlgError). E_m as the sum of J's squared m×m minors, not as det(JJᵀ): each minor is
+    accurate to round-off of ‖J‖^m, so w keeps its accuracy near a singularity, where
+    √det(JJᵀ) would floor at ≈ 1e-8."""
+
+    def __init__(self, model=None):
+        super().__init__(model)
+        self._minors = JacobianMinors.all_of_size(model.m, model.nq, model.m)
 
     def evaluate(self, q, dq, order=1, along=None):
         d, along = self._derivatives(q, order, along)
-        try:
-            f = _log_det_gram(d, along)
-        except np.linalg.LinAlgError:
-            raise np.linalg.LinAlgError(
-                "the manipulability is not differentiable where J loses rank (w = 0)") from None
-        w = math.exp(0.5 * f.value)  # = Π σ_i
-        return _compose((w, 0.5 * w, 0.25 * w, 0.125 * w), f, along)
+        E = _squared_sum(self._minors, d, along)
+        if not E.value > 0.0:
+            raise np.linalg.LinAlgError("the manipulability is not differentiable where J loses rank (w = 0)")
+        w = math.sqrt(E.value)
+        return _compose((w, 0.5 / w, -0.25 / (w * E.value), 0.375 / (w * E.value * E.value)), E, along)
 
 
 @register_criterion("trace_criterion")
