@@ -110,8 +110,8 @@ def _numpy_minor_gradients(minors, J, H):
 
 @pytest.mark.parametrize("m, n", [(3, 4), (4, 5)])
 def test_cofactor_tensors_match_euler(m, n, rng):
-    """C₂ and C₃ by deleted rows and columns (adjugates) against the ε ⊗ ε construction,
-    every block size, a random J and one of rank < m (singular blocks)."""
+    """C₂ and C₃ : Ṁ by deleted rows and columns (adjugates) against the ε ⊗ ε
+    construction, every block size, a random J and one of rank < m (singular blocks)."""
     from puma_redundancy.criteria.singularity_measures import _cofactor_tensors
 
     for k in range(1, m + 1):
@@ -121,13 +121,13 @@ def test_cofactor_tensors_match_euler(m, n, rng):
             if trial:
                 J[-1] = J[0]
             M = J.reshape(-1)[minors._flat]
+            Mv = rng.normal(size=M.shape)
             C = _numpy_det_tensors(minors, M)
-            C2, C3 = _cofactor_tensors(M, k, True)
+            C2, C2v = _cofactor_tensors(M, k, Mv)
             np.testing.assert_allclose(C2.reshape(minors.p, -1), C[2] if k >= 2 else 0.0, rtol=0, atol=1e-12)
-            if k >= 3:
-                np.testing.assert_allclose(C3.reshape(minors.p, -1), C[3], rtol=0, atol=1e-12)
-            else:
-                assert not C3.any()
+            want = ((C[3].reshape(minors.p, -1, k * k) @ Mv[:, :, None])[:, :, 0] if k >= 3
+                    else np.zeros((minors.p, k ** 4)))
+            np.testing.assert_allclose(C2v.reshape(minors.p, -1), want, rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize("m, n", [(2, 3), (3, 7), (4, 5)])

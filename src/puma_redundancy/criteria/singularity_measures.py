@@ -106,17 +106,19 @@ def _minor_gradients(Jf, Hf, flat, k, per_minor, squared):
 
 
 @numba.njit(cache=True)
-def _cofactor_tensors(Mf, k, third):
-    r"""(C₂ (p, K, K), C₃ (p, K², K) or empty) of the flat k×k blocks Mf (p, K), K = k²:
-    the second and third derivatives of det in the block's entries, by deleting rows and
-    columns, C₂[(a, b), (c, d)] = (−1)^(a+b) C₁(M without row a, column b)[c′, d′] (c ≠ a,
-    d ≠ b; c′, d′ the indices left) and C₃ the same one level down, each C₁ an adjugate
-    (:func:`..numerics.linalg.adjugate`): exact where a block is singular, O(k⁴ (k−1)³)
-    for C₃, and no tensor beyond the block's own K³ entries (the ε ⊗ ε tensor of Euler's
-    construction has K^k: 2.2e9 for 6 × 6 blocks)."""
+def _cofactor_tensors(Mf, k, Mv):
+    r"""(C₂ (p, K, K), Ċ₂ = C₃ : Ṁ (p, K, K) or empty) of the flat k×k blocks Mf (p, K),
+    K = k², with the blocks' rates Mv (p, K) (an empty array: no Ċ₂): the second
+    derivatives of det in the block's entries by deleting rows and columns,
+    C₂[(a, b), (c, d)] = (−1)^(a+b) C₁(M without row a, column b)[c′, d′] (c ≠ a, d ≠ b;
+    c′, d′ the indices left), and the third the same one level down, contracted with Ṁ as
+    it is formed; each C₁ an adjugate (:func:`..numerics.linalg.adjugate`). Exact where a
+    block is singular, O(k⁴ (k−1)³) for Ċ₂, and nothing larger than the block's K² entries
+    is stored (the ε ⊗ ε tensor of Euler's construction has K^k: 2.2e9 for 6 × 6 blocks)."""
     p, K = Mf.shape
+    third = Mv.shape[0] == p and p > 0
     C2 = np.zeros((p, K, K))
-    C3 = np.zeros((p, K * K if third else 0, K if third else 0))
+    C3 = np.zeros((p if third else 0, K, K))
     if k < 2:
         return C2, C3
     k1, k2 = k - 1, max(k - 2, 0)
@@ -156,8 +158,11 @@ def _cofactor_tensors(Mf, k, third):
                                     continue
                                 fi = f - (f > b)
                                 fi -= fi > di
-                                C3[t, (a * k + b) * K + c * k + d, e * k + f] = scd * adjS2[fi, ei]
+                                C3[t, a * k + b, c * k + d] += scd * adjS2[fi, ei] * Mv[t, e * k + f]
     return C2, C3
+
+
+_NO_RATES = np.zeros((0, 0))
 
 
 class JacobianMinors:
@@ -208,13 +213,14 @@ class JacobianMinors:
             return D, G, None, None
         p, k, K, idx = self.p, self.k, self.k ** 2, self._flat
         M, dM = d.J.reshape(-1)[idx], d.H.reshape(size, n)[idx]  # (p, K), (p, K, n)
-        C2, C3 = _cofactor_tensors(M, k, along is not None and k >= 3)
+        v = None if along is None else np.asarray(along, dtype=float)
+        Mv = _NO_RATES if v is None or k < 3 else dM @ v  # rates of M along v
+        C2, C2v = _cofactor_tensors(M, k, Mv)
         ddM = d.T.reshape(size, n * n)[idx]  # (p, K, n²)
         dMt = dM.transpose(0, 2, 1)
         HD = (C1[:, None, :] @ ddM).reshape(p, n, n) + dMt @ C2 @ dM
         if along is None:
             return D, G, HD, None
-        v = np.asarray(along, dtype=float)
         ddM = ddM.reshape(p, K, n, n)
         Mv, dMv = dM @ v, ddM @ v  # rates of M and ∂M along v
         RD = (C1[:, None, :] @ d.T_rate.reshape(size, n * n)[idx]).reshape(p, n, n)
@@ -223,8 +229,7 @@ class JacobianMinors:
         S = dMv.transpose(0, 2, 1) @ C2 @ dM
         RD += S + S.transpose(0, 2, 1)
         if k >= 3:
-            C2v = (C3 @ Mv[:, :, None]).reshape(p, K, K)  # Ċ₂ = C₃ : Ṁ
-            RD += dMt @ C2v @ dM
+            RD += dMt @ C2v @ dM  # Ċ₂ = C₃ : Ṁ
         return D, G, HD, RD
 
 
