@@ -205,10 +205,15 @@ def jacobian_derivatives(model, q: np.ndarray, order: int = 2, along: np.ndarray
     vectors rⱼ (:mod:`..robot.task`); a tool-fixed vector turns with every joint like the
     tool point moves, ∂rⱼ/∂q_i = ω_i × rⱼ, so the same nested cross products give its
     derivatives."""
-    q = np.asarray(q, dtype=float)
-    J6 = pin.computeFrameJacobian(model.model, model.data, q, model.frame_id, _LWA)
     v = _NO_DIRECTION if along is None else np.asarray(along, dtype=float)
-    task = model.task
-    vectors = model.data.oMf[model.frame_id].rotation.T[task.tool_axes]
-    J, H, T, rate = chain_derivatives(J6, vectors, task.row_map, order, v)
+    J, H, T, rate = chain_derivatives(*chain_inputs(model, q), order, v)
     return JacobianDerivatives(J, H, T if T.shape[1] else None, rate if rate.shape[1] else None)
+
+
+def chain_inputs(model, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The arguments (J6, vectors, C) of :func:`chain_derivatives` for ``model``'s task at
+    ``q`` [rad]: the tool frame's world-aligned Jacobian (one Pinocchio call, which updates
+    the frame's placement), the task's tool axes as world vectors and the task's map."""
+    J6 = pin.computeFrameJacobian(model.model, model.data, np.asarray(q, dtype=float), model.frame_id, _LWA)
+    task = model.task
+    return J6, model.data.oMf[model.frame_id].rotation.T[task.tool_axes], task.row_map

@@ -25,7 +25,7 @@ N″[X, X] for the second one:
 * minors: C is linear in each row, so N′[X] = Σ_a C(…, x_a, …) (row a of J replaced by
   row a of X) and N″[X, X] = 2 Σ_{a<b} C(…, x_a, …, x_b, …); these sums are evaluated at
   once by Jacobi's formula for the adjugate of the bordered matrix [J ; yᵀ], y the unit
-  null vector (:func:`_minors_bases`).
+  null vector (:func:`minors_bases`).
 
 With the kinematic Hessian H[:, i, k] = ∂J_i/∂q_k (m, n, n) and T = ∂²J/∂q² (m, n, n, n)
 (:func:`.kinematic_derivatives.jacobian_derivatives`), the joint derivatives are
@@ -101,7 +101,7 @@ def _reflect(M, first, c, v, vv):
 
 
 @numba.njit(cache=True)
-def _minors_bases(J, H, J_dot, J_ddot, p, pairs):
+def minors_bases(J, H, J_dot, J_ddot, p, pairs):
     """O (1 + p, n, 1): O[0] = N and O[1 + k] = N′[X_k] of the signed minors (module doc)
     for the p directions X_k (:func:`_direction`), with N″[J̇, J̇] added to the last
     (J̈'s) where ``pairs``; J (m, m + 1).
@@ -227,7 +227,7 @@ def _minors_bases(J, H, J_dot, J_ddot, p, pairs):
 
 
 @numba.njit(cache=True)
-def _split_bases(J, H, J_dot, J_ddot, p, pairs):
+def split_bases(J, H, J_dot, J_ddot, p, pairs):
     """O (1 + p, n, r): O[0] = N and O[1 + k] = N′[X_k] of the column split (module doc) for
     the p directions X_k (:func:`_direction`), with N″[J̇, J̇] added to the last (J̈'s)
     where ``pairs``, any m and n: J_a = P L U once (partial pivoting; LinAlgError at a zero
@@ -313,7 +313,7 @@ def _null_space(J, H, J_dot, J_ddot, minors: bool) -> NullSpace:
         raise InvalidParameter("N̈ needs J̇ as well as J̈")
     pairs = J_ddot is not None
     p = (0 if H is None else n) + (J_dot is not None) + pairs
-    O = (_minors_bases if minors else _split_bases)(
+    O = (minors_bases if minors else split_bases)(
         J, np.zeros((m, n, 0)) if H is None else H, J if J_dot is None else J_dot,
         J if J_ddot is None else J_ddot, p, pairs)
     k = 0 if H is None else n

@@ -46,9 +46,10 @@ import numpy as np
 from ..checks import number
 from ..criteria import criterion_builder
 from ..errors import InvalidParameter
-from ..numerics.kinematic_derivatives import jacobian_derivatives
+from ..numerics.kinematic_derivatives import chain_derivatives, chain_inputs, jacobian_derivatives
 from ..numerics.linalg import closest_solution
-from ..numerics.nullspace import NULL_SPACE_METHODS, null_space_minors
+from ..numerics.nullspace import (NULL_SPACE_METHODS, minors_bases, minors_null_space, null_space_minors,
+                                  split_bases)
 from .resolver import Resolver, ResolverOutput, register_resolver
 
 #: Condition number of J_e from which the solve drops the smallest singular values: beyond
@@ -209,17 +210,40 @@ def _extended_step(J, dJdq, N, dN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, k
     return out, cond, status, gnorm
 
 
+@numba.njit(cache=True)
+def _extended_kernel(J6, vectors, C, minors, J, dJdq, grad, hess, rate, dq, w, kp, kv, cond_max, band):
+    """:func:`_extended_step` with its kinematic inputs formed in the same compiled call: ∂J/∂q
+    and ∂²J/∂q² of the task (:func:`..numerics.kinematic_derivatives.chain_derivatives` of
+    J6, ``vectors``, C), J̇ = ∂J q̇ and J̈ = ∂²J[q̇, q̇], and the null-space basis with ∂N/∂q,
+    Ṅ and N̈ (the signed minors where ``minors``, else the column split,
+    :mod:`..numerics.nullspace`): one call from Python a control step, since each of the
+    four alone is a few µs and their calls and glue were as many again."""
+    m, n = J.shape
+    _, H, T, _ = chain_derivatives(J6, vectors, C, 2, np.zeros(0))
+    Jd, Jdd = np.zeros((m, n)), np.zeros((m, n))
+    for a in range(m):
+        for i in range(n):
+            for k in range(n):
+                Jd[a, i] += H[a, i, k] * dq[k]
+                for l in range(n):
+                    Jdd[a, i] += T[a, i, k, l] * dq[k] * dq[l]
+    p = n + 2
+    O = minors_bases(J, H, Jd, Jdd, p, True) if minors else split_bases(J, H, Jd, Jdd, p, True)
+    dN = np.empty((n, n - m, n))
+    for k in range(n):
+        dN[:, :, k] = O[1 + k]
+    return _extended_step(J, dJdq, O[0], dN, O[n + 1], O[n + 2], grad, hess, rate, dq, w, kp, kv, cond_max, band)
+
+
 def _step(model, criterion, method, kin, w, kp, kv):
-    """(h, out, cond, status, ‖g‖) of :func:`_extended_step` at the state of ``kin``: J's
-    derivatives, the null space with Ṅ, N̈ and the criterion to order 2 along q̇, once."""
+    """(h, out, cond, status, ‖g‖) of :func:`_extended_step` at the state of ``kin``: the
+    criterion to order 2 along q̇, then J's derivatives, the null space with Ṅ, N̈ and the
+    extended system in one compiled call (:func:`_extended_kernel`)."""
     q, dq = kin.q, kin.dq
-    kd = jacobian_derivatives(model, q)
-    n = len(q)
-    J_ddot = ((kd.T.reshape(-1, n) @ dq).reshape(-1, n) @ dq).reshape(kin.J.shape)  # T[q̇, q̇], as matvecs
-    ns = NULL_SPACE_METHODS[method](kin.J, kd.H, kd.H @ dq, J_ddot)
     d = criterion.evaluate(q, dq, order=2, along=dq)
-    return (d.value, *_extended_step(kin.J, kin.dJdq, ns.N, ns.dN, ns.N_dot, ns.N_ddot, d.gradient, d.hessian,
-                                      d.hessian_rate, dq, w, float(kp), float(kv), COND_MAX, GUARD_BAND))
+    return (d.value, *_extended_kernel(*chain_inputs(model, q), method == "minors", kin.J, kin.dJdq, d.gradient,
+                                       d.hessian, d.hessian_rate, dq, w, float(kp), float(kv), COND_MAX,
+                                       GUARD_BAND))
 
 
 def extended_terms(model, criterion, method: str, kin) -> ExtendedTerms:
@@ -366,7 +390,8 @@ class ExtendedJacobian(Resolver):
         """Refuse an arm whose null-space basis does not exist: the split's leading m × m block
         J_a must be invertible somewhere (on the Panda's 3-D task its first three joints' axes
         meet at the shoulder, so J_a is singular at every q)."""
-        if self.method != "split":
+        if self.method == "minors":
+            minors_null_space(model.jacobian(q))  # refuses n ≠ m + 1 in one line
             return
         rng = np.random.default_rng(0)  # a few postures: J_a may be singular at q0 alone
         postures = [q] + [rng.uniform(model.q_min, model.q_max) for _ in range(3)]

@@ -92,7 +92,7 @@ import numpy as np
 from ..criteria import make_criterion
 from ..criteria.compliance_energy import ComplianceEnergy
 from ..errors import InvalidParameter
-from ..numerics.kinematic_derivatives import jacobian_derivatives
+from ..numerics.kinematic_derivatives import chain_derivatives, chain_inputs, jacobian_derivatives
 from ..numerics.linalg import eliminate, null_component_norm
 from .resolver import Resolver, ResolverOutput, register_resolver
 from .singularity_gradient_projection import damped_acceleration
@@ -155,6 +155,15 @@ def cyclic_z_h1(gain: float = Z_GAIN, damping: float = Z_DAMPING):
 
 
 # -- J# level ---------------------------------------------------------------------------
+
+
+@numba.njit(cache=True)
+def _integrable_kernel(J6, vectors, C, J, K, torque, dq, dJdq, w, kp, kv):
+    """:func:`_integrable_step` with ∂J/∂q and ∂²J/∂q² of the task formed in the same compiled
+    call (:func:`..numerics.kinematic_derivatives.chain_derivatives` of J6, ``vectors``, C):
+    one call from Python a control step."""
+    _, H, T, _ = chain_derivatives(J6, vectors, C, 2, np.zeros(0))
+    return _integrable_step(J, H, T, K, torque, dq, dJdq, w, kp, kv)
 
 
 @numba.njit(cache=True)
@@ -382,12 +391,11 @@ class IntegrableInverse(Resolver):
 
     def solve(self, kin, task):
         q, dq = kin.q, kin.dq
-        kd = jacobian_derivatives(self.model, q)
         energy = self.criterion.evaluate(q, dq)  # τ = ∇E = K(q − q_r)
         kp = task.kp if self.kp is None else self.kp
         kv = task.kv if self.kv is None else self.kv
-        ddq, f, A, unbalanced = _integrable_step(kin.J, kd.H, kd.T, self.K, energy.gradient, dq, kin.dJdq,
-                                                 task.w, float(kp), float(kv))
+        ddq, f, A, unbalanced = _integrable_kernel(*chain_inputs(self.model, q), kin.J, self.K, energy.gradient,
+                                                   dq, kin.dJdq, task.w, float(kp), float(kv))
         if self.law == "thesis":  # q̈ = G(w − J̇q̇): 𝒦 [q̈ ; λ] = [0 ; w − J̇q̇]
             n = len(q)
             ddq = np.linalg.solve(_kkt(A, kin.J), np.concatenate([np.zeros(n), task.w - kin.dJdq]))[:n]

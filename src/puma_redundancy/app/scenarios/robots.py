@@ -69,6 +69,15 @@ _panda("panda_pose_extended_jacobian", "Panda, 6-D pose circle: the extended Jac
        "row holds g = nᵀ∇h = 0 for h the squared joint-position norm, making q a function of the pose. "
        "Key metric: the largest position error ≤ 0.05 mm.",
        {"resolver": "extended_jacobian_minors"}, _TRACKED)
+_panda("panda_pose_extended_jacobian_manipulability",
+       "Panda, 6-D pose circle: the extended Jacobian holding the manipulability stationary",
+       "The extended Jacobian (Baillieul 1985) with the thesis's singularity criterion h = √det(JJᵀ) "
+       "(Yoshikawa) on the Panda's pose task: the added row holds g = nᵀ∇h = 0, so it needs the Hessian of "
+       "the seven 6 × 6 minors of J and its rate along q̇, from the cofactors of each minor (the "
+       "determinant's second and third derivatives by deleted rows and columns, "
+       "criteria/singularity_measures.py). The run starts at the point of g = 0 nearest the ready pose. "
+       "Key metric: the largest position error ≤ 0.05 mm.",
+       {"resolver": "extended_jacobian_minors", "resolver_params.criterion": "manipulability"}, _TRACKED)
 _panda("panda_pose_integrable_inverse", "Panda, 6-D pose circle: the integrable inverse of a joint compliance",
        "The integrable inverse (Mussa-Ivaldi & Hogan 1991) on the Panda's pose task, with the compliance "
        "of PANDA_COMPLIANCE, the springs relaxed at the start. Key metric: the largest position error "
