@@ -99,11 +99,11 @@ def _mapped(C, nz, count, X, r):
 
 
 @numba.njit(cache=True)
-def chain_derivatives(J6, vectors, C, order, along):
+def chain_derivatives(J6, R, axes, C, order, along):
     """(J, H, T, T_rate) of the task coordinates x = C [p ; r₁ ; … ; r_k] of a revolute
     chain (module doc), from the tool frame's world-aligned Jacobian J6 (6, n) (linear rows
-    first), the tool-fixed unit vectors ``vectors`` (k, 3) and the task's map C
-    (m, 3 + 3k).
+    first), the tool frame's orientation R (3, 3) whose columns ``axes`` (k,) are the
+    task's tool-fixed unit vectors rⱼ, and the task's map C (m, 3 + 3k).
 
     The derivative columns of the point (J_i) and of each vector (ω_i × rⱼ) are stacked as
     S = 3 + 3k rows; their nested cross products X of sorted joint indices are formed once
@@ -113,7 +113,7 @@ def chain_derivatives(J6, vectors, C, order, along):
     The one compiled kernel of this module: numpy's broadcasting over the n⁴ index grid
     costs more in call overhead than the arithmetic for an arm's few joints."""
     n = J6.shape[1]
-    S = 3 + 3 * vectors.shape[0]
+    S = 3 + 3 * axes.shape[0]
     m = C.shape[0]
     w = J6[3:]
     nz = np.zeros((m, S), dtype=np.int64)  # C's nonzero columns per row
@@ -127,8 +127,8 @@ def chain_derivatives(J6, vectors, C, order, along):
     for i in range(n):
         for c in range(3):
             X1[i, c] = J6[c, i]
-        for j in range(vectors.shape[0]):
-            _turn(X1[i], 3 + 3 * j, w, i, vectors[j, 0], vectors[j, 1], vectors[j, 2])
+        for j in range(axes.shape[0]):
+            _turn(X1[i], 3 + 3 * j, w, i, R[0, axes[j]], R[1, axes[j]], R[2, axes[j]])
     J = np.empty((m, n))
     for r in range(m):
         for i in range(n):
@@ -210,10 +210,10 @@ def jacobian_derivatives(model, q: np.ndarray, order: int = 2, along: np.ndarray
     return JacobianDerivatives(J, H, T if T.shape[1] else None, rate if rate.shape[1] else None)
 
 
-def chain_inputs(model, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The arguments (J6, vectors, C) of :func:`chain_derivatives` for ``model``'s task at
+def chain_inputs(model, q: np.ndarray) -> tuple:
+    """The arguments (J6, R, axes, C) of :func:`chain_derivatives` for ``model``'s task at
     ``q`` [rad]: the tool frame's world-aligned Jacobian (one Pinocchio call, which updates
-    the frame's placement), the task's tool axes as world vectors and the task's map."""
+    the frame's placement), its orientation, the task's tool axes and the task's map."""
     J6 = pin.computeFrameJacobian(model.model, model.data, np.asarray(q, dtype=float), model.frame_id, _LWA)
     task = model.task
-    return J6, model.data.oMf[model.frame_id].rotation.T[task.tool_axes], task.row_map
+    return J6, model.data.oMf[model.frame_id].rotation, task.tool_axes, task.row_map

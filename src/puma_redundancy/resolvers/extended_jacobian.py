@@ -211,15 +211,15 @@ def _extended_step(J, dJdq, N, dN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, k
 
 
 @numba.njit(cache=True)
-def _extended_kernel(J6, vectors, C, minors, J, dJdq, grad, hess, rate, dq, w, kp, kv, cond_max, band):
+def _extended_kernel(J6, R, axes, C, minors, J, dJdq, grad, hess, rate, dq, w, kp, kv, cond_max, band):
     """:func:`_extended_step` with its kinematic inputs formed in the same compiled call: ∂J/∂q
     and ∂²J/∂q² of the task (:func:`..numerics.kinematic_derivatives.chain_derivatives` of
-    J6, ``vectors``, C), J̇ = ∂J q̇ and J̈ = ∂²J[q̇, q̇], and the null-space basis with ∂N/∂q,
+    J6, R, ``axes``, C), J̇ = ∂J q̇ and J̈ = ∂²J[q̇, q̇], and the null-space basis with ∂N/∂q,
     Ṅ and N̈ (the signed minors where ``minors``, else the column split,
     :mod:`..numerics.nullspace`): one call from Python a control step, since each of the
     four alone is a few µs and their calls and glue were as many again."""
     m, n = J.shape
-    _, H, T, _ = chain_derivatives(J6, vectors, C, 2, np.zeros(0))
+    _, H, T, _ = chain_derivatives(J6, R, axes, C, 2, np.zeros(0))
     Jd, Jdd = np.zeros((m, n)), np.zeros((m, n))
     for a in range(m):
         for i in range(n):

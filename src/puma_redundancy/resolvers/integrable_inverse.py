@@ -158,11 +158,11 @@ def cyclic_z_h1(gain: float = Z_GAIN, damping: float = Z_DAMPING):
 
 
 @numba.njit(cache=True)
-def _integrable_kernel(J6, vectors, C, J, K, torque, dq, dJdq, w, kp, kv):
+def _integrable_kernel(J6, R, axes, C, J, K, torque, dq, dJdq, w, kp, kv):
     """:func:`_integrable_step` with ∂J/∂q and ∂²J/∂q² of the task formed in the same compiled
-    call (:func:`..numerics.kinematic_derivatives.chain_derivatives` of J6, ``vectors``, C):
+    call (:func:`..numerics.kinematic_derivatives.chain_derivatives` of J6, R, ``axes``, C):
     one call from Python a control step."""
-    _, H, T, _ = chain_derivatives(J6, vectors, C, 2, np.zeros(0))
+    _, H, T, _ = chain_derivatives(J6, R, axes, C, 2, np.zeros(0))
     return _integrable_step(J, H, T, K, torque, dq, dJdq, w, kp, kv)
 
 
