@@ -52,7 +52,7 @@ import numba
 import numpy as np
 
 from ..errors import InvalidParameter
-from ..numerics.linalg import adjugate
+from ..numerics.linalg import adjugate, lu_in_place
 from ..numerics.kinematic_derivatives import JacobianDerivatives, jacobian_derivatives
 from .criterion import Criterion, Derivatives, register_criterion
 
@@ -106,59 +106,102 @@ def _minor_gradients(Jf, Hf, flat, k, per_minor, squared):
 
 
 @numba.njit(cache=True)
+def _bits(mask):
+    """The number of set bits of ``mask``."""
+    count = 0
+    while mask:
+        count += mask & 1
+        mask >>= 1
+    return count
+
+
+@numba.njit(cache=True)
+def _subset_dets(M, size, table, scratch, perm):
+    """table[R, C] = det M[R, C] for every ``size``-set R of rows and C of columns of the
+    k×k block M, the sets as bit masks (1 for the empty block); by :func:`lu_in_place`."""
+    k = M.shape[0]
+    for R in range(1 << k):
+        if _bits(R) != size:
+            continue
+        for C in range(1 << k):
+            if _bits(C) != size:
+                continue
+            i = 0
+            for r in range(k):
+                if R >> r & 1:
+                    j = 0
+                    for c in range(k):
+                        if C >> c & 1:
+                            scratch[i, j] = M[r, c]
+                            j += 1
+                    i += 1
+            det = lu_in_place(scratch, size, perm)
+            for c in range(size):
+                det *= scratch[c, c]
+            table[R, C] = det
+
+
+@numba.njit(cache=True)
 def _cofactor_tensors(Mf, k, Mv):
     r"""(C₂ (p, K, K), Ċ₂ = C₃ : Ṁ (p, K, K) or empty) of the flat k×k blocks Mf (p, K),
-    K = k², with the blocks' rates Mv (p, K) (an empty array: no Ċ₂): the second
-    derivatives of det in the block's entries by deleting rows and columns,
-    C₂[(a, b), (c, d)] = (−1)^(a+b) C₁(M without row a, column b)[c′, d′] (c ≠ a, d ≠ b;
-    c′, d′ the indices left), and the third the same one level down, contracted with Ṁ as
-    it is formed; each C₁ an adjugate (:func:`..numerics.linalg.adjugate`). Exact where a
-    block is singular, O(k⁴ (k−1)³) for Ċ₂, and nothing larger than the block's K² entries
-    is stored (the ε ⊗ ε tensor of Euler's construction has K^k: 2.2e9 for 6 × 6 blocks)."""
+    K = k², with the blocks' rates Mv (p, K) (an empty array: no Ċ₂).
+
+    C_j, the j-th derivative of det in the block's entries, is a signed complementary
+    minor (Laplace's expansion): for distinct rows a₁ … a_j and distinct columns b₁ … b_j,
+
+        C_j[(a₁, b₁), …, (a_j, b_j)] = σ(a) σ(b) det M[R̄, C̄],
+
+    R̄, C̄ the rows and columns left and σ(a) the sign of the permutation (a₁ … a_j, R̄) of
+    0 … k − 1, whose parity is inv(a) + Σ aᵢ − j(j − 1)/2 (inv the inversions among the
+    aᵢ). The (k − 2)- and (k − 3)-minors are each computed once (:func:`_subset_dets`,
+    LU with partial pivoting: exact where a block is singular), then scattered with their
+    signs, C₃ contracted with Ṁ as it is formed: nothing larger than the block's K²
+    entries is stored (the ε ⊗ ε tensor of Euler's construction has K^k: 2.2e9 for 6 × 6
+    blocks), and the minor tables are 4^k entries (k ≤ 6 for a task of at most 6-D)."""
     p, K = Mf.shape
     third = Mv.shape[0] == p and p > 0
     C2 = np.zeros((p, K, K))
     C3 = np.zeros((p if third else 0, K, K))
     if k < 2:
         return C2, C3
-    k1, k2 = k - 1, max(k - 2, 0)
-    S, adjS, workS = np.empty((k1, k1)), np.empty((k1, k1)), np.empty((k1 + 4, k1))
-    S2, adjS2, workS2 = np.empty((k2, k2)), np.empty((k2, k2)), np.empty((k2 + 4, k2))
+    full = (1 << k) - 1
+    M = np.empty((k, k))
+    D2, D3 = np.zeros((1 << k, 1 << k)), np.zeros((1 << k, 1 << k))
+    scratch, perm = np.empty((k, k)), np.empty(k)
     for t in range(p):
+        for i in range(k):
+            for j in range(k):
+                M[i, j] = Mf[t, i * k + j]
+        _subset_dets(M, k - 2, D2, scratch, perm)
+        if third and k >= 3:
+            _subset_dets(M, k - 3, D3, scratch, perm)
         for a in range(k):
-            for b in range(k):
-                sab = -1.0 if (a + b) % 2 else 1.0
-                for i in range(k1):  # S = the block without row a, column b
-                    for j in range(k1):
-                        S[i, j] = Mf[t, (i + (i >= a)) * k + j + (j >= b)]
-                adjugate(S, adjS, workS)
-                for c in range(k):
-                    if c == a:
-                        continue
-                    ci = c - (c > a)
+            for c in range(k):
+                if c == a:
+                    continue
+                rows2 = full ^ (1 << a) ^ (1 << c)
+                parity_r = (a > c) + a + c - 1
+                for b in range(k):
                     for d in range(k):
                         if d == b:
                             continue
-                        di = d - (d > b)
-                        C2[t, a * k + b, c * k + d] = sab * adjS[di, ci]
-                        if not third:
+                        cols2 = full ^ (1 << b) ^ (1 << d)
+                        parity = parity_r + (b > d) + b + d - 1
+                        C2[t, a * k + b, c * k + d] = (-1.0 if parity % 2 else 1.0) * D2[rows2, cols2]
+                        if not third or k < 3:
                             continue
-                        scd = sab * (-1.0 if (ci + di) % 2 else 1.0)
-                        for i in range(k2):  # S2 = S without row ci, column di
-                            for j in range(k2):
-                                S2[i, j] = S[i + (i >= ci), j + (j >= di)]
-                        adjugate(S2, adjS2, workS2)
+                        s = 0.0
                         for e in range(k):
                             if e == a or e == c:
                                 continue
-                            ei = e - (e > a)
-                            ei -= ei > ci
+                            pe = parity + (a > e) + (c > e) + e - 2  # inv and Σ grow by e's
                             for f in range(k):
                                 if f == b or f == d:
                                     continue
-                                fi = f - (f > b)
-                                fi -= fi > di
-                                C3[t, a * k + b, c * k + d] += scd * adjS2[fi, ei] * Mv[t, e * k + f]
+                                pf = pe + (b > f) + (d > f) + f - 2
+                                s += ((-1.0 if pf % 2 else 1.0) * D3[rows2 ^ (1 << e), cols2 ^ (1 << f)]
+                                      * Mv[t, e * k + f])
+                        C3[t, a * k + b, c * k + d] = s
     return C2, C3
 
 

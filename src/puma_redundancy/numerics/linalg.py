@@ -90,36 +90,45 @@ def triangular_adjugate_times(T, lower, x, y, u):
 
 
 @numba.njit(cache=True)
-def adjugate(M, out, work):
-    """out[:] = adj(M) (k, k) of a square M, and returns det M: P M = L U by Gaussian
-    elimination with partial pivoting (L unit lower), so M = Pᵀ L U and
-    adj(M) = adj(U) adj(L) adj(Pᵀ) = det P · adj(U) L⁻¹ P, with adj(U) applied without
-    division (:func:`triangular_adjugate_times`). O(k³), and backward stable where M is
-    singular or nearly so, where det M · M⁻¹ is not: a zero pivot leaves a zero column of
-    multipliers. ``work`` (k + 4, k) is scratch (the factors, the permutation, two
-    columns), so that a loop over many blocks allocates nothing."""
-    k = M.shape[0]
-    A, perm, col, y, u = work[:k], work[k], work[k + 1], work[k + 2], work[k + 3]
-    for i in range(k):
+def lu_in_place(A, size, perm):
+    """P A = L U of A[:size, :size] in place by Gaussian elimination with partial pivoting
+    (L's multipliers below the diagonal, U on and above; a zero pivot leaves a zero column
+    of multipliers, so a singular A factors too), the row order in ``perm``; returns det P."""
+    for i in range(size):
         perm[i] = i
-        for j in range(k):
-            A[i, j] = M[i, j]
     sign = 1.0
-    for c in range(k):
+    for c in range(size):
         p = c
-        for i in range(c + 1, k):
+        for i in range(c + 1, size):
             if abs(A[i, c]) > abs(A[p, c]):
                 p = i
         if p != c:
             sign = -sign
             perm[c], perm[p] = perm[p], perm[c]
-            for j in range(k):
+            for j in range(size):
                 A[c, j], A[p, j] = A[p, j], A[c, j]
-        for i in range(c + 1, k):
+        for i in range(c + 1, size):
             f = A[i, c] / A[c, c] if A[c, c] != 0.0 else 0.0
             A[i, c] = f
-            for j in range(c + 1, k):
+            for j in range(c + 1, size):
                 A[i, j] -= f * A[c, j]
+    return sign
+
+
+@numba.njit(cache=True)
+def adjugate(M, out, work):
+    """out[:] = adj(M) (k, k) of a square M, and returns det M: P M = L U
+    (:func:`lu_in_place`), so M = Pᵀ L U and adj(M) = adj(U) adj(L) adj(Pᵀ) =
+    det P · adj(U) L⁻¹ P, with adj(U) applied without division
+    (:func:`triangular_adjugate_times`). O(k³), and backward stable where M is singular or
+    nearly so, where det M · M⁻¹ is not. ``work`` (k + 4, k) is scratch (the factors, the
+    permutation, two columns), so that a loop over many blocks allocates nothing."""
+    k = M.shape[0]
+    A, perm, col, y, u = work[:k], work[k], work[k + 1], work[k + 2], work[k + 3]
+    for i in range(k):
+        for j in range(k):
+            A[i, j] = M[i, j]
+    sign = lu_in_place(A, k, perm)
     det = sign
     for c in range(k):
         det *= A[c, c]
