@@ -49,6 +49,9 @@ EXPECTED_FAILURES: dict[str, tuple[tuple[str, ...], str]] = {
     "panda_position_obstacle_pinv": (("contact", "lost_task", "left_limits"),
                                      "the phenomenon: the elbow hits the sphere, whose contact pushes the tool; the "
                                      "pseudo-inverse's free self-motion also leaves the joint ranges"),
+    "panda_pose_obstacle_pinv": (("contact", "lost_task"),
+                                 "the phenomenon: the elbow hits the sphere, whose contact pushes the tool off the "
+                                 "pose circle (1.7 mm)"),
     "obstacle_pseudo_internal": (("left_limits",),
                                  "the internal penalty's steep rise as the links near the safety circle turns the "
                                  "self-motion hard: q̇ passes its 2 rad/s limit by 0.13 rad/s (gradient projection "

@@ -182,3 +182,33 @@ _obstacle("panda_position_obstacle_damper_qp",
           "clearance from the collision model, with the joint and torque limits. Key metric: the plant's "
           "minimum clearance ≥ the 40 mm safety distance.",
           {"resolver": "obstacle_damper_qp"})
+
+
+#: The Panda's pose circle (PANDA_POSE, one degree of redundancy) with PANDA_OBSTACLE's
+#: sphere: the elbow's path under the pseudo-inverse crosses it here too.
+PANDA_POSE_OBSTACLE = {**PANDA_POSE, "obstacle": PANDA_OBSTACLE["obstacle"]}
+#: The capsule model of the Panda for a criterion with Hessians [m]: one capsule per joint
+#: along the segment from its origin to the next joint's (the last to the TCP), all of
+#: radius 0.08 m, about the half-width of the Panda's link shells around those segments.
+PANDA_CAPSULES = [0.08] * 7
+
+_pose_obstacle = _on(PANDA_POSE_OBSTACLE, _KEEPS_DS)
+
+_pose_obstacle("panda_pose_obstacle_pinv", "Panda, 6-D pose circle, a sphere at the elbow: the pseudo-inverse hits it",
+               "The Panda's pose circle (PANDA_POSE) with the 5 cm sphere of PANDA_OBSTACLE on the elbow's path. "
+               "The pseudo-inverse ignores it: the elbow meets the sphere. Key metric: contact steps > 0.",
+               {"resolver": "pinv"}, ("contact_steps", ">", 0))
+_pose_obstacle("panda_pose_obstacle_extended_jacobian",
+               "Panda, 6-D pose circle, a sphere at the elbow: the extended Jacobian of the anti-collision criterion",
+               "The extended Jacobian (null vector by the signed 6 × 6 minors) holding the optimality of the thesis's "
+               "anti-collision criterion (ch. V: the posture term plus a penalty of the pseudo-distance) along the "
+               "self-motion. The penalty is the bounded external one, which acts only within its band about the "
+               "safety distance: away from the sphere g = 0 is the posture's optimum, so the run starts at the "
+               "ready pose itself (with the internal penalty, which acts at every distance, the nearest point of "
+               "g = 0 is 73° away in joint 1 and the self-motion leaves joint 1's velocity limit by 0.9 rad/s). "
+               "The criterion's Hessian and its rate are not given by the collision model's distances, so the "
+               "controller measures the links as capsules (PANDA_CAPSULES, resolver_params.robot null); the plant "
+               "measures the clearance on the link meshes. Key metric: the plant's minimum clearance ≥ the 40 mm "
+               "safety distance.",
+               {"resolver": "obstacle_extended_jacobian", "resolver_params.robot": None,
+                "resolver_params.link_radius": PANDA_CAPSULES, "resolver_params.penalty": "bounded_external"})
