@@ -216,8 +216,9 @@ def _extended_kernel(J6, R, axes, C, minors, J, dJdq, grad, hess, rate, dq, w, k
     and ∂²J/∂q² of the task (:func:`..numerics.kinematic_derivatives.chain_derivatives` of
     J6, R, ``axes``, C), J̇ = ∂J q̇ and J̈ = ∂²J[q̇, q̇], and the null-space basis with ∂N/∂q,
     Ṅ and N̈ (the signed minors where ``minors``, else the column split,
-    :mod:`..numerics.nullspace`): one call from Python a control step, since each of the
-    four alone is a few µs and their calls and glue were as many again."""
+    :mod:`..numerics.nullspace`): one call from Python a control step, the four being short
+    loops on arrays of a few dozen entries, whose separate calls and the numpy between them
+    would cost as much as their arithmetic."""
     m, n = J.shape
     _, H, T, _ = chain_derivatives(J6, R, axes, C, 2, np.zeros(0))
     Jd, Jdd = np.zeros((m, n)), np.zeros((m, n))
