@@ -35,6 +35,7 @@ TASK_KINDS = tuple(ORIENTATION_DIMS)
 #: The world plane of a planar task: x and z (the planar PUMA moves in the x-z plane).
 PLANAR_AXES = (0, 2)
 _AXIS_NAMES = {"x": 0, "y": 1, "z": 2}
+_EYE3 = np.eye(3)
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -102,6 +103,14 @@ class Task:
         self.row_map[np.arange(len(self.rows)), self.rows] = 1.0
         for t, (_, C) in enumerate(self.terms):
             self.row_map[len(self.rows):, 3 + 3 * t:6 + 3 * t] = C
+        #: The orientation rows' map of the stacked rⱼ (k', 3k), and the turning matrix's
+        #: basis: A = Σⱼ Cⱼ [rⱼ]× is linear in the rⱼ, A = Σ_{j,e} (Cⱼ [e_e]×) r_je, held as
+        #: (3k, 3k') for one product with the stacked rⱼ.
+        self._orientation_map = self.row_map[len(self.rows):, 3:]
+        k, mo = len(self.terms), self._orientation_map.shape[0]
+        self._turning_basis = np.array([
+            (self._orientation_map[:, 3 * t:3 * t + 3] @ skew(e)).ravel()
+            for t in range(k) for e in np.eye(3)]).reshape(3 * k, 3 * mo)
 
     @property
     def position_dims(self) -> int:
@@ -124,12 +133,12 @@ class Task:
         x = p[self.rows]
         if not self.terms:
             return x
-        return np.concatenate([x, sum(C @ R[:, j] for j, C in self.terms)])
+        return np.concatenate([x, self._orientation_map @ R[:, self.tool_axes].T.ravel()])
 
     def turning(self, R: np.ndarray) -> np.ndarray:
         """A = Σⱼ Cⱼ [rⱼ]× (k, 3) for the orientation coordinates at orientation R: a
         rotation δθ (world) moves them by −A δθ, since δrⱼ = δθ × rⱼ = −[rⱼ]× δθ."""
-        return sum(C @ skew(R[:, j]) for j, C in self.terms)
+        return (R[:, self.tool_axes].T.ravel() @ self._turning_basis).reshape(-1, 3)
 
     def jacobian(self, J6: np.ndarray, R: np.ndarray) -> np.ndarray:
         """J (m, n) from the frame's world-aligned Jacobian J6 (6, n) (linear rows first)."""
@@ -143,13 +152,15 @@ class Task:
         """J (m, n) and J̇q̇ (m,) at once (one turning matrix), from the frame's
         world-aligned Jacobian J6 (6, n), its classical acceleration at q̈ = 0 (linear,
         angular) and its angular velocity ω: r̈ⱼ = α × rⱼ + ω × (ω × rⱼ) for a tool-fixed
-        vector, with ω × (ω × r) = (ω ωᵀ − |ω|² I) r."""
+        vector, with ω × (ω × r) = (ω ωᵀ − |ω|² I) r (symmetric, so the rows of Rₖ W are the
+        (W rⱼ)ᵀ for the stacked rⱼᵀ = Rₖ)."""
         J, a = J6[self.rows, :], linear[self.rows]
         if not self.terms:
             return J, a
-        A = self.turning(R)
-        W = np.outer(omega, omega) - (omega @ omega) * np.eye(3)
-        bias = -A @ angular + sum(C @ (W @ R[:, j]) for j, C in self.terms)
+        Rk = R[:, self.tool_axes].T
+        A = (Rk.ravel() @ self._turning_basis).reshape(-1, 3)
+        W = np.outer(omega, omega) - (omega @ omega) * _EYE3
+        bias = self._orientation_map @ (Rk @ W).ravel() - A @ angular
         return np.vstack([J, -A @ J6[3:, :]]), np.concatenate([a, bias])
 
     def orientation_error(self, x: np.ndarray, xd: np.ndarray) -> np.ndarray:
