@@ -47,6 +47,7 @@ except ImportError:  # run from a checkout without installing
 
 from puma_redundancy.app.scenarios import SCENARIOS, get_scenario, resolve_params, robot_model, run_params
 from puma_redundancy.app.scenarios.core import trajectory_of
+from puma_redundancy.app.scenarios.robots import PANDA_CAPSULES, PANDA_POSE_OBSTACLE
 from puma_redundancy.errors import InvalidParameter
 from puma_redundancy.resolvers import RESOLVERS, Resolver, ResolverOutput, TaskCommand, make_resolver
 
@@ -68,13 +69,14 @@ TASKS = {
 PEERS = {"mink_ik": "mink", "pink_ik": "pink"}
 
 #: What the Panda rows give a resolver whose defaults are the planar PUMA's (where its
-#: factory takes them): a ball obstacle beside the arm [m], below the pose circle (which
-#: runs 0.59 m up), in the plant too; one capsule radius per link; one joint compliance
-#: per joint (the thesis's shoulder value, 0.5e-3 rad/(N m)); the distance of the links'
-#: collision geometry (the pseudo-distance is the planar capsules').
+#: factory takes them): the sphere of the Panda's obstacle scenarios, on the elbow's path
+#: (PANDA_POSE_OBSTACLE), in the plant too, so that the avoiders work on the steps they
+#: are timed; the capsule radii of those scenarios; one joint compliance per joint (the
+#: thesis's shoulder value, 0.5e-3 rad/(N m)); the distance of the links' collision
+#: geometry (the pseudo-distance is the planar capsules').
 PANDA_OVERRIDES = {
-    "obstacle": ("obstacle", {"center": [0.45, 0.25, 0.30], "radius": 0.05}),
-    "link_radius": ("resolver_params.link_radius", [0.06] * 7),
+    "obstacle": ("obstacle", PANDA_POSE_OBSTACLE["obstacle"]),
+    "link_radius": ("resolver_params.link_radius", PANDA_CAPSULES),
     "compliance": ("resolver_params.compliance", [0.5e-3] * 7),
     "distance": ("resolver_params.distance", "euclidean_segment"),
 }
@@ -86,14 +88,21 @@ def _task_of(params: dict) -> tuple[str, str]:
 
 def scenario_for(resolver: str, task: str = "puma") -> tuple[str, list[str]]:
     """A scenario of ``task`` (:data:`TASKS`) that runs ``resolver``: its own if one uses it
-    (one of a single revolution first: the drift scenarios run four), else the task's
+    (one of a single revolution first: the drift scenarios run four; one with an obstacle
+    first for an obstacle-aware resolver, one without for the others), else the task's
     default scenario with that resolver (and, on the Panda, the :data:`PANDA_OVERRIDES` its
     factory takes; not for the peers, whose rows run the task of their isolated solve_ik)."""
     _, kind, default = TASKS[task]
     own = [name for name in SCENARIOS.names()
            if get_scenario(name).params.get("resolver") == resolver and _task_of(get_scenario(name).params) == kind]
     if own:
-        return sorted(own, key=lambda n: get_scenario(n).params.get("trajectory.revolutions", 1) > 1)[0], []
+        aware = "obstacle" in inspect.signature(RESOLVERS.get(resolver)).parameters
+
+        def rank(name):  # one revolution first, and an obstacle only for a resolver that sees it
+            params = get_scenario(name).params
+            return params.get("trajectory.revolutions", 1) > 1, (params.get("obstacle") is not None) != aware
+
+        return sorted(own, key=rank)[0], []
     over = [f"resolver={resolver}"]
     if task == "panda" and resolver not in PEERS:
         takes = inspect.signature(RESOLVERS.get(resolver)).parameters
