@@ -17,18 +17,82 @@ def pinv_full_row_rank(J: np.ndarray) -> np.ndarray:
     return np.linalg.solve(J @ J.T, J).T
 
 
+@numba.njit(cache=True)
+def orthogonalize_rows(C, ncols):
+    """Rotate the rows of C (r, ncols + k) in place, in pairs, until the rows of its first
+    ``ncols`` columns are orthogonal: the one-sided Jacobi SVD (Hestenes 1958) of
+    A = C[:, :ncols], after which row j of A is σ_j v_jᵀ and the rest of row j is u_jᵀ
+    applied to the other columns (A = U Σ Vᵀ, neither U nor V formed). A pair is rotated
+    while its inner product exceeds ncols ε of its norms' product; returns whether a sweep
+    rotated none (convergence is quadratic: a few sweeps; at most 60 are made)."""
+    rows = C.shape[0]
+    tol = ncols * 2.220446049250313e-16  # rows orthogonal to round-off
+    norms = np.empty(rows)  # the squared row norms: from C at each sweep, updated by its rotations
+    for _ in range(60):
+        for j in range(rows):
+            s = 0.0
+            for i in range(ncols):
+                s += C[j, i] * C[j, i]
+            norms[j] = s
+        rotated = False
+        for p in range(rows - 1):
+            for q in range(p + 1, rows):
+                gamma = 0.0
+                for i in range(ncols):
+                    gamma += C[p, i] * C[q, i]
+                if not abs(gamma) > tol * np.sqrt(max(norms[p] * norms[q], 0.0)):
+                    continue
+                rotated = True
+                zeta = (norms[q] - norms[p]) / (2.0 * gamma)
+                t = (1.0 if zeta >= 0.0 else -1.0) / (abs(zeta) + np.hypot(1.0, zeta))
+                c = 1.0 / np.sqrt(1.0 + t * t)
+                s = c * t
+                norms[p] -= t * gamma
+                norms[q] += t * gamma
+                for i in range(C.shape[1]):
+                    x, y = C[p, i], C[q, i]
+                    C[p, i], C[q, i] = c * x - s * y, s * x + c * y
+        if not rotated:
+            return True
+    return False
+
+
+@numba.njit(cache=True)
+def _truncated(J, sigma_min, B):
+    """V Σ⁺ Uᵀ B (n, k) for J (m, n) and B (m, k), the singular values ≤ ``sigma_min``
+    dropped: the rows of [J | B] orthogonalized (:func:`orthogonalize_rows`), then
+    Σ_j v_j (u_jᵀ B) / σ_j = Σ_j r_j ⊗ (u_jᵀ B) / σ_j² over the kept rows r_j = σ_j v_jᵀ."""
+    m, n = J.shape
+    k = B.shape[1]
+    C = np.empty((m, n + k))
+    C[:, :n] = J
+    C[:, n:] = B
+    orthogonalize_rows(C, n)
+    X = np.zeros((n, k))
+    for j in range(m):
+        s2 = 0.0
+        for i in range(n):
+            s2 += C[j, i] * C[j, i]
+        if not np.sqrt(s2) > sigma_min or s2 == 0.0:
+            continue
+        for i in range(n):
+            for c in range(k):
+                X[i, c] += C[j, i] * C[j, n + c] / s2
+    return X
+
+
 def truncated_pinv(J: np.ndarray, sigma_min: float) -> np.ndarray:
-    r"""J⁺ = V Σ⁺ Uᵀ (n, m) with the singular values ≤ ``sigma_min`` treated as zero."""
-    U, s, Vt = np.linalg.svd(J, full_matrices=False)
-    s_inv = np.where(s > sigma_min, 1.0 / np.where(s > 0, s, 1.0), 0.0)
-    return (Vt.T * s_inv) @ U.T
+    r"""J⁺ = V Σ⁺ Uᵀ (n, m) with the singular values ≤ ``sigma_min`` treated as zero, by
+    the one-sided Jacobi SVD (:func:`orthogonalize_rows`). Compiled: at every control step
+    numpy's SVD wrapper costs more than LAPACK's arithmetic on a 2×3 to 6×7 J."""
+    J = np.asarray(J, dtype=float)
+    return _truncated(J, float(sigma_min), np.eye(len(J)))
 
 
 def truncated_solve(J: np.ndarray, sigma_min: float, b: np.ndarray) -> np.ndarray:
     """:func:`truncated_pinv` (J, sigma_min) @ b (n,) = V (Σ⁺ Uᵀb), the inverse not formed."""
-    U, s, Vt = np.linalg.svd(J, full_matrices=False)
-    s_inv = np.where(s > sigma_min, 1.0 / np.where(s > 0, s, 1.0), 0.0)
-    return Vt.T @ (s_inv * (U.T @ b))
+    J = np.asarray(J, dtype=float)
+    return _truncated(J, float(sigma_min), np.asarray(b, dtype=float).reshape(-1, 1))[:, 0]
 
 
 @numba.njit(cache=True)

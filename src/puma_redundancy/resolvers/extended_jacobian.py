@@ -47,7 +47,7 @@ from ..checks import number
 from ..criteria import criterion_builder
 from ..errors import InvalidParameter
 from ..numerics.kinematic_derivatives import chain_derivatives, chain_inputs, jacobian_derivatives
-from ..numerics.linalg import closest_solution
+from ..numerics.linalg import closest_solution, orthogonalize_rows
 from ..numerics.nullspace import (NULL_SPACE_METHODS, minors_bases, minors_null_space, null_space_minors,
                                   split_bases)
 from .resolver import Resolver, ResolverOutput, register_resolver
@@ -99,8 +99,8 @@ def _extended_step(J, dJdq, N, dN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, k
 
     Assembles g = Nᵀ∇h, J_e = [J ; ∂g/∂q], J̇_e q̇ and the right-hand side
     rhs = [w ; −kv ġ − kp g] − J̇_e q̇, and solves J_e q̈ = rhs by a one-sided Jacobi SVD
-    (Hestenes) of the rows: plane rotations of pairs of equations of [J_e | rhs] until the
-    rows of J_e are orthogonal, row j then σ_j v_jᵀ with right-hand side u_jᵀ rhs, so
+    of the rows (:func:`..numerics.linalg.orthogonalize_rows`): plane rotations of pairs
+    of equations of [J_e | rhs] until the rows of J_e are orthogonal, row j then σ_j v_jᵀ with right-hand side u_jᵀ rhs, so
     q̈ = Σ_j v_j u_jᵀ rhs / σ_j with neither U nor V formed. The guard is that of
     :func:`solve_or_lstsq`: the σ ≤ σ_max/``cond_max`` dropped (the minimum-norm
     least-squares solution).
@@ -154,36 +154,7 @@ def _extended_step(J, dJdq, N, dN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, k
     C = np.empty((n, n + 1))  # [J_e | b], its rows (equations) rotated in place
     C[:, :n] = Je
     C[:, n] = b
-    tol = n * 2.220446049250313e-16  # rows orthogonal to round-off
-    converged = False
-    norms = np.empty(n)  # the squared row norms: from C at each sweep, updated by its rotations
-    for _ in range(60):
-        for j in range(n):
-            s = 0.0
-            for i in range(n):
-                s += C[j, i] * C[j, i]
-            norms[j] = s
-        rotated = False
-        for p in range(n - 1):
-            for q in range(p + 1, n):
-                gamma = 0.0
-                for i in range(n):
-                    gamma += C[p, i] * C[q, i]
-                if not abs(gamma) > tol * np.sqrt(max(norms[p] * norms[q], 0.0)):
-                    continue
-                rotated = True
-                zeta = (norms[q] - norms[p]) / (2.0 * gamma)
-                t = (1.0 if zeta >= 0.0 else -1.0) / (abs(zeta) + np.hypot(1.0, zeta))
-                c = 1.0 / np.sqrt(1.0 + t * t)
-                s = c * t
-                norms[p] -= t * gamma
-                norms[q] += t * gamma
-                for i in range(n + 1):
-                    x, y = C[p, i], C[q, i]
-                    C[p, i], C[q, i] = c * x - s * y, s * x + c * y
-        if not rotated:
-            converged = True
-            break
+    converged = orthogonalize_rows(C, n)
     sigma = np.empty(n)
     for j in range(n):
         s = 0.0
