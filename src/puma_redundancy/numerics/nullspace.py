@@ -115,16 +115,17 @@ def minors_bases(J, H, J_dot, J_ddot, p, pairs):
 
     (x̃_n the last column of X̃, X̃_m the others), the adjugate applied without division
     (:func:`.linalg.triangular_adjugate_times`), so N and N′ are exact polynomials in J,
-    valid where J loses rank too (the singular-set analysis takes ∂N/∂q there). The
-    second derivative is
-    Jacobi's formula for the adjugate of the bordered matrix [J ; yᵀ] (y = Q e_n): with
+    valid where J loses rank too (the singular-set analysis takes ∂N/∂q there); with
+    adj(L) and Q adj(L) formed once, O(m n) a direction. The second derivative is Jacobi's
+    formula for the adjugate of the bordered matrix [J ; yᵀ] (y = Q e_n): with
     Z = L⁻¹ X̃, W = Z_m, z = z_n,
 
         C″[X̃, X̃] = (−1)^m det L ((tr² W − tr W²) e_n − 2 tr W [z ; 0] + 2 [W z ; 0]);
 
     it needs L⁻¹ (J of full rank: LinAlgError otherwise; the extended Jacobian takes it
-    only along q̇, for N̈). One factorisation for N and every direction, O(m n²) a
-    direction; N is backward stable, N′ and N″ accurate to ≈ ε cond(J) of their size.
+    only along q̇, for N̈). One factorisation for N and every direction; N and N′ carry
+    no division (the round-off of the factorisation only), N″ is accurate to ≈ ε cond(J)
+    of its size.
 
     Compiled because the basis with its derivatives is taken every control step, and as
     numpy it is a dozen array calls on 2×3 to 6×7 arrays per direction, whose call
