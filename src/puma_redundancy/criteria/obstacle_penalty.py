@@ -490,6 +490,7 @@ class ClearancePenalty(Criterion):
         self.safety_radius = Ds = self.offset + float(safety_distance)
         self.penalty_function = ObstacleAvoidance._penalty(penalty, Ds, band)
         self._last = None
+        self._penalised = None  # (clearances, P, slope) of the last _acting call
 
     def clearances(self, q) -> np.ndarray:
         """Every link's clearance [m] at q (the last :meth:`evaluate`'s at this very ``q``)."""
@@ -503,22 +504,32 @@ class ClearancePenalty(Criterion):
             raise InvalidParameter("the collision distances give no Hessian; valid: a first-order method "
                                    "(gradient projection, task priority, the damper QP) on a 3-D obstacle")
         L = self.distance.links
+        self._penalised = None
         c = self.distance(q, order=1, rates_for=self._acting)
         clearance = c.value[:L]
         self._last = (q, clearance)
-        u = (clearance + self.offset) / self.safety_radius
-        p, dp, _ = self.penalty_function(1.0 - u * u)
-        slope = self.weight * dp * (-2.0 * u / self.safety_radius)
+        if self._penalised is not None and self._penalised[0] is c.value:
+            _, p, slope = self._penalised
+        else:  # a distance that computes every element's rates without asking
+            p, slope = self._penalty(clearance)
         acting = slope != 0.0
         return ObstacleDerivatives(float(self.weight @ p), slope[acting] @ c.gradient[:L][acting],
                                    clearance=clearance)
 
+    def _penalty(self, clearance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(P(Dᵢ), ρᵢ ∂P(Dᵢ)/∂cᵢ) of the links' clearances cᵢ [m]."""
+        u = (clearance + self.offset) / self.safety_radius
+        p, dp, _ = self.penalty_function(1.0 - u * u)
+        return p, self.weight * dp * (-2.0 * u / self.safety_radius)
+
     def _acting(self, c: np.ndarray) -> np.ndarray:
         """The elements whose penalty has a nonzero slope at clearances c (the links within
-        the penalty's reach): the only gradients :meth:`evaluate` sums."""
-        u = (c[:self.distance.links] + self.offset) / self.safety_radius
+        the penalty's reach): the only gradients :meth:`evaluate` sums. The penalty at c is
+        kept for :meth:`evaluate`."""
+        p, slope = self._penalty(c[:self.distance.links])
+        self._penalised = (c, p, slope)
         mask = np.zeros(len(c), dtype=bool)
-        mask[:self.distance.links] = self.weight * self.penalty_function(1.0 - u * u)[1] != 0.0
+        mask[:self.distance.links] = slope != 0.0
         return mask
 
 
