@@ -3,6 +3,9 @@ circle, and a central finite difference for derivative checks."""
 
 from __future__ import annotations
 
+import importlib.util
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -138,3 +141,13 @@ def batch_docs():
     from puma_redundancy.app.batch import run_batch, select
 
     return run_batch(select(), progress=None)
+
+
+@pytest.fixture(scope="session")
+def build_models():
+    """scripts/build_models.py as a module (the generator of the committed model files)."""
+    path = Path(__file__).resolve().parents[1] / "scripts" / "build_models.py"
+    spec = importlib.util.spec_from_file_location("build_models", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

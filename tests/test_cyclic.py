@@ -97,6 +97,19 @@ def test_integrable_map_is_a_right_inverse_and_the_manifold_tangent(model, rng, 
         assert np.abs(G - constant_weight(q)).max() > 1e-3 * np.abs(G).max()
 
 
+def _states_on_the_manifold(model, resolver, seed, rng, G):
+    """(q, q̇, ẋ, w, kin, task) at two points of the resolver's equilibrium manifold (from
+    ``seed`` and a random neighbour), with q̇ = G ẋ for random ẋ and a random task
+    acceleration w."""
+    for q_seed in (seed, seed + rng.uniform(-0.3, 0.3, model.nq)):
+        q = resolver.start_configuration(model, q_seed)
+        dx, w = rng.normal(scale=0.3, size=model.m), rng.normal(size=model.m)
+        dq = G(q) @ dx
+        kin = model.compute(q, dq)
+        ref = Reference(kin.x, dx, w)
+        yield q, dq, dx, w, kin, TaskCommand(0.0, DT, ref, ref, w, KP, KV)
+
+
 def test_integrable_law_on_the_manifold_is_the_derivative_of_G_xdot(robot, rng, panda_q0):
     """On the manifold with q̇ = G ẋ, q̈ = G ẍ + Ġ ẋ (ẍ = w): the arm stays on q*(x)."""
     model = robot
@@ -106,14 +119,8 @@ def test_integrable_law_on_the_manifold_is_the_derivative_of_G_xdot(robot, rng, 
     q0 = r.start_configuration(model, seed)
     r.reset(model, q0)
     G = lambda q: integrable_map(model, K, rest, q)  # noqa: E731
-    m = model.m
-    for q_seed in (seed, seed + rng.uniform(-0.3, 0.3, model.nq)):
-        q = r.start_configuration(model, q_seed)
-        dx, w = rng.normal(scale=0.3, size=m), rng.normal(size=m)
-        dq = G(q) @ dx
-        kin = model.compute(q, dq)
-        ref = Reference(kin.x, dx, w)
-        out = r.solve(kin, TaskCommand(0.0, DT, ref, ref, w, KP, KV))
+    for q, dq, dx, w, kin, task in _states_on_the_manifold(model, r, seed, rng, G):
+        out = r.solve(kin, task)
         assert out.diagnostics["g"] < 1e-9
         step = 1e-6  # [s] along q̇ (not the resolver's step)
         dG = (G(q + step * dq) - G(q - step * dq)) / (2 * step)
@@ -135,14 +142,7 @@ def test_thesis_law_is_G_in_place_of_J_sharp(robot, rng, panda_q0):
     thesis.reset(model, q0)
     exact.reset(model, q0)
     G = lambda q: integrable_map(model, K, rest, q)  # noqa: E731
-    m = model.m
-    for q_seed in (seed, seed + rng.uniform(-0.3, 0.3, model.nq)):
-        q = exact.start_configuration(model, q_seed)
-        dx, w = rng.normal(scale=0.3, size=m), rng.normal(size=m)
-        dq = G(q) @ dx
-        kin = model.compute(q, dq)
-        ref = Reference(kin.x, dx, w)
-        task = TaskCommand(0.0, DT, ref, ref, w, KP, KV)
+    for q, dq, dx, w, kin, task in _states_on_the_manifold(model, exact, seed, rng, G):
         a, b = thesis.solve(kin, task).ddq, exact.solve(kin, task).ddq
         expected = G(q) @ (w - kin.dJdq)
         np.testing.assert_allclose(a, expected, atol=1e-9 * np.abs(expected).max())

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import itertools
 import shutil
 import subprocess
@@ -19,7 +18,6 @@ from puma_redundancy.robot import puma560 as P
 from puma_redundancy.robot.model import MJCF_PATH, URDF_PATH, RobotModel
 from puma_redundancy.robot.plant import LINK_GEOMS, OBSTACLE_GEOM, Plant
 
-ROOT = Path(__file__).resolve().parents[1]
 
 #: Random states compared between Pinocchio and MuJoCo, per payload.
 N_STATES = 100
@@ -30,17 +28,9 @@ DQ_RANGE = 5.0
 PAYLOAD = 27.0
 
 
-def _build_models_module():
-    spec = importlib.util.spec_from_file_location("build_models", ROOT / "scripts" / "build_models.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_committed_models_are_generated():
-    build = _build_models_module()
-    assert URDF_PATH.read_text() == build.urdf(), "models/*.urdf is stale: run python scripts/build_models.py"
-    assert MJCF_PATH.read_text() == build.mjcf(), "models/*.xml is stale: run python scripts/build_models.py"
+def test_committed_models_are_generated(build_models):
+    assert URDF_PATH.read_text() == build_models.urdf(), "models/*.urdf is stale: run python scripts/build_models.py"
+    assert MJCF_PATH.read_text() == build_models.mjcf(), "models/*.xml is stale: run python scripts/build_models.py"
 
 
 def _check_urdf_executable() -> str:

@@ -4,7 +4,6 @@ PUMA reduces to the planar one, and bad input is refused in one line."""
 
 from __future__ import annotations
 
-import importlib.util
 import subprocess
 from dataclasses import replace
 from pathlib import Path
@@ -134,17 +133,9 @@ def test_full_puma_with_joints_1_4_6_locked_is_the_planar_puma():
         np.testing.assert_allclose(pin.rnea(mf, df, -q, -dq, -ddq), -pin.rnea(mp, dp, q, dq, ddq), rtol=0, atol=1e-11)
 
 
-def _build_models_module():
-    spec = importlib.util.spec_from_file_location("build_models", ROOT / "scripts" / "build_models.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_committed_full_puma_files_are_generated():
-    build = _build_models_module()
-    assert (MODELS_DIR / "puma560.urdf").read_text() == build.full_urdf(), "run python scripts/build_models.py"
-    assert (MODELS_DIR / "puma560.xml").read_text() == build.full_mjcf(), "run python scripts/build_models.py"
+def test_committed_full_puma_files_are_generated(build_models):
+    assert (MODELS_DIR / "puma560.urdf").read_text() == build_models.full_urdf(), "run python scripts/build_models.py"
+    assert (MODELS_DIR / "puma560.xml").read_text() == build_models.full_mjcf(), "run python scripts/build_models.py"
 
 
 def test_full_puma_carries_the_published_parameters():

@@ -324,7 +324,7 @@ PEER_NOTES = [
     "project's velocity command, DAQP; mink on the plant's MjModel, pink on the controller's Pinocchio "
     "model; the joint ranges, velocity limits, obstacle and safety distance of the scenario. *defaults*: "
     "the libraries' own gains; *tuned*: the joint-limit and collision rates at the task's Kp/Kv = 10 1/s "
-    "and no pink backup cost. µs per solve: the median `solve` call of the run.",
+    "and no pink backup cost. Their time per solve beside ours is in docs/benchmark.md.",
     "Why the defaults fail: the configuration-limit gains (mink 0.95, pink 0.5 per step, i.e. 950 and "
     "500 1/s at 1 kHz) stop a joint at its range within a step or two, a braking torque beyond the motors "
     "(saturated steps on the joint-limit circle); mink's collision bound divides a displacement by dt "
@@ -341,7 +341,7 @@ def peer_runs(progress=None, scenarios=tuple(PEER_SCENARIOS), overrides=()) -> l
     """The peers table's measured runs: for each of ``scenarios`` (default
     :data:`PEER_SCENARIOS`, each run with ``overrides`` too) its own resolver, then each peer with each setting (the scenario's safety distance passed on);
     one dict per run (scenario, resolver, settings, metrics, verdict with the failure kinds
-    found on the plant, µs per solve). Empty when the peers are not installed."""
+    found on the plant). Empty when the peers are not installed."""
     if peer_resolvers.mink is None or peer_resolvers.pink is None:
         return []
     rows = []
@@ -368,17 +368,15 @@ def peer_runs(progress=None, scenarios=tuple(PEER_SCENARIOS), overrides=()) -> l
                 kinds = [r.metrics["status"].replace("|", "/")]
             elif not shown:
                 kinds.insert(0, "claim not shown")
-            solve = np.asarray(r.record.solve_s)
             rows.append({"scenario": name, "resolver": resolver, "settings": settings, "metrics": r.metrics,
-                         "verdict": verdict + (": " + ", ".join(kinds) if kinds else ""),
-                         "solve_us": float(np.median(solve) * 1e6) if solve.size else None})
+                         "verdict": verdict + (": " + ", ".join(kinds) if kinds else "")})
     return rows
 
 
 def _peers_table(rows: list[dict]) -> list[str]:
     """The peers table (:func:`peer_runs`): the project's resolver beside mink and pink."""
     head = ["scenario", "resolver", "settings", "max error [mm]", "q / q̇ excursion", "saturated steps",
-            "min clearance [mm]", "contacts", "verdict", "µs per solve"]
+            "min clearance [mm]", "contacts", "verdict"]
     lines = ["### Peers: mink and pink in the same loop", "", "| " + " | ".join(head) + " |",
              "|" + "---|" * len(head)]
     for row in rows:
@@ -387,7 +385,7 @@ def _peers_table(rows: list[dict]) -> list[str]:
             f"`{row['scenario']}` ({PEER_SCENARIOS[row['scenario']]})", f"`{row['resolver']}`", row["settings"],
             _f(m["max_err_mm"]), f"{_f(m['q_limit_violation_rad'])} / {_f(m['qdot_limit_violation_rad_s'])}",
             str(sum(m["tau_saturated_steps"])), _f(m["min_clearance_mm"], 4), str(m["contact_steps"]),
-            row["verdict"], _f(row["solve_us"])]) + " |")
+            row["verdict"]]) + " |")
     return lines + [""] + [line for note in PEER_NOTES for line in (note, "")]
 
 

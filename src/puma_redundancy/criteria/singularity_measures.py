@@ -162,8 +162,6 @@ def _cofactor_tensors(Mf, k, Mv):
     third = Mv.shape[0] == p and p > 0
     C2 = np.zeros((p, K, K))
     C3 = np.zeros((p if third else 0, K, K))
-    if k < 2:
-        return C2, C3
     full = (1 << k) - 1
     M = np.empty((k, k))
     D2, D3 = np.zeros((1 << k, 1 << k)), np.zeros((1 << k, 1 << k))
@@ -173,7 +171,7 @@ def _cofactor_tensors(Mf, k, Mv):
             for j in range(k):
                 M[i, j] = Mf[t, i * k + j]
         _subset_dets(M, k - 2, D2, scratch, perm)
-        if third and k >= 3:
+        if third:
             _subset_dets(M, k - 3, D3, scratch, perm)
         for a in range(k):
             for c in range(k):
@@ -188,7 +186,7 @@ def _cofactor_tensors(Mf, k, Mv):
                         cols2 = full ^ (1 << b) ^ (1 << d)
                         parity = parity_r + (b > d) + b + d - 1
                         C2[t, a * k + b, c * k + d] = (-1.0 if parity % 2 else 1.0) * D2[rows2, cols2]
-                        if not third or k < 3:
+                        if not third:
                             continue
                         s = 0.0
                         for e in range(k):
@@ -257,7 +255,7 @@ class JacobianMinors:
         p, k, K, idx = self.p, self.k, self.k ** 2, self._flat
         M, dM = d.J.reshape(-1)[idx], d.H.reshape(size, n)[idx]  # (p, K), (p, K, n)
         v = None if along is None else np.asarray(along, dtype=float)
-        Mv = _NO_RATES if v is None or k < 3 else dM @ v  # rates of M along v
+        Mv = _NO_RATES if v is None else dM @ v  # rates of M along v
         C2, C2v = _cofactor_tensors(M, k, Mv)
         ddM = d.T.reshape(size, n * n)[idx]  # (p, K, n²)
         dMt = dM.transpose(0, 2, 1)
@@ -265,14 +263,13 @@ class JacobianMinors:
         if along is None:
             return D, G, HD, None
         ddM = ddM.reshape(p, K, n, n)
-        Mv, dMv = dM @ v, ddM @ v  # rates of M and ∂M along v
+        dMv = ddM @ v  # rates of ∂M along v
         RD = (C1[:, None, :] @ d.T_rate.reshape(size, n * n)[idx]).reshape(p, n, n)
         C1v = (C2 @ Mv[:, :, None])[:, :, 0]  # Ċ₁ = C₂ : Ṁ
         RD += (C1v[:, None, :] @ ddM.reshape(p, K, n * n)).reshape(p, n, n)
         S = dMv.transpose(0, 2, 1) @ C2 @ dM
         RD += S + S.transpose(0, 2, 1)
-        if k >= 3:
-            RD += dMt @ C2v @ dM  # Ċ₂ = C₃ : Ṁ
+        RD += dMt @ C2v @ dM  # Ċ₂ = C₃ : Ṁ (zero for k < 3)
         return D, G, HD, RD
 
 

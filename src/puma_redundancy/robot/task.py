@@ -138,7 +138,11 @@ class Task:
     def turning(self, R: np.ndarray) -> np.ndarray:
         """A = Σⱼ Cⱼ [rⱼ]× (k, 3) for the orientation coordinates at orientation R: a
         rotation δθ (world) moves them by −A δθ, since δrⱼ = δθ × rⱼ = −[rⱼ]× δθ."""
-        return (R[:, self.tool_axes].T.ravel() @ self._turning_basis).reshape(-1, 3)
+        return self._turning_of(R[:, self.tool_axes].T)
+
+    def _turning_of(self, Rk: np.ndarray) -> np.ndarray:
+        """A from the stacked tool vectors Rk (k, 3), rows rⱼᵀ: one product with the basis."""
+        return (Rk.ravel() @ self._turning_basis).reshape(-1, 3)
 
     def jacobian(self, J6: np.ndarray, R: np.ndarray) -> np.ndarray:
         """J (m, n) from the frame's world-aligned Jacobian J6 (6, n) (linear rows first)."""
@@ -158,7 +162,7 @@ class Task:
         if not self.terms:
             return J, a
         Rk = R[:, self.tool_axes].T
-        A = (Rk.ravel() @ self._turning_basis).reshape(-1, 3)
+        A = self._turning_of(Rk)
         W = np.outer(omega, omega) - (omega @ omega) * _EYE3
         bias = self._orientation_map @ (Rk @ W).ravel() - A @ angular
         return np.vstack([J, -A @ J6[3:, :]]), np.concatenate([a, bias])
