@@ -143,8 +143,9 @@ def test_report_peers_table_shows_the_measured_runs():
         m = row["metrics"]
         assert float(cells[3]) == pytest.approx(m["max_err_mm"], rel=5e-3)  # printed to 3 digits
         assert float(cells[6]) == pytest.approx(m["min_clearance_mm"], rel=5e-4)
-        assert cells[7] == str(m["contact_steps"]) and float(cells[9]) > 0
-        assert cells[8].split(":")[0] in ("claim holds", "claim does not hold")
+        assert cells[7] == str(m["contact_steps"])
+        assert cells[8] == row["verdict"] and cells[8].split(":")[0] in ("claim holds", "claim does not hold")
+        assert len(cells) == 9  # the solve time is the benchmark's (docs/benchmark.md), not the report's
 
 
 @pytest.mark.parametrize("name", PEERS)
