@@ -40,6 +40,15 @@ def test_compare_accepts_noise_and_flags_real_moves():
     assert compare(base, _doc(min_clearance_mm=10.0))[0].startswith("min_clearance_mm")  # None -> value
 
 
+def test_a_commanded_peak_beyond_the_limit_in_both_runs_is_left_to_its_saturation_count():
+    base = baseline_of(_doc())  # joint 3 saturates (100 steps), joints 1 and 2 do not
+    assert compare(base, _doc(max_abs_tau_nm=[43.0, 6.0, 70.0])) == []
+    (moved,) = compare(base, _doc(max_abs_tau_nm=[50.0, 6.0, 70.0]))  # joint 1 within its limit
+    assert moved.startswith("max_abs_tau_nm")
+    moved = compare(base, _doc(max_abs_tau_nm=[43.0, 6.0, 70.0], tau_saturated_steps=[0, 0, 0]))
+    assert [m.split(":")[0] for m in moved] == ["max_abs_tau_nm", "tau_saturated_steps"]
+
+
 def test_compare_refuses_a_baseline_of_other_parameters():
     base = baseline_of(_doc())
     doc = copy.deepcopy(_doc())

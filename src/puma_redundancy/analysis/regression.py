@@ -7,6 +7,12 @@ machines (the runs themselves are deterministic) and tight enough that a real ch
 behaviour — a resolver, a gain, the model — shows:
 
 * tracking errors [mm] and torques [N m]: 5 % of the baseline + a floor (1e-4 mm, 0.01 N m);
+  the commanded-torque peak of a joint whose command exceeds its limit in both runs
+  (``tau_saturated_steps`` > 0) is not compared, its saturated steps are: the plant applies
+  the limit, and the height of a peak beyond it is set by how near one sample falls to a
+  singular point of the law, which round-off moves (the same code gives 24121 N m on one
+  machine and 16507 N m on another in ``drift_integrable_inverse_thesis_c3_50``, all its
+  other metrics within their tolerances);
 * limit violations [rad, rad/s] and drift [rad]: 5 % + 1e-6 (1e-7 for drift);
 * step counts (saturation, contacts, relaxed-task steps): 5 % of the baseline or 2 steps;
 * clearance [mm]: 0.5 mm.
@@ -63,7 +69,9 @@ def write_baseline(doc: dict, directory: Path = BASELINE_DIR) -> Path:
     return p
 
 
-def _moved(metric: str, base, new) -> str | None:
+def _moved(metric: str, base, new, skip=None) -> str | None:
+    """Why ``metric`` moved from ``base`` to ``new`` past its tolerance, or None; entries
+    where ``skip`` (a mask of the metric's shape) is set are not compared."""
     if base is None or new is None:
         return None if base is None and new is None else f"{metric}: {base} -> {new}"
     b, n = np.asarray(base, dtype=float), np.asarray(new, dtype=float)
@@ -75,6 +83,8 @@ def _moved(metric: str, base, new) -> str | None:
     else:
         tol = rel * np.abs(b) + floor
     bad = np.abs(n - b) > tol
+    if skip is not None:
+        bad &= ~skip
     if np.any(bad):
         return f"{metric}: {base} -> {new} (tolerance {np.round(tol, 8).tolist()})"
     return None
@@ -101,6 +111,15 @@ def same_params(a, b) -> bool:
     return a == b
 
 
+def _saturated_in_both(base: dict, new: dict):
+    """Per joint, whether the command exceeds its limit in both runs (None where a run has
+    no count or the two differ in length)."""
+    a, b = base.get("tau_saturated_steps"), new.get("tau_saturated_steps")
+    if a is None or b is None or len(a) != len(b):
+        return None
+    return (np.asarray(a) > 0) & (np.asarray(b) > 0)
+
+
 def compare(baseline: dict, doc: dict) -> list[str]:
     """What moved past its tolerance between ``baseline`` and a new document (empty: none)."""
     if not same_params(baseline["params"], doc["params"]):
@@ -109,8 +128,9 @@ def compare(baseline: dict, doc: dict) -> list[str]:
     problems = []
     if baseline["status"] != doc["metrics"]["status"]:
         problems.append(f"status: {baseline['status']!r} -> {doc['metrics']['status']!r}")
+    skip = {"max_abs_tau_nm": _saturated_in_both(baseline["metrics"], doc["metrics"])}
     for metric in TOLERANCES:
-        why = _moved(metric, baseline["metrics"].get(metric), doc["metrics"].get(metric))
+        why = _moved(metric, baseline["metrics"].get(metric), doc["metrics"].get(metric), skip.get(metric))
         if why:
             problems.append(why)
     return problems
