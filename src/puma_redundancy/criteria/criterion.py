@@ -11,7 +11,7 @@ robot fixture, with :func:`~puma_redundancy.criteria.check.check_criterion`.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -22,10 +22,11 @@ CRITERIA: Registry = Registry("criterion")
 register_criterion = CRITERIA.register
 
 
-@dataclass(frozen=True)
-class Derivatives:
+class Derivatives(NamedTuple):
     r"""A criterion h and its derivatives at one state, with respect to its variable
-    (q [rad] or q̇ [rad/s], :attr:`Criterion.variable`).
+    (q [rad] or q̇ [rad/s], :attr:`Criterion.variable`). Immutable; a named tuple, whose
+    construction costs a third of a frozen dataclass's (it is built several times in a
+    control step).
 
     Attributes:
         value: h.

@@ -79,7 +79,7 @@ of ``tests/test_criteria.py`` checks them where links really cross it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -92,7 +92,7 @@ from ..robot import puma560 as P
 from ..robot.description import robot_description
 from ..robot.plant import SHAPE_KEYS, Obstacle
 from ..robot.model import RobotModel
-from .criterion import Criterion, Derivatives, register_criterion
+from .criterion import Criterion, register_criterion
 
 #: The obstacle a criterion or resolver built without one uses: the ``obstacle_pinv``
 #: scenario's cylinder (centre [m], radius [m]).
@@ -118,11 +118,14 @@ DISTANCES = ("euclidean", "euclidean_segment", "pseudo")
 PENALTIES = ("external", "internal", "bounded_external")
 
 
-@dataclass(frozen=True)
-class ObstacleDerivatives(Derivatives):
-    """:class:`~.criterion.Derivatives` of an anti-collision criterion, with each link's
-    clearance d − rᵢ − r [m] (n,) at the same q (+inf without an obstacle)."""
+class ObstacleDerivatives(NamedTuple):
+    """:class:`~.criterion.Derivatives`' fields of an anti-collision criterion, then each
+    link's clearance d − rᵢ − r [m] (n,) at the same q (+inf without an obstacle)."""
 
+    value: float
+    gradient: np.ndarray
+    hessian: np.ndarray | None = None
+    hessian_rate: np.ndarray | None = None
     clearance: np.ndarray | None = None
 
 

@@ -53,7 +53,7 @@ import numpy as np
 
 from ..errors import InvalidParameter
 from ..numerics.linalg import adjugate, lu_in_place
-from ..numerics.kinematic_derivatives import JacobianDerivatives, jacobian_derivatives
+from ..numerics.kinematic_derivatives import JacobianDerivatives, chain_derivatives, chain_inputs, jacobian_derivatives
 from .criterion import Criterion, Derivatives, register_criterion
 
 
@@ -103,6 +103,56 @@ def _minor_gradients(Jf, Hf, flat, k, per_minor, squared):
                 for l in range(n):
                     G[0, l] += w * Hf[r, l]
     return D, C1, G, E
+
+
+@numba.njit(cache=True)
+def _chain_minor_gradients(J6, R, axes, C, flat, k, per_minor, squared):
+    """(D, G, E) of :func:`_minor_gradients` for the task Jacobian at the chain's state
+    (J6, R, axes, C of :func:`..numerics.kinematic_derivatives.chain_inputs`): J and ∂J/∂q
+    by :func:`..numerics.kinematic_derivatives.chain_derivatives`, then the minors, in one
+    compiled call. A gradient projection asks for the gradient alone, and handing J and
+    ∂J/∂q back to Python between two calls (each returned array is a new Python object)
+    costs as much as the minors' arithmetic."""
+    J, H, _, _ = chain_derivatives(J6, R, axes, C, 1, np.zeros(0))
+    size = J.size
+    D, _, G, E = _minor_gradients(J.reshape(size), H.reshape(size, H.shape[2]), flat, k, per_minor, squared)
+    return D, G, E
+
+
+@numba.njit(cache=True)
+def _gram_first(J, H):
+    """G = J Jᵀ (m, m) and ∂G/∂q (m, m, n), ∂_l G_ab = Σ_i H[a, i, l] J[b, i] + J[a, i] H[b, i, l],
+    from J (m, n) and H = ∂J/∂q (m, n, n)."""
+    m, n = J.shape
+    G = np.zeros((m, m))
+    dG = np.zeros((m, m, n))
+    for a in range(m):
+        for b in range(a, m):
+            s = 0.0
+            for i in range(n):
+                s += J[a, i] * J[b, i]
+            G[a, b] = G[b, a] = s
+            for l in range(n):
+                s = 0.0
+                for i in range(n):
+                    s += H[a, i, l] * J[b, i] + J[a, i] * H[b, i, l]
+                dG[a, b, l] = dG[b, a, l] = s
+    return G, dG
+
+
+@numba.njit(cache=True)
+def _chain_gram_gradients(J6, R, axes, C, top, k_top, sub, k_sub):
+    """(E_top, ∇E_top, E_sub, ∇E_sub): the plain sums of two sets of principal minors of
+    G = J Jᵀ (``top`` of size ``k_top``, ``sub`` of ``k_sub``, flat indices into G) with their
+    gradients, at the chain's state, in one compiled call (:func:`_chain_minor_gradients`'s
+    reason)."""
+    J, H, _, _ = chain_derivatives(J6, R, axes, C, 1, np.zeros(0))
+    G, dG = _gram_first(J, H)
+    m, n = G.shape[0], H.shape[2]
+    Gf, dGf = G.reshape(m * m), dG.reshape(m * m, n)
+    _, _, Gt, Et = _minor_gradients(Gf, dGf, top, k_top, False, False)
+    _, _, Gs, Es = _minor_gradients(Gf, dGf, sub, k_sub, False, False)
+    return Et, Gt[0], Es, Gs[0]
 
 
 @numba.njit(cache=True)
@@ -237,11 +287,11 @@ class JacobianMinors:
         sets = list(itertools.combinations(range(m), k))
         return cls(sets, sets, m)
 
-    def sum_gradient(self, d, squared: bool):
-        """(E, ∇E (n,)) of E = Σ_p D_p² (``squared``) or Σ_p D_p from ``d`` (J and H)."""
-        size, n = d.J.size, d.H.shape[-1]
-        _, _, G, E = _minor_gradients(d.J.reshape(-1), d.H.reshape(size, n), self._flat, self.k, False, squared)
-        return E, G[0]
+    def chain_gradients(self, inputs, per_minor: bool, squared: bool):
+        """:func:`_chain_minor_gradients` at ``inputs`` = (J6, R, axes, C) (of
+        :func:`..numerics.kinematic_derivatives.chain_inputs`): (D (p,), ∇D (p, n), Σ D²) with
+        ``per_minor``, else (D, ∇E (1, n), E) for E = Σ D² (``squared``) or Σ D."""
+        return _chain_minor_gradients(*inputs, self._flat, self.k, per_minor, squared)
 
     def evaluate(self, d, along: np.ndarray | None = None):
         """(D (p,), ∇D (p, n), Hess D (p, n, n) or None, its rate along v (p, n, n) or None)
@@ -273,10 +323,14 @@ class JacobianMinors:
         return D, G, HD, RD
 
 
-def _squared_sum(minors: JacobianMinors, d, along) -> Derivatives:
-    """E = Σ_p D_p² with its derivatives, from the minors' (module doc)."""
-    if d.T is None:
-        return Derivatives(*minors.sum_gradient(d, True))
+def _squared_sum(minors: JacobianMinors, model, q, order: int, along) -> Derivatives:
+    """E = Σ_p D_p² of J's minors at q with its derivatives to ``order`` (module doc): the
+    gradient alone in one compiled call (:meth:`JacobianMinors.chain_gradients`), the
+    Hessian (and its rate along v) from the minors'."""
+    if order < 2:
+        _, G, E = minors.chain_gradients(chain_inputs(model, q), False, True)
+        return Derivatives(E, G[0])
+    d = jacobian_derivatives(model, q, order, along)
     D, G, HD, RD = minors.evaluate(d, along)
     value, grad = float(D @ D), 2.0 * (D @ G)
     hess = 2.0 * (G.T @ G + np.einsum("p,pql->ql", D, HD))
@@ -293,24 +347,21 @@ def gram_derivatives(d, along) -> JacobianDerivatives:
     entries, the joints last): ∂_k G = H_k Jᵀ + J H_kᵀ, ∂_kl G = T_kl Jᵀ + H_k H_lᵀ + (…)ᵀ
     and the rate of ∂_kl G along v by the product rule (J̇ = H v, Ḣ_k = T_k v)."""
     J, H = d.J, d.H
-    A = (H.transpose(0, 2, 1) @ J.T).transpose(0, 2, 1)  # [a, b, k] = Σ_i H[a, i, k] J[b, i]
-    dG = A + A.transpose(1, 0, 2)
+    G, dG = _gram_first(J, H)
     if d.T is None:
-        return JacobianDerivatives(J @ J.T, dG)
+        return JacobianDerivatives(G, dG)
     B = np.einsum("aikl,bi->abkl", d.T, J) + np.einsum("aik,bil->abkl", H, H)
     ddG = B + B.transpose(1, 0, 2, 3)
     if d.T_rate is None:
-        return JacobianDerivatives(J @ J.T, dG, ddG)
+        return JacobianDerivatives(G, dG, ddG)
     Jd, Hd = H @ along, d.T @ along  # J̇ (m, n), Ḣ (m, n, n)
     R = (np.einsum("aikl,bi->abkl", d.T_rate, J) + np.einsum("aikl,bi->abkl", d.T, Jd)
          + np.einsum("aik,bil->abkl", Hd, H) + np.einsum("aik,bil->abkl", H, Hd))
-    return JacobianDerivatives(J @ J.T, dG, ddG, R + R.transpose(1, 0, 2, 3))
+    return JacobianDerivatives(G, dG, ddG, R + R.transpose(1, 0, 2, 3))
 
 
 def _plain_sum(minors: JacobianMinors, d, along) -> Derivatives:
-    """E = Σ_p D_p with its derivatives, from the minors'."""
-    if d.T is None:
-        return Derivatives(*minors.sum_gradient(d, False))
+    """E = Σ_p D_p with its Hessian (and its rate along v), from the minors' (``d`` with T)."""
     D, G, HD, RD = minors.evaluate(d, along)
     return Derivatives(float(D.sum()), G.sum(axis=0), None if HD is None else HD.sum(axis=0),
                        None if RD is None else RD.sum(axis=0))
@@ -407,10 +458,10 @@ class _JacobianCriterion(Criterion):
             raise InvalidParameter(f"criterion {type(self).__name__} needs a robot model (model=RobotModel)")
         self.model = model
 
-    def _derivatives(self, q, order, along):
-        """(J and its derivatives at q for ``order`` and ``along``, along as an array or None)."""
-        along = None if along is None else np.asarray(along, dtype=float)
-        return jacobian_derivatives(self.model, q, order, along), along
+    @staticmethod
+    def _direction(order, along):
+        """``along`` as an array where the Hessian's rate is asked (order 2), else None."""
+        return None if along is None or order < 2 else np.asarray(along, dtype=float)
 
 
 @register_criterion("manipulability")
@@ -426,8 +477,8 @@ class Manipulability(_JacobianCriterion):
         self._minors = JacobianMinors.all_of_size(model.m, model.nq, model.m)
 
     def evaluate(self, q, dq, order=1, along=None):
-        d, along = self._derivatives(q, order, along)
-        E = _squared_sum(self._minors, d, along)
+        along = self._direction(order, along)
+        E = _squared_sum(self._minors, self.model, q, order, along)
         if not E.value > 0.0:
             raise np.linalg.LinAlgError("the manipulability is not differentiable where J loses rank (w = 0)")
         w = math.sqrt(E.value)
@@ -446,8 +497,8 @@ class TraceCriterion(_JacobianCriterion):
         self._entries = JacobianMinors.all_of_size(model.m, model.nq, 1)
 
     def evaluate(self, q, dq, order=1, along=None):
-        d, along = self._derivatives(q, order, along)
-        E = _squared_sum(self._entries, d, along)
+        along = self._direction(order, along)
+        E = _squared_sum(self._entries, self.model, q, order, along)
         s = E.value
         if not s > 0.0:
             raise np.linalg.LinAlgError("the trace criterion 1/tr(JJᵀ) has no value where J = 0")
@@ -466,14 +517,19 @@ class InverseTraceCriterion(_JacobianCriterion):
         m = model.m
         self._top = JacobianMinors.principal_of_size(m, m)
         self._sub = JacobianMinors.principal_of_size(m, m - 1) if m > 1 else None  # E_0 = 1
+        self._sub_blocks = (np.zeros((0, 0), dtype=np.intp), 0) if self._sub is None else (self._sub._flat, m - 1)
 
     def evaluate(self, q, dq, order=1, along=None):
-        d, along = self._derivatives(q, order, along)
-        g = gram_derivatives(d, along)
-        top = _plain_sum(self._top, g, along)
-        if self._sub is None:
-            return top
-        return _quotient(top, _plain_sum(self._sub, g, along), along)
+        along = self._direction(order, along)
+        if order < 2:  # the gradient alone, in one compiled call
+            Et, Gt, Es, Gs = _chain_gram_gradients(*chain_inputs(self.model, q), self._top._flat, self._top.k,
+                                                   *self._sub_blocks)
+            top, sub = Derivatives(Et, Gt), Derivatives(Es, Gs)
+        else:
+            g = gram_derivatives(jacobian_derivatives(self.model, q, order, along), along)
+            top = _plain_sum(self._top, g, along)
+            sub = None if self._sub is None else _plain_sum(self._sub, g, along)
+        return top if self._sub is None else _quotient(top, sub, along)
 
 
 @register_criterion("minors_product")
@@ -499,8 +555,12 @@ class MinorsProduct(_JacobianCriterion):
         self._all_but = _AllBut(n)
 
     def evaluate(self, q, dq, order=1, along=None):
-        d, along = self._derivatives(q, order, along)
-        D, G, HD, RD = self._minors.evaluate(d, along)
+        along = self._direction(order, along)
+        if order < 2:  # the gradient alone, in one compiled call
+            D, G, _ = self._minors.chain_gradients(chain_inputs(self.model, q), True, True)
+            HD = RD = None
+        else:
+            D, G, HD, RD = self._minors.evaluate(jacobian_derivatives(self.model, q, order, along), along)
         s = self._signs
         return _product(self._all_but, s * D, s[:, None] * G, None if HD is None else s[:, None, None] * HD,
                         None if RD is None else s[:, None, None] * RD, along)
