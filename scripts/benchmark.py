@@ -33,6 +33,7 @@ import importlib.util
 import inspect
 import json
 import math
+import os
 import resource
 import sys
 import time
@@ -253,6 +254,15 @@ def _row_cells(row, peer):
             verdict(us, own_floor, solve, peer, name in PEERS), "–" if math.isnan(solver) else f"{solver:.1f}"]
 
 
+def machine_line() -> str:
+    """The host CPU and the CPU model numba compiles the kernels for
+    (:mod:`puma_redundancy.numerics.compile_target`)."""
+    import llvmlite.binding
+    import numba
+    return (f"Host CPU `{llvmlite.binding.get_host_cpu_name()}`, {os.cpu_count()} cores; numba compiles the "
+            f"kernels for the CPU model `{numba.config.CPU_NAME or llvmlite.binding.get_host_cpu_name()}`.")
+
+
 def markdown(tables: dict, repeat: int) -> str:
     """The run's figures as Markdown (docs/benchmark.md): one table per task, then the
     peers' solve inside the loop beside their isolated solve_ik."""
@@ -268,7 +278,7 @@ def markdown(tables: dict, repeat: int) -> str:
            "call, outside the loop, on the same path). *solver steps*, for the QP resolvers: the median solve "
            "over the steps that ran ProxQP (an inequality active); the others take the closed form of the "
            "task-only minimiser. The peers' own rows (`mink_ik`, `pink_ik`, marked *(peer)*) are judged on "
-           "their step only." % (repeat, STEP_RATIO_TARGET, 1 / SOLVE_RATIO_TARGET), ""]
+           "their step only." % (repeat, STEP_RATIO_TARGET, 1 / SOLVE_RATIO_TARGET), "", machine_line(), ""]
     for task, (floor, rows, iks) in tables.items():
         peer = _peer(iks)
         out += [f"## {TASKS[task][0]}", "",
@@ -320,6 +330,7 @@ def main(argv=None) -> int:
             print(f"round {k + 1}/{args.repeat}", file=sys.stderr, flush=True)
         measure_round(names, tasks, ik_solvers, best)
     tables = {task: task_rows(task, names, best, ik_solvers) for task in tasks}
+    print(machine_line())
     for task, (floor, rows, iks) in tables.items():
         peer = _peer(iks)
         print(f"\n{TASKS[task][0]}: floor {floor:.1f} µs/step; one solve_ik outside the loop: " + ", ".join(

@@ -10,6 +10,7 @@ A run in a few lines::
 
 ``run_scenario(name, overrides)`` runs a named scenario (``python scripts/run_scenario.py --list``)."""
 
+from .numerics import compile_target  # noqa: F401  (first: the kernels' CPU model, before any compile)
 from .app.scenarios import Result, run_scenario, simulate
 from .control.loop import Payload, Record
 from .control.trajectory import TrapezoidalCircle

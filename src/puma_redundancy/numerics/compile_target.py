@@ -1,0 +1,34 @@
+"""The CPU model numba compiles the project's kernels for.
+
+numba compiles for the host CPU by default: its instruction set and LLVM's cost model of
+that CPU. The kernels here are loops over arrays of a few to a few hundred entries (up to
+7 joints, 6 task rows), and on some hosts LLVM's model of the CPU turns them into wide
+vector code that runs several times slower than the same loops scheduled with LLVM's
+generic x86-64 model and the same instruction set (measured on an AMD Zen 5 host:
+``docs/benchmark.md``, "The compiled kernels' CPU model"). So, unless the user names a CPU
+(``NUMBA_CPU_NAME``), the project asks numba for the generic model. The setting is
+numba's, for the whole process: it applies to every function numba compiles after the
+package is imported, the user's too; a process that compiled numba code before importing
+the package keeps the model it compiled with.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numba
+
+#: numba's CPU name where the user sets none: LLVM's generic model of the host's
+#: architecture (the host's instruction-set features are kept, numba's default).
+CPU_NAME = "generic"
+
+
+def choose_cpu_model() -> str:
+    """Set numba's CPU name to :data:`CPU_NAME` where neither ``NUMBA_CPU_NAME`` nor
+    ``numba.config.CPU_NAME`` names one; the CPU name in effect ("" or None: the host's)."""
+    if os.environ.get("NUMBA_CPU_NAME") is None and numba.config.CPU_NAME is None:
+        numba.config.CPU_NAME = CPU_NAME
+    return numba.config.CPU_NAME
+
+
+choose_cpu_model()
