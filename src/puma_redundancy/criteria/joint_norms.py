@@ -15,7 +15,7 @@ def _square_norm(x, order: int, along) -> Derivatives:
     h = float(x.dot(x))
     if order < 2:
         return separable_derivatives(h, 2.0 * x)
-    return separable_derivatives(h, 2.0 * x, np.full(len(x), 2.0), np.zeros(len(x)), along)
+    return separable_derivatives(h, 2.0 * x, 2.0, None, along)
 
 
 @register_criterion("joint_velocity_norm")

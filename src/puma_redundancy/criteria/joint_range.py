@@ -85,7 +85,7 @@ class MidRange(Criterion):
         h = float(u.dot(u))
         if order < 2:
             return separable_derivatives(h, self._slope * u)
-        return separable_derivatives(h, self._slope * u, self._curvature, np.zeros(len(u)), along)
+        return separable_derivatives(h, self._slope * u, self._curvature, None, along)
 
 
 @register_criterion("joint_limits_h2")

@@ -405,27 +405,40 @@ def _quotient(a: Derivatives, b: Derivatives, along) -> Derivatives:
     return Derivatives(h, grad, hess, rate)
 
 
-class _AllBut:
-    """Products of all but one, two or three of p factors (index masks built once): P1 (p,),
-    P2 (p, p) and P3 (p, p, p), zero where excluded indices coincide."""
+@numba.njit(cache=True)
+def _all_but(f, count):
+    """(P1 (p,), P2 (p, p), P3 (p, p, p)): the products of all but one, two or three of the p
+    factors f, zero where excluded indices coincide, up to ``count`` (the others empty). No
+    division, so a factor may be zero. Compiled: formed at every control step, where
+    numpy's masked products over p^count entries cost more than these loops."""
+    p = f.shape[0]
+    P1 = np.ones(p)
+    P2 = np.zeros((p, p) if count >= 2 else (0, 0))
+    P3 = np.zeros((p, p, p) if count >= 3 else (0, 0, 0))
+    for i in range(p):
+        for l in range(p):
+            if l != i:
+                P1[i] *= f[l]
+        for j in range(p if count >= 2 else 0):
+            if j == i:
+                continue
+            s = 1.0
+            for l in range(p):
+                if l != i and l != j:
+                    s *= f[l]
+            P2[i, j] = s
+            for t in range(p if count >= 3 else 0):
+                if t == i or t == j:
+                    continue
+                s = 1.0
+                for l in range(p):
+                    if l != i and l != j and l != t:
+                        s *= f[l]
+                P3[i, j, t] = s
+    return P1, P2, P3
 
-    def __init__(self, p: int):
-        idx = np.arange(p)
-        self.m1 = idx[:, None] == idx  # [i, l]: l = i
-        self.m2 = (idx[:, None, None] == idx) | (idx[None, :, None] == idx)  # [i, j, l]: l ∈ {i, j}
-        self.m3 = self.m2[:, :, None, :] | (idx[None, None, :, None] == idx)  # [i, j, t, l]: l ∈ {i, j, t}
-        self.z2 = idx[:, None] != idx
-        self.z3 = self.z2[:, :, None] & self.z2[:, None, :] & self.z2[None, :, :]
 
-    def __call__(self, f, count):
-        if count == 1:
-            return np.prod(np.where(self.m1, 1.0, f), axis=-1)
-        if count == 2:
-            return np.prod(np.where(self.m2, 1.0, f), axis=-1) * self.z2
-        return np.prod(np.where(self.m3, 1.0, f), axis=-1) * self.z3
-
-
-def _product(all_but: _AllBut, f, G, Hs, Rs, along) -> Derivatives:
+def _product(f, G, Hs, Rs, along) -> Derivatives:
     """Π_i f_i of p factors (values f (p,), gradients G (p, n), Hessians Hs and rates Rs
     (p, n, n) or None) by the product rule, with P1, P2, P3 the products of all but one,
     two, three factors (no division, so a factor may be zero):
@@ -433,18 +446,17 @@ def _product(all_but: _AllBut, f, G, Hs, Rs, along) -> Derivatives:
         ∇h = Σ_i P1_i ∇f_i,   Hess h = Σ_i P1_i Hess f_i + Σ_{i≠j} P2_ij ∇f_i ∇f_jᵀ,
 
     and the rate along v with Ṗ1 = P2 ḟ, Ṗ2 = P3 ḟ, ḟ = G v, ∇ḟ = Hs v."""
-    P1 = all_but(f, 1)
+    P1, P2, P3 = _all_but(f, 1 if Hs is None else 2 if Rs is None else 3)
     value, grad = float(np.prod(f)), P1 @ G
     if Hs is None:
         return Derivatives(value, grad)
-    P2 = all_but(f, 2)
     hess = np.einsum("i,ikl->kl", P1, Hs) + G.T @ P2 @ G
     if Rs is None:
         return Derivatives(value, grad, hess)
     fv, Gv = G @ along, Hs @ along
     X = Gv.T @ P2 @ G
     rate = (np.einsum("i,ikl->kl", P2 @ fv, Hs) + np.einsum("i,ikl->kl", P1, Rs)
-            + G.T @ (all_but(f, 3) @ fv) @ G + X + X.T)
+            + G.T @ (P3 @ fv) @ G + X + X.T)
     return Derivatives(value, grad, hess, rate)
 
 
@@ -552,7 +564,6 @@ class MinorsProduct(_JacobianCriterion):
         cols = [[j for j in range(n) if j != i] for i in range(n)]
         self._minors = JacobianMinors([list(range(m))] * n, cols, n)
         self._signs = (-1.0) ** np.arange(n)
-        self._all_but = _AllBut(n)
 
     def evaluate(self, q, dq, order=1, along=None):
         along = self._direction(order, along)
@@ -562,5 +573,5 @@ class MinorsProduct(_JacobianCriterion):
         else:
             D, G, HD, RD = self._minors.evaluate(jacobian_derivatives(self.model, q, order, along), along)
         s = self._signs
-        return _product(self._all_but, s * D, s[:, None] * G, None if HD is None else s[:, None, None] * HD,
+        return _product(s * D, s[:, None] * G, None if HD is None else s[:, None, None] * HD,
                         None if RD is None else s[:, None, None] * RD, along)
