@@ -113,6 +113,25 @@ def test_clearance_penalty_gradient_against_finite_differences():
     assert checked >= 2
 
 
+def test_clearance_penalty_is_zero_with_its_slope_beyond_its_reach():
+    loaded = robot_description("panda").load()
+    model = RobotModel(loaded.model, loaded.tool_frame, (0, 1, 2))
+    distance = obstacle_distance(model, {"center": [0.4, 0.1, 0.5], "radius": 0.08}, "panda")
+    band = 0.03
+    for penalty, reach in (("bounded_external", SAFETY_DISTANCE + band), ("external", SAFETY_DISTANCE)):
+        h_of = ClearancePenalty(distance, penalty, SAFETY_DISTANCE, band=band)
+        np.testing.assert_allclose(h_of.reach, reach, rtol=1e-12)
+        L = distance.links
+        for c, acting in ((reach + 1e-9, False), (reach - 1e-6, True)):
+            p, slope = h_of._penalty(np.full(L, c))
+            assert np.all((slope != 0.0) == acting) and np.all((p > 0.0) == acting)
+        # the shortcut gives what the penalty's own law gives there: zero
+        u = (reach + 1e-9 + h_of.offset) / h_of.safety_radius
+        P, dP, _ = h_of.penalty_function(1.0 - u * u)
+        assert np.all(P == 0.0) and np.all(dP == 0.0)
+    assert np.all(ClearancePenalty(distance, "internal", SAFETY_DISTANCE).reach == np.inf)
+
+
 # -- the Panda avoiding a sphere at its elbow -------------------------------------------------
 
 AVOIDERS = ("gradient_projection", "task_priority", "damper_qp")

@@ -131,7 +131,14 @@ class ObstacleDerivatives(NamedTuple):
 
 class Penalty:
     """P(D) with P′ and P″ (:meth:`__call__`), and with P‴ too (:meth:`derivatives`),
-    element-wise on an array of constraint values."""
+    element-wise on an array of constraint values.
+
+    Attributes:
+        flat_below: the constraint value (one, or one per element) at and below which P and
+            its derivatives are zero (−inf: nowhere).
+    """
+
+    flat_below = -np.inf
 
     def __call__(self, D: np.ndarray):  # pragma: no cover
         raise NotImplementedError
@@ -147,6 +154,8 @@ class Penalty:
 
 class ExternalPenalty(Penalty):
     """P = D² Heav(D) (zero while D ≤ 0)."""
+
+    flat_below = 0.0
 
     def __call__(self, D):
         u = np.maximum(D, 0.0)
@@ -185,7 +194,7 @@ class BoundedExternalPenalty(Penalty):
     """P = (D − D_b)² Heav(D − D_b), D_b < 0 the band's outer edge (one per link)."""
 
     def __init__(self, D_b):
-        self.D_b = np.asarray(D_b, dtype=float)
+        self.D_b = self.flat_below = np.asarray(D_b, dtype=float)
 
     def __call__(self, D):
         u = np.maximum(D - self.D_b, 0.0)
@@ -492,6 +501,10 @@ class ClearancePenalty(Criterion):
         #: D_s,i = s + d_s [m], the safety radius about the obstacle's core
         self.safety_radius = Ds = self.offset + float(safety_distance)
         self.penalty_function = ObstacleAvoidance._penalty(penalty, Ds, band)
+        #: the clearance [m] from which a link's penalty is zero with its slope (D ≤ the
+        #: penalty's flat_below ⇔ c ≥ D_s √(1 − flat_below) − s; +inf for the internal one):
+        #: where every link is this far, the penalty is not evaluated
+        self.reach = Ds * np.sqrt(1.0 - self.penalty_function.flat_below) - self.offset
         self._last = None
         self._penalised = None  # (clearances, P, slope) of the last _acting call
 
@@ -520,7 +533,10 @@ class ClearancePenalty(Criterion):
                                    clearance=clearance)
 
     def _penalty(self, clearance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(P(Dᵢ), ρᵢ ∂P(Dᵢ)/∂cᵢ) of the links' clearances cᵢ [m]."""
+        """(P(Dᵢ), ρᵢ ∂P(Dᵢ)/∂cᵢ) of the links' clearances cᵢ [m] (zeros where every link is
+        beyond :attr:`reach`)."""
+        if not np.any(clearance < self.reach):
+            return np.zeros(len(clearance)), np.zeros(len(clearance))
         u = (clearance + self.offset) / self.safety_radius
         p, dp, _ = self.penalty_function(1.0 - u * u)
         return p, self.weight * dp * (-2.0 * u / self.safety_radius)

@@ -163,6 +163,10 @@ class CollisionDistance(LinkDistance):
         for request in self.geometry_data.distanceRequests:
             request.gjk_tolerance = request.epa_tolerance = GJK_TOLERANCE
             request.enable_signed_distance = True
+        #: the pairs' distance results, each held once: references into the geometry data's
+        #: vector (its size is fixed once the pairs are added), which every query updates in
+        #: place; indexing the vector instead builds a new Python object at every read
+        self.results = list(self.geometry_data.distanceResults)
         #: the Pinocchio joint that carries each link geom
         self.joints = [int(self.geometry.geometryObjects[k].parentJoint) for k in range(self.links)]
         #: support (L, n): 1 where joint k moves link geom i (k on the chain to its joint)
@@ -207,8 +211,8 @@ class CollisionDistance(LinkDistance):
         q = np.asarray(q, dtype=float)
         self._place(q)
         pin.computeDistances(self.geometry, self.geometry_data)
-        results = self.geometry_data.distanceResults
-        value = np.array([results[k].min_distance for k in range(self.links)])
+        results = self.results
+        value = np.array([r.min_distance for r in results])
         if order < 1:
             return Clearances(value, None, None, self.offset)
         rows = list(range(self.links)) if rates_for is None else np.flatnonzero(rates_for(value)).tolist()
