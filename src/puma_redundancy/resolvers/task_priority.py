@@ -153,17 +153,24 @@ class ObstacleTaskPriority(Resolver):
         link (version 2) or joint (version 1, 0 = the elbow on the planar PUMA); activation: α_h."""
         return ("clearance", "critical_index", "activation")
 
-    def _is_critical(self, gap: np.ndarray) -> np.ndarray:
-        """The mask of the critical point's row among the elements' clearances ``gap``."""
-        mask = np.zeros(len(gap), dtype=bool)
-        mask[self._first + int(gap[self._first:].argmin())] = True
+    @staticmethod
+    def _critical_within(first: int, within: float):
+        """The ``rates_for`` of the distance: the mask of the critical point's row among the
+        elements' clearances (the candidates from row ``first``), where its clearance is
+        below ``within`` [m], else no row (no gradient nor curvature queried)."""
+        def mask(gap: np.ndarray) -> np.ndarray:
+            out = np.zeros(len(gap), dtype=bool)
+            k = first + int(gap[first:].argmin())
+            out[k] = gap[k] < within
+            return out
         return mask
 
-    def _critical(self, q, dq=None):
+    def _critical(self, q, dq=None, within=np.inf):
         """(the elements' :class:`..numerics.distance.Clearances`, with their gradients and
-        q̇ᵀ Hess q̇ where the joint rates ``dq`` are given, d [m], the critical point's row
-        in them, its index among the candidates, every link's clearance [m])."""
-        m = self.distance(q, dq, 0 if dq is None else 1, rates_for=self._is_critical)
+        q̇ᵀ Hess q̇ where the joint rates ``dq`` are given and the critical point is nearer
+        than ``within`` [m], d [m], the critical point's row in them, its index among the
+        candidates, every link's clearance [m])."""
+        m = self.distance(q, dq, 0 if dq is None else 1, rates_for=self._critical_within(self._first, within))
         gap = m.value
         crit = gap[self._first:]
         i = int(crit.argmin())
@@ -182,9 +189,11 @@ class ObstacleTaskPriority(Resolver):
         ddq = damped_acceleration(kin, task, self._no_gradient, 0.0, self.damping)  # q̈₁
         if self.obstacle is None:
             return ResolverOutput(ddq, {"clearance": np.inf, "critical_index": np.nan, "activation": 0.0})
-        m, d, row, i, clear = self._critical(kin.q, kin.dq)
+        # the critical point's ∇d and q̇ᵀ Hess d q̇ only where the escape can act (d below the
+        # activation distance, where a > 0)
+        m, d, row, i, clear = self._critical(kin.q, kin.dq, self.activation_distance)
         a = smoothstep(d, self.safety_distance, self.activation_distance)
-        if a > 0.0:  # the escape acts: the critical point's ∇d and q̇ᵀ Hess d q̇
+        if a > 0.0:  # the escape acts
             Jo, curv = m.gradient[row], m.curvature[row]
             ke = task.kp_velocity if self.escape_gain is None else self.escape_gain
             ko = task.kv if self.escape_damping is None else self.escape_damping
