@@ -406,13 +406,13 @@ def _quotient(a: Derivatives, b: Derivatives, along) -> Derivatives:
 
 
 @numba.njit(cache=True)
-def _all_but(f, count):
-    """(P1 (p,), P2 (p, p), P3 (p, p, p)): the products of all but one, two or three of the p
-    factors f, zero where excluded indices coincide, up to ``count`` (the others empty). No
-    division, so a factor may be zero. Compiled: formed at every control step, where
+def _all_but(f, count, scale):
+    """(P1 (p,), P2 (p, p), P3 (p, p, p)): ``scale`` times the products of all but one, two
+    or three of the p factors f, zero where excluded indices coincide, up to ``count`` (the
+    others empty). No division, so a factor may be zero. Compiled: formed at every control step, where
     numpy's masked products over p^count entries cost more than these loops."""
     p = f.shape[0]
-    P1 = np.ones(p)
+    P1 = np.full(p, scale)
     P2 = np.zeros((p, p) if count >= 2 else (0, 0))
     P3 = np.zeros((p, p, p) if count >= 3 else (0, 0, 0))
     for i in range(p):
@@ -422,7 +422,7 @@ def _all_but(f, count):
         for j in range(p if count >= 2 else 0):
             if j == i:
                 continue
-            s = 1.0
+            s = scale
             for l in range(p):
                 if l != i and l != j:
                     s *= f[l]
@@ -430,7 +430,7 @@ def _all_but(f, count):
             for t in range(p if count >= 3 else 0):
                 if t == i or t == j:
                     continue
-                s = 1.0
+                s = scale
                 for l in range(p):
                     if l != i and l != j and l != t:
                         s *= f[l]
@@ -438,16 +438,16 @@ def _all_but(f, count):
     return P1, P2, P3
 
 
-def _product(f, G, Hs, Rs, along) -> Derivatives:
-    """Π_i f_i of p factors (values f (p,), gradients G (p, n), Hessians Hs and rates Rs
-    (p, n, n) or None) by the product rule, with P1, P2, P3 the products of all but one,
-    two, three factors (no division, so a factor may be zero):
+def _product(f, G, Hs, Rs, along, scale: float = 1.0) -> Derivatives:
+    """``scale`` Π_i f_i of p factors (values f (p,), gradients G (p, n), Hessians Hs and
+    rates Rs (p, n, n) or None) by the product rule, with P1, P2, P3 ``scale`` times the
+    products of all but one, two, three factors (no division, so a factor may be zero):
 
         ∇h = Σ_i P1_i ∇f_i,   Hess h = Σ_i P1_i Hess f_i + Σ_{i≠j} P2_ij ∇f_i ∇f_jᵀ,
 
     and the rate along v with Ṗ1 = P2 ḟ, Ṗ2 = P3 ḟ, ḟ = G v, ∇ḟ = Hs v."""
-    P1, P2, P3 = _all_but(f, 1 if Hs is None else 2 if Rs is None else 3)
-    value, grad = float(np.prod(f)), P1 @ G
+    P1, P2, P3 = _all_but(f, 1 if Hs is None else 2 if Rs is None else 3, scale)
+    value, grad = float(P1[0] * f[0]), P1 @ G
     if Hs is None:
         return Derivatives(value, grad)
     hess = np.einsum("i,ikl->kl", P1, Hs) + G.T @ P2 @ G
@@ -563,7 +563,9 @@ class MinorsProduct(_JacobianCriterion):
                 f"m×m minors of J), got m = {m}, n = {n}")
         cols = [[j for j in range(n) if j != i] for i in range(n)]
         self._minors = JacobianMinors([list(range(m))] * n, cols, n)
-        self._signs = (-1.0) ** np.arange(n)
+        #: Π_i (−1)^i: the signed minors' product is this sign times the minors' (a sign
+        #: flip is exact in floating point, so either order gives the same numbers)
+        self._sign = float((-1.0) ** (n * (n - 1) // 2))
 
     def evaluate(self, q, dq, order=1, along=None):
         along = self._direction(order, along)
@@ -572,6 +574,4 @@ class MinorsProduct(_JacobianCriterion):
             HD = RD = None
         else:
             D, G, HD, RD = self._minors.evaluate(jacobian_derivatives(self.model, q, order, along), along)
-        s = self._signs
-        return _product(s * D, s[:, None] * G, None if HD is None else s[:, None, None] * HD,
-                        None if RD is None else s[:, None, None] * RD, along)
+        return _product(D, G, HD, RD, along, self._sign)
