@@ -216,7 +216,7 @@ class CollisionDistance(LinkDistance):
         if order < 1:
             return Clearances(value, None, None, self.offset)
         rows = list(range(self.links)) if rates_for is None else np.flatnonzero(rates_for(value)).tolist()
-        J = pin.computeJointJacobians(self.model, self.data, q)
+        J = pin.computeJointJacobians(self.model, self.data, q) if rows else None
         gradient = np.full((self.links, self.model.nv), np.nan)
         for k in rows:
             n_hat, p1 = results[k].normal, results[k].getNearestPoint1()
