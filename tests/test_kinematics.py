@@ -9,7 +9,7 @@ import pinocchio as pin
 import pytest
 
 from puma_redundancy.robot import puma560 as P
-from puma_redundancy.numerics.kinematic_derivatives import jacobian_derivatives
+from puma_redundancy.numerics.kinematic_derivatives import chain_inputs, jacobian_derivatives
 from puma_redundancy.robot.model import URDF_PATH
 
 #: Random configurations per check.
@@ -90,6 +90,11 @@ def test_compute_is_consistent_with_the_single_calls(task_robot, rng, sample_sta
     np.testing.assert_allclose(kin.J, task_robot.jacobian(q), rtol=0, atol=1e-14)
     np.testing.assert_allclose(kin.dx, task_robot.jacobian(q) @ dq, rtol=0, atol=1e-14)
     assert kin.M.shape == (task_robot.nq, task_robot.nq) and kin.nle.shape == (task_robot.nq,)
+    # the chain kernel's inputs taken from the state equal those of their own Pinocchio call
+    from_state = chain_inputs(task_robot, q, kin)
+    assert from_state[0] is kin.frame_jacobian
+    for a, b in zip(from_state, chain_inputs(task_robot, q)):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-14)
 
 
 def test_mass_matrix_symmetric_positive_definite(robot, rng, sample_state):

@@ -210,10 +210,14 @@ def jacobian_derivatives(model, q: np.ndarray, order: int = 2, along: np.ndarray
     return JacobianDerivatives(J, H, T if T.shape[1] else None, rate if rate.shape[1] else None)
 
 
-def chain_inputs(model, q: np.ndarray) -> tuple:
+def chain_inputs(model, q: np.ndarray, kin=None) -> tuple:
     """The arguments (J6, R, axes, C) of :func:`chain_derivatives` for ``model``'s task at
-    ``q`` [rad]: the tool frame's world-aligned Jacobian (one Pinocchio call, which updates
-    the frame's placement), its orientation, the task's tool axes and the task's map."""
-    J6 = pin.computeFrameJacobian(model.model, model.data, np.asarray(q, dtype=float), model.frame_id, _LWA)
+    ``q`` [rad]: the tool frame's world-aligned Jacobian and orientation, the task's tool axes
+    and the task's map. The first two come from ``kin`` (the model's
+    :class:`~..robot.model.Kinematics` at this very q) where it carries them, else from one
+    Pinocchio call (which updates the frame's placement)."""
     task = model.task
+    if kin is not None and kin.frame_jacobian is not None:
+        return kin.frame_jacobian, kin.frame_rotation, task.tool_axes, task.row_map
+    J6 = pin.computeFrameJacobian(model.model, model.data, np.asarray(q, dtype=float), model.frame_id, _LWA)
     return J6, model.data.oMf[model.frame_id].rotation, task.tool_axes, task.row_map

@@ -213,7 +213,7 @@ def _step(model, criterion, method, kin, w, kp, kv):
     extended system in one compiled call (:func:`_extended_kernel`)."""
     q, dq = kin.q, kin.dq
     d = criterion.evaluate(q, dq, order=2, along=dq)
-    return (d.value, *_extended_kernel(*chain_inputs(model, q), method == "minors", kin.J, kin.dJdq, d.gradient,
+    return (d.value, *_extended_kernel(*chain_inputs(model, q, kin), method == "minors", kin.J, kin.dJdq, d.gradient,
                                        d.hessian, d.hessian_rate, dq, w, float(kp), float(kv), COND_MAX,
                                        GUARD_BAND))
 

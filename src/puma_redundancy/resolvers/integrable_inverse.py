@@ -394,7 +394,7 @@ class IntegrableInverse(Resolver):
         energy = self.criterion.evaluate(q, dq)  # τ = ∇E = K(q − q_r)
         kp = task.kp if self.kp is None else self.kp
         kv = task.kv if self.kv is None else self.kv
-        ddq, f, A, unbalanced = _integrable_kernel(*chain_inputs(self.model, q), kin.J, self.K, energy.gradient,
+        ddq, f, A, unbalanced = _integrable_kernel(*chain_inputs(self.model, q, kin), kin.J, self.K, energy.gradient,
                                                    dq, kin.dJdq, task.w, float(kp), float(kv))
         if self.law == "thesis":  # q̈ = G(w − J̇q̇): 𝒦 [q̈ ; λ] = [0 ; w − J̇q̇]
             n = len(q)

@@ -43,6 +43,9 @@ class Kinematics:
         M: joint-space inertia matrix [kg m²] (n, n), symmetric.
         nle: Coriolis + centrifugal + gravity torques [N m] (n,).
         axes: joint axes in world (3, n), used for kinematic Hessians.
+        frame_jacobian: the tool frame's world-aligned Jacobian (6, n) [m/rad; 1/rad], linear
+            rows first (None where the state was not built by :meth:`RobotModel.compute`).
+        frame_rotation: the tool frame's orientation in world (3, 3) (None likewise).
     """
 
     q: np.ndarray
@@ -53,6 +56,8 @@ class Kinematics:
     M: np.ndarray
     nle: np.ndarray
     axes: np.ndarray
+    frame_jacobian: np.ndarray | None = None
+    frame_rotation: np.ndarray | None = None
 
     @property
     def dx(self) -> np.ndarray:
@@ -163,7 +168,8 @@ class RobotModel:
         # data, and the task's row selections copy it.
         J, dJdq = task.jacobian_and_bias(J6, acc.linear, acc.angular, J6[3:, :] @ dq, R)
         return Kinematics(q=q.copy(), dq=dq.copy(), x=task.coordinates(pose.translation, R),
-                          J=J, dJdq=dJdq, M=M, nle=nle.copy(), axes=J6[3:, :])
+                          J=J, dJdq=dJdq, M=M, nle=nle.copy(), axes=J6[3:, :], frame_jacobian=J6,
+                          frame_rotation=R.copy())
 
     def frame_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The tool frame's world position p [m] (3,) and orientation R (3, 3) at q."""
