@@ -2,9 +2,9 @@
 
 numba compiles for the host CPU by default: its instruction set and LLVM's cost model of
 that CPU. The kernels here are loops over arrays of a few to a few hundred entries (up to
-7 joints, 6 task rows), and on some hosts LLVM's model of the CPU turns them into wide
-vector code that runs several times slower than the same loops scheduled with LLVM's
-generic x86-64 model and the same instruction set (measured on an AMD Zen 5 host:
+7 joints, 6 task rows), and on some hosts, compiled with LLVM's model of the CPU, they run
+up to 2–3 times slower than compiled with LLVM's generic x86-64 model and the same
+instruction set (measured on an AMD Zen 5 host:
 ``docs/benchmark.md``, "The compiled kernels' CPU model"). So, unless the user names a CPU
 (``NUMBA_CPU_NAME``), the project asks numba for the generic model. The setting is
 numba's, for the whole process: it applies to every function numba compiles after the
