@@ -44,7 +44,7 @@ class Kinematics:
         nle: Coriolis + centrifugal + gravity torques [N m] (n,).
         axes: joint axes in world (3, n), used for kinematic Hessians.
         frame_jacobian: the tool frame's world-aligned Jacobian (6, n) [m/rad; 1/rad], linear
-            rows first (None where the state was not built by :meth:`RobotModel.compute`).
+            rows first (None for a state not built by :meth:`RobotModel.compute`).
         frame_rotation: the tool frame's orientation in world (3, 3) (None likewise).
     """
 
