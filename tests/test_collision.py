@@ -123,12 +123,11 @@ def test_clearance_penalty_is_zero_with_its_slope_beyond_its_reach():
         np.testing.assert_allclose(h_of.reach, reach, rtol=1e-12)
         L = distance.links
         for c, acting in ((reach + 1e-9, False), (reach - 1e-6, True)):
-            p, slope = h_of._penalty(np.full(L, c))
-            assert np.all((slope != 0.0) == acting) and np.all((p > 0.0) == acting)
-        # the shortcut gives what the penalty's own law gives there: zero
-        u = (reach + 1e-9 + h_of.offset) / h_of.safety_radius
-        P, dP, _ = h_of.penalty_function(1.0 - u * u)
-        assert np.all(P == 0.0) and np.all(dP == 0.0)
+            # the links evaluate sums are those where the penalty's own law acts
+            assert h_of._within_reach([c] * L) == (list(range(L)) if acting else [])
+            u = (c + h_of.offset) / h_of.safety_radius
+            P, dP, _ = h_of.penalty_function(1.0 - u * u)
+            assert np.all((dP != 0.0) == acting) and np.all((P > 0.0) == acting)
     assert np.all(ClearancePenalty(distance, "internal", SAFETY_DISTANCE).reach == np.inf)
 
 

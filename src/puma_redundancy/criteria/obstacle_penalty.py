@@ -505,8 +505,8 @@ class ClearancePenalty(Criterion):
         #: penalty's flat_below ⇔ c ≥ D_s √(1 − flat_below) − s; +inf for the internal one):
         #: where every link is this far, the penalty is not evaluated
         self.reach = Ds * np.sqrt(1.0 - self.penalty_function.flat_below) - self.offset
+        self._reach = self.reach.tolist()
         self._last = None
-        self._penalised = None  # (clearances, P, slope) of the last _acting call
 
     def clearances(self, q) -> np.ndarray:
         """Every link's clearance [m] at q (the last :meth:`evaluate`'s at this very ``q``)."""
@@ -515,41 +515,27 @@ class ClearancePenalty(Criterion):
         return self.distance(q, order=0).value[:self.distance.links]
 
     def evaluate(self, q, dq=None, order=1, along=None) -> ObstacleDerivatives:
-        """h and ∇h = Σᵢ ρᵢ P′(Dᵢ) (−2 (cᵢ + s)/D_s,ᵢ²) ∇cᵢ; order 2 is refused (no Hessian)."""
+        """h and ∇h = Σᵢ ρᵢ P′(Dᵢ) (−2 (cᵢ + s)/D_s,ᵢ²) ∇cᵢ, the sum over the links within
+        :attr:`reach` (h = 0, ∇h = 0 where there is none); order 2 is refused (no Hessian)."""
         if order >= 2:
             raise InvalidParameter("the collision distances give no Hessian; valid: a first-order method "
                                    "(gradient projection, task priority, the damper QP) on a 3-D obstacle")
-        L = self.distance.links
-        self._penalised = None
-        c = self.distance(q, order=1, rates_for=self._acting)
-        clearance = c.value[:L]
+        c = self.distance(q, order=1, rates_for=self._within_reach)
+        clearance = c.value[:self.distance.links]
         self._last = (q, clearance)
-        if self._penalised is not None and self._penalised[0] is c.value:
-            _, p, slope = self._penalised
-        else:  # a distance that computes every element's rates without asking
-            p, slope = self._penalty(clearance)
-        acting = slope != 0.0
-        return ObstacleDerivatives(float(self.weight @ p), slope[acting] @ c.gradient[:L][acting],
-                                   clearance=clearance)
-
-    def _penalty(self, clearance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(P(Dᵢ), ρᵢ ∂P(Dᵢ)/∂cᵢ) of the links' clearances cᵢ [m] (zeros where every link is
-        beyond :attr:`reach`)."""
-        if not np.any(clearance < self.reach):
-            return np.zeros(len(clearance)), np.zeros(len(clearance))
+        rows = self._within_reach(clearance.tolist()) if c.rows is None else c.rows
+        if not rows:
+            return ObstacleDerivatives(0.0, np.zeros(len(q)), clearance=clearance)
         u = (clearance + self.offset) / self.safety_radius
         p, dp, _ = self.penalty_function(1.0 - u * u)
-        return p, self.weight * dp * (-2.0 * u / self.safety_radius)
+        slope = self.weight * dp * (-2.0 * u / self.safety_radius)  # ρᵢ ∂P(Dᵢ)/∂cᵢ
+        return ObstacleDerivatives(float(self.weight @ p), slope[rows] @ c.gradient[rows], clearance=clearance)
 
-    def _acting(self, c: np.ndarray) -> np.ndarray:
-        """The elements whose penalty has a nonzero slope at clearances c (the links within
-        the penalty's reach): the only gradients :meth:`evaluate` sums. The penalty at c is
-        kept for :meth:`evaluate`."""
-        p, slope = self._penalty(c[:self.distance.links])
-        self._penalised = (c, p, slope)
-        mask = np.zeros(len(c), dtype=bool)
-        mask[:self.distance.links] = slope != 0.0
-        return mask
+    def _within_reach(self, values) -> list:
+        """The links whose clearance in ``values`` (a list [m], the links first) is below
+        :attr:`reach`: the only ones whose gradients :meth:`evaluate` sums."""
+        reach = self._reach
+        return [k for k in range(len(reach)) if values[k] < reach[k]]
 
 
 def obstacle_criterion(model, obstacle, robot=None, **params) -> Criterion:

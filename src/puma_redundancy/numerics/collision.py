@@ -204,31 +204,36 @@ class CollisionDistance(LinkDistance):
     def __call__(self, q, dq=None, order: int = 1, rates_for=None) -> Clearances:
         """Clearances (L,) [m]; at order 1 ∂c/∂q and, where q̇ is given, κ = q̇ᵀ Hess c q̇ by
         the central difference of ċ = ∇c·q̇ along q̇ (step :data:`CURVATURE_STEP` [rad] in
-        q). ``rates_for``: a function of the clearances (L,) giving the links (a boolean
-        mask) whose ∂c/∂q and κ are wanted, the others' rows left NaN (the distance queries
-        of κ are per link: a resolver that uses the links near the obstacle only asks for
-        them); default every link."""
+        q). ``rates_for``: a function of the clearances (a list of L floats) giving the
+        indices (a list) of the links whose ∂c/∂q and κ are wanted, the others' rows left
+        NaN (the distance queries of κ are per link: a resolver that uses the links near
+        the obstacle only asks for them); default every link."""
         q = np.asarray(q, dtype=float)
         self._place(q)
         pin.computeDistances(self.geometry, self.geometry_data)
         results = self.results
-        value = np.array([r.min_distance for r in results])
+        values = [r.min_distance for r in results]
+        value = np.array(values)
         if order < 1:
             return Clearances(value, None, None, self.offset)
-        rows = list(range(self.links)) if rates_for is None else np.flatnonzero(rates_for(value)).tolist()
-        J = pin.computeJointJacobians(self.model, self.data, q) if rows else None
-        gradient = np.full((self.links, self.model.nv), np.nan)
-        for k in rows:
-            n_hat, p1 = results[k].normal, results[k].getNearestPoint1()
-            gradient[k] = -(n_hat @ J[:3] + (pin.skew(p1) @ n_hat) @ J[3:]) * self.support[k]
+        rows = list(range(self.links)) if rates_for is None else rates_for(values)
+        gradient = np.empty((self.links, self.model.nv))
+        gradient.fill(np.nan)
+        if rows:
+            J = pin.computeJointJacobians(self.model, self.data, q)
+            for k in rows:
+                n_hat, p1 = results[k].normal, results[k].getNearestPoint1()
+                gradient[k] = -(n_hat @ J[:3] + (pin.skew(p1) @ n_hat) @ J[3:]) * self.support[k]
         curvature = None
         if dq is not None:
             dq = np.asarray(dq, dtype=float)
-            speed = float(np.linalg.norm(dq))
-            curvature = np.full(self.links, np.nan)
-            curvature[rows] = 0.0
-            if speed > 0 and len(rows):
-                step = (CURVATURE_STEP / speed) * dq
-                curvature[rows] = ((self._slopes(q + step, dq, rows) - self._slopes(q - step, dq, rows))
-                                   * (speed / (2.0 * CURVATURE_STEP)))
-        return Clearances(value, gradient, curvature, self.offset)
+            curvature = np.empty(self.links)
+            curvature.fill(np.nan)
+            if rows:
+                curvature[rows] = 0.0
+                speed = float(np.linalg.norm(dq))
+                if speed > 0:
+                    step = (CURVATURE_STEP / speed) * dq
+                    curvature[rows] = ((self._slopes(q + step, dq, rows) - self._slopes(q - step, dq, rows))
+                                       * (speed / (2.0 * CURVATURE_STEP)))
+        return Clearances(value, gradient, curvature, self.offset, rows)

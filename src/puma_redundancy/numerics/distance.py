@@ -578,12 +578,15 @@ class Clearances(NamedTuple):
         offset: s [m] (L,): c + s is the distance from the obstacle's core (its centre,
             axis or inner box) to the element's core (the planar capsules' axes), the
             length the penalties normalise (:class:`..criteria.obstacle_penalty.ClearancePenalty`).
+        rows: the elements whose gradient and κ were computed (a list of indices, those
+            ``rates_for`` named), the others' rows NaN; None: every element's.
     """
 
     value: np.ndarray
     gradient: np.ndarray | None
     curvature: np.ndarray | None
     offset: np.ndarray
+    rows: list | None = None
 
 
 class LinkDistance:
@@ -592,8 +595,9 @@ class LinkDistance:
     and κ where q̇ is given). :attr:`links` of the elements are the arm's links (the
     smallest link clearance is the run's clearance); any after them are extra
     candidates of a critical point (the planar arm's joints). ``rates_for``, a function of
-    the clearances (L,) giving a boolean mask, names the elements whose ∇c and κ the caller
-    uses; an implementation may leave the others' rows NaN (default: every element)."""
+    the clearances (a list of L floats [m]) giving a list of indices, names the elements
+    whose ∇c and κ the caller uses; an implementation may leave the others' rows NaN and
+    then says which it computed (:attr:`Clearances.rows`; default: every element)."""
 
     #: how many of the elements are links (the first ones)
     links: int

@@ -98,7 +98,7 @@ class ObstacleGradientProjection(Resolver):
     def solve(self, kin, task):
         ev = self.criterion.evaluate(kin.q, kin.dq)
         ddq = damped_acceleration(kin, task, ev.gradient, -self.gain, self.damping)
-        return ResolverOutput(ddq, {"h": ev.value, "clearance": float(ev.clearance.min())})
+        return ResolverOutput(ddq, {"h": ev.value, "clearance": min(ev.clearance.tolist())})
 
 
 class ObstacleExtendedJacobian(ExtendedJacobian):

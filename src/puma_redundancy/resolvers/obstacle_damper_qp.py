@@ -85,8 +85,14 @@ class ObstacleDamper:
     def _minima(self, q, dq=None):
         """(the links' :class:`..numerics.distance.Clearances`, with their gradients and
         q̇ᵀ Hess q̇ where the joint rates ``dq`` are given, every clearance dᵢ [m])."""
-        m = self.distance(q, dq, 0 if dq is None else 1, rates_for=lambda c: c < self.influence_distance)
+        m = self.distance(q, dq, 0 if dq is None else 1, rates_for=self._within_influence)
         return m, m.value
+
+    def _within_influence(self, values) -> list:
+        """The links whose clearance in ``values`` (a list [m]) is below the influence
+        distance: the rows of the QP."""
+        within = self.influence_distance
+        return [k for k, c in enumerate(values) if c < within]
 
     def clearances(self, kin) -> np.ndarray:
         """Every link's clearance dᵢ [m] at the state of ``kin`` (the ones :meth:`rows`
@@ -103,8 +109,8 @@ class ObstacleDamper:
         dq = kin.dq
         m, clear = self._minima(kin.q, dq)
         self._last = (kin, clear)
-        active = clear < self.influence_distance
-        if not active.any():
+        active = self._within_influence(clear.tolist()) if m.rows is None else m.rows
+        if not active:
             return self._no_rows
         xi = task.kp_velocity if self.rate is None else self.rate
         kv = task.kv if self.damping is None else self.damping

@@ -155,15 +155,14 @@ class ObstacleTaskPriority(Resolver):
 
     @staticmethod
     def _critical_within(first: int, within: float):
-        """The ``rates_for`` of the distance: the mask of the critical point's row among the
-        elements' clearances (the candidates from row ``first``), where its clearance is
+        """The ``rates_for`` of the distance: the critical point's row among the elements'
+        clearances (a list [m]; the candidates from row ``first``), where its clearance is
         below ``within`` [m], else no row (no gradient nor curvature queried)."""
-        def mask(gap: np.ndarray) -> np.ndarray:
-            out = np.zeros(len(gap), dtype=bool)
-            k = first + int(gap[first:].argmin())
-            out[k] = gap[k] < within
-            return out
-        return mask
+        def rows(values) -> list:
+            crit = values[first:]
+            d = min(crit)
+            return [first + crit.index(d)] if d < within else []
+        return rows
 
     def _critical(self, q, dq=None, within=np.inf):
         """(the elements' :class:`..numerics.distance.Clearances`, with their gradients and
@@ -171,10 +170,10 @@ class ObstacleTaskPriority(Resolver):
         than ``within`` [m], d [m], the critical point's row in them, its index among the
         candidates, every link's clearance [m])."""
         m = self.distance(q, dq, 0 if dq is None else 1, rates_for=self._critical_within(self._first, within))
-        gap = m.value
-        crit = gap[self._first:]
-        i = int(crit.argmin())
-        return m, float(crit[i]), self._first + i, i, gap[:self.distance.links]
+        crit = m.value[self._first:].tolist()
+        d = min(crit)
+        i = crit.index(d)
+        return m, d, self._first + i, i, m.value[:self.distance.links]
 
     def critical_point(self, q, dq=None) -> CriticalPoint:
         """The critical point at (q, q̇): the point of the links (version 2) or the joint
@@ -201,7 +200,7 @@ class ObstacleTaskPriority(Resolver):
             dd_cmd = ko * (escape - Jo @ kin.dq)  # d̈ that realises it
             A = null_component(kin.J, Jo)  # (J_o P)ᵀ
             ddq = ddq + (self.alpha * a * (dd_cmd - curv - Jo @ ddq) / (Jo @ A + self.sr_damping**2)) * A
-        return ResolverOutput(ddq, {"clearance": float(clear.min()), "critical_index": float(i),
+        return ResolverOutput(ddq, {"clearance": min(clear.tolist()), "critical_index": float(i),
                                     "activation": a})
 
 
