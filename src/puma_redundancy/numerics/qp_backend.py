@@ -36,6 +36,7 @@ import math
 from abc import ABC, abstractmethod
 from typing import NamedTuple
 
+import numba
 import numpy as np
 
 from ..errors import InvalidParameter
@@ -66,6 +67,40 @@ SLACK_WEIGHT = 1e6
 PROX_RHO, PROX_MU_EQ, PROX_MU_IN = 1e-9, 1e-7, 1e-6
 
 BACKENDS = ("proxsuite", "qpsolvers")
+
+
+@numba.njit(cache=True)
+def largest_residual(x, lb, ub, C, l, u, A, b, with_task):
+    """max(0, lb − x, x − ub, l − Cx, Cx − u and, with ``with_task``, |Ax − b|) over every
+    element, +inf where one of them is NaN: the residual a QP's solution is accepted on.
+
+    One compiled pass: the numpy form (four differences, two products, a concatenation and
+    a reduction) costs a QP resolver's step more than its arithmetic does."""
+    worst = 0.0
+    n = x.shape[0]
+    for i in range(n):
+        low, high = lb[i] - x[i], x[i] - ub[i]
+        if low != low or high != high:
+            return np.inf
+        worst = max(worst, low, high)
+    for k in range(C.shape[0]):
+        s = 0.0
+        for i in range(n):
+            s += C[k, i] * x[i]
+        low, high = l[k] - s, s - u[k]
+        if low != low or high != high:
+            return np.inf
+        worst = max(worst, low, high)
+    if with_task:
+        for k in range(A.shape[0]):
+            s = 0.0
+            for i in range(n):
+                s += A[k, i] * x[i]
+            r = abs(s - b[k])
+            if r != r:
+                return np.inf
+            worst = max(worst, r)
+    return worst
 
 
 class QPProblem(NamedTuple):
@@ -118,15 +153,9 @@ class QPProblem(NamedTuple):
 
     def violation(self, x: np.ndarray, with_task: bool) -> float:
         """Largest constraint residual of x (the task equality only if ``with_task``); +inf
-        for a NaN in x."""
-        parts = [self.lb - x, x - self.ub]
-        if len(self.l):
-            Cx = self.C.dot(x)
-            parts += [self.l - Cx, Cx - self.u]
-        if with_task and len(self.b):
-            parts.append(np.abs(self.A.dot(x) - self.b))
-        v = float(np.concatenate(parts).max())
-        return max(0.0, v) if v == v else math.inf
+        for a NaN in x (:func:`largest_residual`)."""
+        return largest_residual(np.asarray(x, dtype=float), self.lb, self.ub, self.C, self.l, self.u, self.A,
+                                self.b, with_task)
 
 
 class QPSolution(NamedTuple):

@@ -135,7 +135,7 @@ class ObstacleDamperQP(AccelerationQP):
         # the QP's diagnostics are a fresh dict of this call (AccelerationQP._diag): completed in place
         damper = self.damper
         out.diagnostics["clearance"] = (np.inf if damper.obstacle is None
-                                        else float(damper.clearances(kin).min()))
+                                        else min(damper.clearances(kin).tolist()))
         return out
 
 
