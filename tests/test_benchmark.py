@@ -35,13 +35,16 @@ def test_markdown_table_has_one_row_per_resolver_with_its_ratios(bench, tmp_path
                      r"\| ([^|]+) \| ([^|]+) \|$", re.M)
     rows = {m.group(1): m for m in row.finditer(text)}
     assert set(rows) == {"transpose", "obstacle_task_priority", "qp_velocity"}
+    def rounding(a, b):  # |round(a/b, 2) − a'/b'| for a', b' rounded to 0.1 µs: at most this
+        return 0.005 + 0.05 * (1 + a / b) / b + 1e-12
+
     for m in rows.values():  # the ratios and "met" say what the figures say
         floor, step, solve = float(m.group(3)), float(m.group(4)), float(m.group(6))
-        assert abs(float(m.group(5)) - step / floor) <= 0.006
+        assert abs(float(m.group(5)) - step / floor) <= rounding(step, floor)
         if peer is None:
             assert m.group(7) == "–" and "not installed" in text
             continue
-        assert abs(float(m.group(7)) - solve / peer) <= 0.006
+        assert abs(float(m.group(7)) - solve / peer) <= rounding(solve, peer)
         if min(abs(step - 2 * floor), abs(solve - peer / 3)) > 0.2:  # the table's figures are rounded
             met = step <= 2 * floor and solve <= peer / 3
             assert (m.group(8).strip() == "yes") == met, m.group(0)

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from puma_redundancy.criteria import make_criterion
-from puma_redundancy.criteria.joint_range import THESIS_BETA, THESIS_CHI, VelocityRoom, _velocity_room
+from puma_redundancy.criteria.joint_range import THESIS_CHI, VelocityRoom, _velocity_room
+from puma_redundancy.robot import puma560 as P
 from puma_redundancy.errors import InvalidParameter
 from puma_redundancy.numerics.joint_bounds import VELOCITY_MARGIN
 from puma_redundancy.control.loop import Record
@@ -68,7 +69,7 @@ def test_h2_outside_the_range_stops_and_does_not_push_out(model):
 
 def _sharp_h3(model, q):
     """h3 with the sharp min/max of the thesis's bounds (no smoothing)."""
-    c = THESIS_CHI * np.array(THESIS_BETA)
+    c = THESIS_CHI * np.array(P.DECELERATION)
     eta_max = np.minimum(model.qdot_max, c * (model.q_max - q))
     eta_min = np.maximum(-model.qdot_max, c * (model.q_min - q))
     return float(np.sum(((eta_max + eta_min) / 2 / (eta_max - eta_min)) ** 2))
@@ -130,6 +131,29 @@ def test_derivatives_on_both_arms(name, robot, rng, sample_state, fd):
                          (d.hessian_rate, fd(lambda s: ev(at + s[0] * v, 2).hessian, np.zeros(1), H)[..., 0])):
             np.testing.assert_allclose(got, ref, rtol=0, atol=1e-6 * max(1.0, np.abs(ref).max()))
         np.testing.assert_array_equal(d.hessian, np.diag(np.diag(d.hessian)))  # one term per joint
+
+
+def test_h3_takes_its_beta_from_the_robot(model):
+    """h3's default β is the robot's deceleration: the thesis's on the planar PUMA (its
+    description and RobotModel.planar_puma), the default on every joint of a robot whose
+    description gives none, even one with the PUMA's three joints."""
+    from puma_redundancy.app.scenarios.core import robot_model
+    from puma_redundancy.app.scenarios import resolve_params
+    from puma_redundancy.robot.model import DEFAULT_DECELERATION
+
+    def c_of(m):
+        return make_criterion("joint_limits_h3", m).c
+
+    np.testing.assert_array_equal(c_of(model), THESIS_CHI * np.array(P.DECELERATION))
+    np.testing.assert_array_equal(c_of(robot_model(resolve_params("pinv"))), THESIS_CHI * np.array(P.DECELERATION))
+    full = robot_model(resolve_params("pinv", ["robot=puma560", "task.kind=position_axis"]))
+    np.testing.assert_array_equal(c_of(full), THESIS_CHI * np.array(P.FULL_DECELERATION))
+    other = RobotModel(model.model, "tool", (0, 2))  # three joints, no deceleration given
+    np.testing.assert_array_equal(c_of(other), np.full(3, THESIS_CHI * DEFAULT_DECELERATION))
+    panda = robot_model(resolve_params("panda_pose_pinv"))
+    np.testing.assert_array_equal(c_of(panda), np.full(7, THESIS_CHI * DEFAULT_DECELERATION))
+    with pytest.raises(ValueError, match="deceleration must be 3 values > 0"):
+        RobotModel(model.model, "tool", (0, 2), deceleration=[1.0, -1.0, 1.0])
 
 
 def test_h3_bad_parameters(model):
@@ -221,7 +245,8 @@ def test_velocity_room_kernel_matches_numpy(beta, rng):
     first and second order, on the PUMA (thesis β) and a 7-joint arm."""
     n = 3 if beta is None else len(beta)
     lo, hi, vmax = -np.linspace(1.0, 2.5, n), np.linspace(1.5, 3.0, n), np.full(n, 2.0)
-    model = type("Limits", (), {"q_min": lo, "q_max": hi, "qdot_max": vmax})()
+    limits = {"q_min": lo, "q_max": hi, "qdot_max": vmax, "deceleration": np.array(P.DECELERATION)}
+    model = type("Limits", (), limits)()  # its deceleration: the β of beta None
     crit = VelocityRoom(model, beta=beta)
     for _ in range(100):
         q = rng.uniform(lo - 0.3, hi + 0.3)

@@ -167,14 +167,15 @@ def display(tmp_path):
 
 
 def test_the_viewer_replays_at_the_asked_speed(saved_run, display, tmp_path):
-    """The viewer paces the 0.5 s record at real time × --speed: slowed 4 times it cannot end
-    before 2 s, and it takes over a second more than sped up 4 times (0.125 s of pacing; the
-    window's start-up, the same in both, overlaps the first frames)."""
+    """The viewer paces the 0.5 s record at real time × --speed: slowed 10 times it cannot end
+    before 5 s, and it takes over a second more than sped up 4 times (0.125 s of pacing). The
+    window's start-up (2–3.5 s here), the same in both, overlaps the first frames, so the
+    slow replay's 5 s of pacing keep the gap above a second whatever the start-up takes."""
     elapsed = {}
-    for speed in ("0.25", "4"):
+    for speed in ("0.1", "4"):
         start = time.perf_counter()
         r = run(REPLAY, str(saved_run / "o"), "--speed", speed, cwd=tmp_path, env=_env(DISPLAY=display))
         elapsed[speed] = time.perf_counter() - start
         assert r.returncode == 0, r.stderr
-    assert elapsed["0.25"] >= 0.5 / 0.25 and elapsed["0.25"] - elapsed["4"] > 1.0, elapsed
+    assert elapsed["0.1"] >= 0.5 / 0.1 and elapsed["0.1"] - elapsed["4"] > 1.0, elapsed
     assert list(tmp_path.iterdir()) == []

@@ -117,7 +117,9 @@ def test_full_puma_with_joints_1_4_6_locked_is_the_planar_puma():
     full = ROBOTS.get("puma560")()
     locked = replace(full, name="puma560_locked_146",
                      locked=tuple((P.FULL_JOINT_NAMES[i], 0.0) for i in (0, 3, 5)),
-                     armature=tuple(full.armature[i] for i in P.ACTIVE), home=tuple(full.home[i] for i in P.ACTIVE))
+                     armature=tuple(full.armature[i] for i in P.ACTIVE), home=tuple(full.home[i] for i in P.ACTIVE),
+                     deceleration=tuple(full.deceleration[i] for i in P.ACTIVE))
+    assert locked.deceleration == P.DECELERATION  # the full arm's β on the planar chain's joints
     mf = locked.load().model
     mp = _loaded("puma560_planar").model
     df, dp = mf.createData(), mp.createData()

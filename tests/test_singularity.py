@@ -534,12 +534,14 @@ def test_run_singularity_metrics(puma):
     q_sing = S.singular_set(0.2)["folded_wrist"][0]
     q_reg = np.deg2rad([20.0, 75.0, 150.0])
     rows = np.array([q_reg, q_sing, [np.nan] * 3])
-    m = S.run_singularity_metrics(rows)
+    m = S.run_singularity_metrics(rows, puma)
     assert m["min_manipulability_m2"] < 1e-15
     assert len(m["min_abs_minor_m2"]) == 3 and max(m["min_abs_minor_m2"]) < 1e-15
-    m = S.run_singularity_metrics(rows[:1])
+    m = S.run_singularity_metrics(rows[:1], puma)
     assert m["min_manipulability_m2"] == pytest.approx(S.manipulability(puma.jacobian(q_reg)))
-    assert S.run_singularity_metrics(np.zeros((4, 7)))["min_manipulability_m2"] is None
+    # no model, or one of other joints: no figure (a run's rows say nothing of its robot)
+    assert S.run_singularity_metrics(rows)["min_manipulability_m2"] is None
+    assert S.run_singularity_metrics(np.zeros((4, 7)), puma)["min_manipulability_m2"] is None
 
 
 # -- CLI ---------------------------------------------------------------------------------------------

@@ -143,8 +143,8 @@ def constraint_metrics(record) -> dict:
 def compute_metrics(record, params: dict, model=None) -> dict:
     """All metrics of :data:`METRIC_KEYS` for a Record and its resolved parameter tree
     (needed: payload, obstacle, trajectory.period and revolutions; task.kind, default
-    planar). ``model``: the run's RobotModel, for the singularity metrics (default the
-    planar PUMA for a 3-joint run).
+    planar). ``model``: the run's RobotModel, for the singularity metrics (None without
+    it).
 
     Position errors are per world axis of the task (``max_err_y_mm`` None for the planar
     task) and as a norm (``max_err_mm`` = ``max_pos_err_mm``, the largest norm over the

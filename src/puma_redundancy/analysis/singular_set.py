@@ -353,16 +353,14 @@ def classify(model, q) -> Classification:
 
 
 def run_singularity_metrics(q_rows: np.ndarray, model: RobotModel | None = None) -> dict:
-    """Metrics of a run's joint positions (N, n) on ``model`` (default the planar PUMA, for
-    n = 3): the smallest manipulability √det(JJᵀ) [m²/rad² for the planar task] and, per
+    """Metrics of a run's joint positions (N, n) on ``model`` (the run's robot): the smallest
+    manipulability √det(JJᵀ) [m²/rad² for the planar task] and, per
     signed m × m minor, the smallest |Mn_i| over the run. A singularity needs all minors
     zero at once: the manipulability (‖Mn‖) is the indicator, the single minors show how
     close each column subset came to dependent. None when there is no finite row or no
     model of the run's joints."""
 
     q_rows = np.asarray(q_rows, dtype=float)
-    if model is None and q_rows.ndim == 2 and q_rows.shape[1] == 3:
-        model = RobotModel.planar_puma()
     if model is None or q_rows.ndim != 2 or q_rows.shape[1] != model.nq or \
             not np.any(np.all(np.isfinite(q_rows), axis=1)):
         return {"min_manipulability_m2": None, "min_abs_minor_m2": None}

@@ -41,7 +41,7 @@ def task_kinds(robot: str) -> tuple[str, ...]:
     plane (its position Jacobian at home has rank 2: the planar PUMAs), the 3-D kinds for
     every other."""
     loaded = robot_description(robot).load()
-    model = RobotModel(loaded.model, loaded.tool_frame, Task("position"))
+    model = RobotModel(loaded.model, loaded.tool_frame, Task("position"), deceleration=loaded.deceleration)
     planar = np.linalg.matrix_rank(model.jacobian(loaded.home), tol=1e-9) < 3
     return ("planar",) if planar else tuple(k for k in TASK_KINDS if k != "planar")
 

@@ -44,13 +44,9 @@ from ..errors import InvalidParameter
 from .criterion import Criterion, register_criterion
 from .separable import separable_derivatives
 
-#: Deceleration coefficients β [1/s] and scale χ of the thesis's h3 run (ch. III; β at
-#: the middle of its interval, χ = 0.5), for the planar PUMA's three joints.
-THESIS_BETA = (1.06, 2.12, 2.12)
+#: Scale χ of the thesis's h3 run (ch. III); its β are the robot's
+#: (:attr:`..robot.model.RobotModel.deceleration`).
 THESIS_CHI = 0.5
-#: β [1/s] of every joint of an arm the thesis gives no values for: its elbow's and
-#: wrist's 2.12 1/s (its shoulder's 1.06 is for the heaviest joint of its arm).
-DEFAULT_BETA = 2.12
 #: ε [rad/s] of the smooth minimum in h3: 10 % of the 2 rad/s velocity limit, so the
 #: smoothed bound differs from the sharp one by at most ε/2 = 0.1 rad/s, and the Hessian
 #: stays below (χβ)²/ε ≈ 5.6 per joint (the sharp form jumps there). Measured on
@@ -133,9 +129,8 @@ class VelocityRoom(Criterion):
     Args:
         model: gives q_min, q_max [rad] and q̇_max [rad/s].
         chi: scale χ (scalar or per joint), > 0.
-        beta: deceleration coefficients β [1/s] per joint, > 0 (default: the thesis's
-            for a 3-joint arm, the PUMA's; on any other arm :data:`DEFAULT_BETA` on every
-            joint).
+        beta: deceleration coefficients β [1/s] per joint, > 0 (default: the robot's,
+            ``model.deceleration``; without a model the planar PUMA's, the thesis's).
         smoothing: ε [rad/s] of the smooth minimum, > 0.
     """
 
@@ -145,7 +140,7 @@ class VelocityRoom(Criterion):
         self.lo, self.hi, self.vmax = _limits(model)
         n = len(self.lo)
         if beta is None:
-            beta = THESIS_BETA if n == len(THESIS_BETA) else DEFAULT_BETA
+            beta = P.DECELERATION if model is None else model.deceleration
         try:
             c = np.broadcast_to(np.asarray(chi, dtype=float), (n,)) * np.broadcast_to(
                 np.asarray(beta, dtype=float), (n,))

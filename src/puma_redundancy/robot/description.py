@@ -74,6 +74,9 @@ class RobotDescription:
             MJCF's joint armature (0 for a URDF, which has no field for it).
         home: home posture [rad]; ``None``: the MJCF's ``home`` keyframe if any, else the
             neutral configuration (every joint at 0).
+        deceleration: deceleration coefficients β [1/s] per controlled joint (the
+            velocity-aware joint-limit criterion's, :class:`..model.RobotModel`); ``None``:
+            :data:`..model.DEFAULT_DECELERATION` on every joint.
         summary: one line for listings.
     """
 
@@ -84,6 +87,7 @@ class RobotDescription:
     locked: tuple[tuple[str, float], ...] = ()
     armature: tuple[float, ...] | None = None
     home: tuple[float, ...] | None = None
+    deceleration: tuple[float, ...] | None = None
     summary: str = ""
 
     def load(self) -> "LoadedRobot":
@@ -104,6 +108,7 @@ class LoadedRobot:
         home: home posture [rad] (nq,).
         joint_names: the model's joints, in its order (the plant's qpos order too).
         link_geoms: the plant's geoms that take part in obstacle contacts and clearances.
+        deceleration: β [1/s] per controlled joint, or None (the description's).
     """
 
     def __init__(self, description: RobotDescription, model: pin.Model, home: np.ndarray,
@@ -114,6 +119,7 @@ class LoadedRobot:
         self.home = home
         self.joint_names = tuple(model.names[j] for j in range(1, model.njoints))
         self.link_geoms = link_geoms
+        self.deceleration = description.deceleration
         self._build_spec = build_spec
 
     @property
@@ -287,6 +293,10 @@ def _load(desc: RobotDescription) -> LoadedRobot:
         if len(desc.armature) != model.nv:
             raise InvalidParameter(f"robot {desc.name!r}: {len(desc.armature)} armature values; valid: {model.nv}")
         model.armature = np.array(desc.armature, dtype=float)
+    if desc.deceleration is not None and not (len(desc.deceleration) == model.nv
+                                              and all(b > 0 for b in desc.deceleration)):
+        raise InvalidParameter(f"robot {desc.name!r}: deceleration {list(desc.deceleration)}; valid: {model.nv} "
+                               "values > 0 [1/s]")
     _mjcf_limits(desc, model, source_spec, kind)
     for label, v in (("effort", model.effortLimit), ("velocity", model.velocityLimit)):
         if not np.all(np.isfinite(v) & (v > 0)):
@@ -423,14 +433,17 @@ def _erd(relative: str) -> str:
 register_robot(RobotDescription(
     name="puma560_planar", source=str(MODELS_DIR / "puma560_planar.urdf"), tool_frame="tool",
     plant=str(MODELS_DIR / "puma560_planar.xml"), armature=P.ARMATURE, home=P.HOME,
+    deceleration=P.DECELERATION,
     summary="the thesis's planar PUMA 560: joints 2, 3, 5 (joints 1, 4, 6 locked at 0), x-z plane"))
 register_robot(RobotDescription(
     name="puma560_planar_thesis", source=str(MODELS_DIR / "puma560_planar_thesis.urdf"), tool_frame="tool",
     plant=str(MODELS_DIR / "puma560_planar_thesis.xml"), armature=P.ARMATURE, home=P.HOME,
+    deceleration=P.DECELERATION,
     summary="the planar PUMA 560 in the thesis's own geometry: a3 = -0.0203 m, d4 = 0.4331 m, L = 0.0563 m"))
 register_robot(RobotDescription(
     name="puma560", source=str(MODELS_DIR / "puma560.urdf"), tool_frame="tool",
     plant=str(MODELS_DIR / "puma560.xml"), armature=P.FULL_ARMATURE, home=P.FULL_HOME,
+    deceleration=P.FULL_DECELERATION,
     summary="PUMA 560, six joints (Corke & Armstrong-Hélouvry 1994), tool 0.20 m beyond the flange"))
 register_robot(RobotDescription(
     name="panda", source=_erd("panda_description/urdf/panda.urdf"), tool_frame="panda_hand_tcp",

@@ -30,6 +30,12 @@ MJCF_PATH = MODELS_DIR / "puma560_planar.xml"
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
+#: Deceleration coefficient β [1/s] of every joint of an arm whose description gives none
+#: (the velocity-aware joint-limit criterion h3, :class:`..criteria.joint_range.VelocityRoom`):
+#: the thesis's 2.12 1/s of the planar PUMA's elbow and wrist (its shoulder's 1.06 1/s is
+#: for the heaviest joint of its arm, :data:`.puma560.DECELERATION`).
+DEFAULT_DECELERATION = 2.12
+
 
 @dataclass(frozen=True)
 class Kinematics:
@@ -75,10 +81,13 @@ class RobotModel:
             task (two axes: ``planar``, three: ``position``).
         tau_max: torque limits [N m]; defaults to the model's effort limits.
         qdot_max: velocity limits [rad/s]; defaults to the model's velocity limits.
+        deceleration: deceleration coefficients β [1/s] per joint, > 0 (the rate at which a
+            joint's admissible speed falls to zero at its position limit); defaults to
+            :data:`DEFAULT_DECELERATION` on every joint.
     """
 
     def __init__(self, model: pin.Model, tool_frame: str = "tool", task=(0, 2), tau_max=None,
-                 qdot_max=None):
+                 qdot_max=None, deceleration=None):
         if model.nq != model.nv:
             raise ValueError(f"only fixed-base revolute arms are supported (nq={model.nq}, nv={model.nv})")
         if not model.existFrame(tool_frame):
@@ -95,6 +104,11 @@ class RobotModel:
         self.q_max = np.array(model.upperPositionLimit, dtype=float)
         self.qdot_max = np.array(model.velocityLimit if qdot_max is None else qdot_max, dtype=float)
         self.tau_max = np.array(model.effortLimit if tau_max is None else tau_max, dtype=float)
+        beta = np.array(np.full(model.nv, DEFAULT_DECELERATION) if deceleration is None else deceleration,
+                        dtype=float)
+        if beta.shape != (model.nv,) or not np.all(beta > 0):
+            raise ValueError(f"deceleration must be {model.nv} values > 0 [1/s], got {deceleration!r}")
+        self.deceleration = beta
         self._base_inertias = [pin.Inertia(model.inertias[i]) for i in range(model.njoints)]
         self.payload_mass = 0.0
         self.payload_offset = np.zeros(3)
@@ -108,7 +122,7 @@ class RobotModel:
         ``model.armature`` (the URDF format has no field for them)."""
         model = pin.buildModelFromUrdf(str(urdf_path))
         model.armature = np.array(P.ARMATURE)
-        return cls(model, "tool", (0, 2))
+        return cls(model, "tool", (0, 2), deceleration=P.DECELERATION)
 
     @property
     def nq(self) -> int:
@@ -125,7 +139,8 @@ class RobotModel:
 
     def with_task(self, task: Task) -> "RobotModel":
         """The same robot (its own data and payload state) with another task."""
-        return RobotModel(pin.Model(self.model), self.tool_frame, task, self.tau_max, self.qdot_max)
+        return RobotModel(pin.Model(self.model), self.tool_frame, task, self.tau_max, self.qdot_max,
+                          self.deceleration)
 
     # -- payload ----------------------------------------------------------------------
     def set_payload(self, mass: float, offset=None) -> None:

@@ -174,6 +174,16 @@ FULL_LINK1_INERTIA = (0.175, 0.35, 0.175)
 #: elbow bent, wrist near the vertical, inside every range.
 HOME = tuple(np.deg2rad((-30.0, 165.0, -5.0)))
 
+#: Deceleration coefficients β [1/s] of the planar chain's joints 2, 3, 5 (the thesis's h3
+#: run, ch. III: β at the middle of the interval it gives): the rate at which a joint's
+#: admissible speed falls to zero at its position limit, half as fast for the shoulder, the
+#: heaviest joint (:class:`..criteria.joint_range.VelocityRoom`).
+DECELERATION = (1.06, 2.12, 2.12)
+
+#: β [1/s] of the full arm's six joints: :data:`DECELERATION` on joints 2, 3, 5, and on
+#: joints 1, 4, 6 (the thesis gives none) the elbow's and wrist's 2.12 1/s.
+FULL_DECELERATION = (2.12, DECELERATION[0], DECELERATION[1], 2.12, DECELERATION[2], 2.12)
+
 #: Home posture of the full arm [rad]: :data:`HOME` in Corke's convention (θ = −q for θ2, θ3,
 #: θ5), joints 1, 4, 6 at 0, the planar chain's locked values.
 FULL_HOME = (0.0, -HOME[0], -HOME[1], 0.0, -HOME[2], 0.0)

@@ -562,7 +562,7 @@ def robot_model(tree: dict, loaded=None) -> RobotModel:
     loaded = load_robot(tree) if loaded is None else loaded
     t = tree["task"]
     task = Task(t["kind"], reference=t.get("reference"), axis=t["axis"])
-    return RobotModel(loaded.model, t["frame"] or loaded.tool_frame, task)
+    return RobotModel(loaded.model, t["frame"] or loaded.tool_frame, task, deceleration=loaded.deceleration)
 
 
 def trajectory_of(tree: dict, task: Task):
