@@ -73,6 +73,22 @@ def test_gradient_and_curvature_against_finite_differences(robot, shape):
         np.testing.assert_allclose(c.curvature[far], second[far], rtol=0, atol=1e-5)
 
 
+@pytest.mark.parametrize("robot", ROBOTS)
+@pytest.mark.parametrize("shape", ["sphere", "box"])
+def test_the_nearest_link_is_the_smallest_clearance(robot, shape):
+    """nearest() (coal's nearest pair, one distance read) names the link of the smallest
+    clearance and gives that clearance (to coal's round-off under penetration, where EPA's
+    last bits vary between two queries of one state), after any other query."""
+    loaded, distance = _distance(robot, shape)
+    states = random_states(loaded, 8, 5)[0]
+    for q, other in zip(states, states[::-1]):
+        distance(other, order=0)
+        value = distance(q, order=0).value
+        distance(other, order=0)
+        k, clearance = distance.nearest(q)
+        assert k == int(value.argmin()) and clearance == pytest.approx(value.min(), rel=0, abs=1e-15)
+
+
 def test_rotated_box_is_the_box_of_swapped_extents():
     """The plant places the orientation: a box turned 90° about z is the box of its x and
     y half-extents swapped."""

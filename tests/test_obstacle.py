@@ -477,7 +477,8 @@ def test_damper_rows_bound_the_distance_acceleration(arm, rng):
 
 def test_damper_rows_are_the_distance_laws(arm, rng):
     """rows() (q̇ᵀ Hess dᵢ q̇ without the Hessian) equals the rows built from the distances'
-    gradients and Hessians, and clearances(kin) the distances' clearances."""
+    gradients and Hessians, clearances(kin) the distances' clearances and
+    smallest_clearance(kin) their minimum."""
     model, obstacle, radii = arm
     damper = make_resolver("obstacle_damper_qp", obstacle=obstacle, link_radius=radii).damper
     checked = 0
@@ -492,7 +493,9 @@ def test_damper_rows_are_the_distance_laws(arm, rng):
         assert G.shape == (active.sum(), model.nq)
         np.testing.assert_allclose(G, G_ref, rtol=0, atol=1e-13)
         np.testing.assert_allclose(h, h_ref, rtol=1e-10, atol=1e-10)
+        # with rows or without (then the distances were not all read), the same clearances
         np.testing.assert_allclose(damper.clearances(kin), d, rtol=0, atol=1e-14)
+        assert damper.smallest_clearance(kin) == pytest.approx(d.min(), abs=1e-14)
         checked += bool(active.any())
     assert checked >= 5
 

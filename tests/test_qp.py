@@ -15,7 +15,7 @@ from puma_redundancy.numerics.joint_bounds import (POSITION_MARGIN, VELOCITY_MAR
 from puma_redundancy.numerics.linalg import closest_solution
 from puma_redundancy.numerics.qp_backend import (FEAS_TOL, ProxsuiteBackend, QPProblem, QPSolution, TaskRelaxingQP,
                                                  _accept_on_task, _equality_minimiser,
-                                                 largest_residual)
+                                                 residuals)
 from puma_redundancy.resolvers import TaskCommand, make_resolver
 from puma_redundancy.resolvers.qp import TORQUE_MARGIN, AccelerationQP, ConstraintProvider
 from puma_redundancy.app.scenarios import run_scenario
@@ -294,32 +294,40 @@ def test_acceptance_projects_onto_the_task(rng, n, m, k):
                 want = y + np.linalg.lstsq(p.A, p.b - p.A @ y, rcond=None)[0]
                 np.testing.assert_allclose(got[0], want, rtol=0, atol=1e-13)
                 np.testing.assert_allclose(p.A @ got[0], p.b, rtol=0, atol=1e-13)
-                assert got[1] == pytest.approx(np.linalg.norm(p.A @ got[0] - p.b), abs=1e-15)
+                # the slack: ‖A x − b‖ to the rounding of either sum (n terms of |A||x| + |b|)
+                rounding = n * np.finfo(float).eps * np.linalg.norm(np.abs(p.A) @ np.abs(got[0]) + np.abs(p.b))
+                assert got[1] == pytest.approx(np.linalg.norm(p.A @ got[0] - p.b), abs=rounding)
 
 
-def _residual_numpy(p: QPProblem, x, with_task: bool) -> float:
-    """The largest residual in numpy: every difference concatenated, its max (NaN: +inf)."""
-    Cx, parts = p.C @ x, [p.lb - x, x - p.ub]
-    parts += [p.l - Cx, Cx - p.u] + ([np.abs(p.A @ x - p.b)] if with_task else [])
-    v = float(np.concatenate(parts).max())
-    return max(0.0, v) if v == v else np.inf
+def _residuals_numpy(p: QPProblem, x) -> tuple[float, float, float]:
+    """The residuals in numpy: the inequalities' differences concatenated and their max, the
+    task's |Ax − b| max and norm (a NaN: +inf)."""
+    Cx, r = p.C @ x, p.A @ x - p.b
+    v = float(np.concatenate([p.lb - x, x - p.ub, p.l - Cx, Cx - p.u]).max())
+    task = (float(np.abs(r).max()) if len(r) else 0.0, float(np.linalg.norm(r)))
+    return (max(0.0, v) if v == v else np.inf, *(t if t == t else np.inf for t in task))
 
 
 @pytest.mark.parametrize("n, m, k", [(3, 2, 0), (3, 2, 3), (7, 6, 7), (7, 3, 12)])
-def test_largest_residual_is_the_numpy_form(rng, n, m, k):
-    """The compiled residual gives the numpy form's value to the last bit's order, +inf for
-    a NaN in x or in a bound, with infinite bounds (no bound) and without rows."""
+def test_residuals_are_the_numpy_form(rng, n, m, k):
+    """The compiled residuals give the numpy form's values to round-off, +inf for a NaN in x
+    or in a bound, with infinite bounds (no bound) and without rows; violation() is the
+    largest of them (the task's only when asked)."""
     for _ in range(N_CASES):
         p = _random_problem(rng, n, m, k)
         p = p._replace(lb=np.where(rng.random(n) < 0.3, -np.inf, p.lb), u=np.where(rng.random(k) < 0.3, np.inf, p.u))
         x = p.lb.clip(-2) + rng.uniform(-0.5, 1.5, n)  # inside some bounds, outside others
         for y in (x, np.where(rng.random(n) < 0.3, np.nan, x)):
-            for with_task in (False, True):
-                want = _residual_numpy(p, y, with_task)
-                got = largest_residual(y, p.lb, p.ub, p.C, p.l, p.u, p.A, p.b, with_task)
-                assert got == pytest.approx(want, rel=1e-12, abs=1e-15) if np.isfinite(want) else got == np.inf
+            want = _residuals_numpy(p, y)
+            got = residuals(y, p.lb, p.ub, p.C, p.l, p.u, p.A, p.b)
+            for g, w in zip(got, want):
+                assert g == pytest.approx(w, rel=1e-12, abs=1e-15) if np.isfinite(w) else g == np.inf
+            assert p.violation(y, with_task=False) == got[0]
+            assert p.violation(y, with_task=True) == max(got[0], got[1])
         nan_bound = p._replace(ub=np.where(np.arange(n) == 0, np.nan, p.ub))
-        assert largest_residual(x, nan_bound.lb, nan_bound.ub, p.C, p.l, p.u, p.A, p.b, False) == np.inf
+        assert nan_bound.residuals(x)[0] == np.inf
+        no_task = p._replace(A=np.zeros((0, n)), b=np.zeros(0))
+        assert no_task.residuals(x)[1:] == (0.0, 0.0)
 
 
 def _singular_task(p: QPProblem, x):

@@ -187,6 +187,13 @@ class CollisionDistance(LinkDistance):
             pin.forwardKinematics(self.model, self.data, q, dq)
         pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data)
 
+    def nearest(self, q) -> tuple[int, float]:
+        """The link geom nearest the obstacle at q and its clearance [m]: the pair
+        ``pin.computeDistances`` returns, the one distance read."""
+        self._place(np.asarray(q, dtype=float))
+        k = pin.computeDistances(self.geometry, self.geometry_data)
+        return k, self.results[k].min_distance
+
     def _slopes(self, q, dq, rows) -> np.ndarray:
         """ċ = −n̂ · (velocity of the link's witness point) for the link geoms ``rows`` at
         (q, q̇), one distance query per row: the point moves with its joint's spatial

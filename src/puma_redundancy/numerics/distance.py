@@ -605,6 +605,13 @@ class LinkDistance:
     def __call__(self, q, dq=None, order: int = 1, rates_for=None) -> Clearances:  # pragma: no cover
         raise NotImplementedError
 
+    def nearest(self, q) -> tuple[int, float]:
+        """The element nearest the obstacle at q and its clearance [m]: the smallest of the
+        clearances' values (an implementation may find it without reading them all)."""
+        value = self(q, order=0).value
+        i = int(value.argmin())
+        return i, float(value[i])
+
 
 class CapsuleDistance(LinkDistance):
     """The planar arm's exact distance (module doc): segments of an :class:`ArmLinks`

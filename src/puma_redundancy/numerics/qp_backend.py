@@ -32,7 +32,6 @@ implementation). Both use the same tolerances.
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from typing import NamedTuple
 
@@ -70,37 +69,42 @@ BACKENDS = ("proxsuite", "qpsolvers")
 
 
 @numba.njit(cache=True)
-def largest_residual(x, lb, ub, C, l, u, A, b, with_task):
-    """max(0, lb − x, x − ub, l − Cx, Cx − u and, with ``with_task``, |Ax − b|) over every
-    element, +inf where one of them is NaN: the residual a QP's solution is accepted on.
+def residuals(x, lb, ub, C, l, u, A, b):
+    """(the largest inequality residual max(0, lb − x, x − ub, l − Cx, Cx − u), the task's
+    largest |Ax − b|, the task's ‖Ax − b‖) of x, each +inf where one of its elements is
+    NaN: what a QP's solution is accepted on, and its slack.
 
-    One compiled pass: the numpy form (four differences, two products, a concatenation and
-    a reduction) costs a QP resolver's step more than its arithmetic does."""
+    One compiled pass: the numpy form (four differences, three products, a concatenation
+    and two reductions) costs a QP resolver's step more than its arithmetic does."""
     worst = 0.0
     n = x.shape[0]
     for i in range(n):
         low, high = lb[i] - x[i], x[i] - ub[i]
         if low != low or high != high:
-            return np.inf
+            worst = np.inf
+            break
         worst = max(worst, low, high)
     for k in range(C.shape[0]):
+        if worst == np.inf:
+            break
         s = 0.0
         for i in range(n):
             s += C[k, i] * x[i]
         low, high = l[k] - s, s - u[k]
         if low != low or high != high:
-            return np.inf
+            worst = np.inf
+            break
         worst = max(worst, low, high)
-    if with_task:
-        for k in range(A.shape[0]):
-            s = 0.0
-            for i in range(n):
-                s += A[k, i] * x[i]
-            r = abs(s - b[k])
-            if r != r:
-                return np.inf
-            worst = max(worst, r)
-    return worst
+    task, square = 0.0, 0.0
+    for k in range(A.shape[0]):
+        s = -b[k]
+        for i in range(n):
+            s += A[k, i] * x[i]
+        if s != s:
+            return worst, np.inf, np.inf
+        task = max(task, abs(s))
+        square += s * s
+    return worst, task, np.sqrt(square)
 
 
 class QPProblem(NamedTuple):
@@ -151,11 +155,16 @@ class QPProblem(NamedTuple):
                     f"valid: {lo_name} <= {hi_name}")
         return self
 
+    def residuals(self, x: np.ndarray) -> tuple[float, float, float]:
+        """(largest inequality residual, largest task residual, ‖A x − b‖) of x
+        (:func:`residuals`; +inf for a NaN)."""
+        return residuals(np.asarray(x, dtype=float), self.lb, self.ub, self.C, self.l, self.u, self.A, self.b)
+
     def violation(self, x: np.ndarray, with_task: bool) -> float:
         """Largest constraint residual of x (the task equality only if ``with_task``); +inf
-        for a NaN in x (:func:`largest_residual`)."""
-        return largest_residual(np.asarray(x, dtype=float), self.lb, self.ub, self.C, self.l, self.u, self.A,
-                                self.b, with_task)
+        for a NaN in x."""
+        inequality, task, _ = self.residuals(x)
+        return max(inequality, task) if with_task else inequality
 
 
 class QPSolution(NamedTuple):
@@ -355,7 +364,7 @@ class TaskRelaxingQP:
         x, it2 = self.backend.solve(key + ":relaxed", P2, q2, np.zeros((0, p.n)), np.zeros(0), p.lb, p.ub,
                                     p.C, p.l, p.u)
         if x is not None and p.violation(x, with_task=False) <= FEAS_TOL:
-            return QPSolution(x, True, _slack(p, x), it1 + it2)
+            return QPSolution(x, True, p.residuals(x)[2], it1 + it2)
         return QPSolution(None, True, np.nan, it1 + it2)
 
 
@@ -378,9 +387,9 @@ def _equality_minimiser(p: QPProblem) -> tuple[np.ndarray, float] | None:
         x = closest_solution(p.A, p.b, -p.q)
     except np.linalg.LinAlgError:  # a rank-deficient task: the solver decides
         return None
-    if not p.violation(x, with_task=False) <= 0.0:
+    inequality, _, slack = p.residuals(x)
+    if not inequality <= 0.0:
         return None
-    slack = _slack(p, x)
     return (x, slack) if slack <= FEAS_TOL else None  # (a larger slack: A Aᵀ numerically singular)
 
 
@@ -393,12 +402,5 @@ def _accept_on_task(p: QPProblem, x) -> tuple[np.ndarray, float] | None:
         return None
     if len(p.b):
         x = closest_solution(p.A, p.b, x)
-    return x, _slack(p, x)
+    return x, p.residuals(x)[2]
 
-
-def _slack(p: QPProblem, x) -> float:
-    """‖A x − b‖ (0 without task rows)."""
-    if not len(p.b):
-        return 0.0
-    r = p.A.dot(x) - p.b
-    return math.sqrt(float(r.dot(r)))

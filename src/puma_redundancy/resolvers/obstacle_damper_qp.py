@@ -76,7 +76,8 @@ class ObstacleDamper:
         self._no_rows = (np.zeros((0, n)), np.zeros(0))  # read-only, shared by the steps without a row
         for a in self._no_rows:
             a.flags.writeable = False
-        #: (kin, every link's clearance [m]) of the last :meth:`rows` call: the clearance
+        #: (kin, every link's clearance [m] or None where no link was within the influence
+        #: distance, the smallest clearance [m]) of the last :meth:`rows` call: the clearance
         #: diagnostic of the same step
         self._last = None
         if self.obstacle is not None:
@@ -97,9 +98,16 @@ class ObstacleDamper:
     def clearances(self, kin) -> np.ndarray:
         """Every link's clearance dᵢ [m] at the state of ``kin`` (the ones :meth:`rows`
         computed for this ``kin`` when it has)."""
-        if self._last is not None and self._last[0] is kin:
+        if self._last is not None and self._last[0] is kin and self._last[1] is not None:
             return self._last[1]
         return self._minima(kin.q)[1]
+
+    def smallest_clearance(self, kin) -> float:
+        """The smallest link clearance [m] at the state of ``kin`` (the one :meth:`rows`
+        found for this ``kin`` when it has)."""
+        if self._last is not None and self._last[0] is kin:
+            return self._last[2]
+        return self.distance.nearest(kin.q)[1]
 
     def rows(self, kin, task):
         """(G, h): one row per link within the influence distance, G = −∇dᵢᵀ and
@@ -107,8 +115,12 @@ class ObstacleDamper:
         if self.obstacle is None:
             return self._no_rows
         dq = kin.dq
+        _, nearest = self.distance.nearest(kin.q)
+        if not nearest < self.influence_distance:  # no row: the other links' distances not read
+            self._last = (kin, None, nearest)
+            return self._no_rows
         m, clear = self._minima(kin.q, dq)
-        self._last = (kin, clear)
+        self._last = (kin, clear, nearest)
         active = self._within_influence(clear.tolist()) if m.rows is None else m.rows
         if not active:
             return self._no_rows
@@ -135,7 +147,7 @@ class ObstacleDamperQP(AccelerationQP):
         # the QP's diagnostics are a fresh dict of this call (AccelerationQP._diag): completed in place
         damper = self.damper
         out.diagnostics["clearance"] = (np.inf if damper.obstacle is None
-                                        else min(damper.clearances(kin).tolist()))
+                                        else damper.smallest_clearance(kin))
         return out
 
 
