@@ -442,8 +442,8 @@ class ObstacleAvoidance(Criterion):
         penalty = self.penalty_function
         p, dp, ddp, dddp = penalty.derivatives(D) if v is not None else (*penalty(D), None)
         n = len(q)
-        value = float(self.weight @ p)
-        if not (ddp.any() or dp.any()):
+        value = float(self.weight.dot(p))
+        if not (np.count_nonzero(dp) or np.count_nonzero(ddp)):  # (count_nonzero: no ufunc reduction's overhead)
             zero = np.zeros((n, n)) if order >= 2 else None
             return ObstacleDerivatives(value, np.zeros(n), zero, None if v is None else zero, clearance)
         G = m.gradient
@@ -529,7 +529,7 @@ class ClearancePenalty(Criterion):
         u = (clearance + self.offset) / self.safety_radius
         p, dp, _ = self.penalty_function(1.0 - u * u)
         slope = self.weight * dp * (-2.0 * u / self.safety_radius)  # ρᵢ ∂P(Dᵢ)/∂cᵢ
-        return ObstacleDerivatives(float(self.weight @ p), slope[rows] @ c.gradient[rows], clearance=clearance)
+        return ObstacleDerivatives(float(self.weight.dot(p)), slope[rows] @ c.gradient[rows], clearance=clearance)
 
     def _within_reach(self, values) -> list:
         """The links whose clearance in ``values`` (a list [m], the links first) is below
