@@ -76,7 +76,7 @@ class ObstacleDamper:
         self._no_rows = (np.zeros((0, n)), np.zeros(0))  # read-only, shared by the steps without a row
         for a in self._no_rows:
             a.flags.writeable = False
-        #: (kin, every link's clearance [m] or None where no link was within the influence
+        #: (kin, every link's clearance [m], or None where no link is within the influence
         #: distance, the smallest clearance [m]) of the last :meth:`rows` call: the clearance
         #: diagnostic of the same step
         self._last = None
