@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from puma_redundancy.numerics.distance import (CURVATURE_FLOOR, ArmLinks, PlanarLinks, Quadric, ball_distance,
-                                               euclidean, line_distance, link_clearances, pseudo_distance)
+                                               euclidean, line_distance, link_clearances, pseudo_distance,
+                                               smallest)
 from puma_redundancy.numerics.kinematic_derivatives import jacobian_derivatives
 from puma_redundancy.robot import puma560 as P
 from puma_redundancy.robot.plant import Obstacle, Plant
@@ -456,3 +457,13 @@ def test_penetration_is_checked_somewhere(model, links, rng):
         assert ours == pytest.approx(theirs, abs=1e-5)
         signs.add(np.sign(ours))
     assert signs == {-1.0, 1.0}
+
+
+def test_the_smallest_clearance_is_nan_where_one_is():
+    """smallest(): the minimum of a list of clearances, NaN wherever a NaN sits in it
+    (Python's min would skip one that is not first), +inf for no obstacle."""
+    values = [0.3, -0.02, 0.5, np.inf]
+    assert smallest(values) == -0.02 and smallest([np.inf] * 3) == np.inf
+    for k in range(len(values)):
+        with_nan = values[:k] + [np.nan] + values[k + 1:]
+        assert np.isnan(smallest(with_nan)), with_nan

@@ -328,6 +328,8 @@ def test_residuals_are_the_numpy_form(rng, n, m, k):
         assert nan_bound.residuals(x)[0] == np.inf
         no_task = p._replace(A=np.zeros((0, n)), b=np.zeros(0))
         assert no_task.residuals(x)[1:] == (0.0, 0.0)
+    with pytest.raises(InvalidParameter, match=rf"QP point must have shape \({n},\), got \({n + 1},\)"):
+        p.residuals(np.zeros(n + 1))
 
 
 def _singular_task(p: QPProblem, x):

@@ -169,8 +169,8 @@ def display(tmp_path):
 def test_the_viewer_replays_at_the_asked_speed(saved_run, display, tmp_path):
     """The viewer paces the 0.5 s record at real time × --speed: slowed 10 times it cannot end
     before 5 s, and it takes over a second more than sped up 4 times (0.125 s of pacing). The
-    window's start-up (2–3.5 s here), the same in both, overlaps the first frames, so the
-    slow replay's 5 s of pacing keep the gap above a second whatever the start-up takes."""
+    window's start-up (seconds, varying), the same in both, overlaps the first frames, so
+    the slow replay's 5 s of pacing keep the gap above a second however long it takes."""
     elapsed = {}
     for speed in ("0.1", "4"):
         start = time.perf_counter()

@@ -127,7 +127,8 @@ class VelocityRoom(Criterion):
     derivatives of f follow from f D = N differentiated up to three times.
 
     Args:
-        model: gives q_min, q_max [rad] and q̇_max [rad/s].
+        model: gives q_min, q_max [rad], q̇_max [rad/s] and (for ``beta`` None) the
+            deceleration coefficients β [1/s] (:class:`..robot.model.RobotModel`).
         chi: scale χ (scalar or per joint), > 0.
         beta: deceleration coefficients β [1/s] per joint, > 0 (default: the robot's,
             ``model.deceleration``; without a model the planar PUMA's, the thesis's).

@@ -533,9 +533,10 @@ class ClearancePenalty(Criterion):
 
     def _within_reach(self, values) -> list:
         """The links whose clearance in ``values`` (a list [m], the links first) is below
-        :attr:`reach`: the only ones whose gradients :meth:`evaluate` sums."""
+        :attr:`reach`, or NaN (its NaN reaches h and ∇h alike): the only ones whose
+        gradients :meth:`evaluate` sums."""
         reach = self._reach
-        return [k for k in range(len(reach)) if values[k] < reach[k]]
+        return [k for k in range(len(reach)) if not values[k] >= reach[k]]
 
 
 def obstacle_criterion(model, obstacle, robot=None, **params) -> Criterion:

@@ -189,9 +189,11 @@ class CollisionDistance(LinkDistance):
 
     def nearest(self, q) -> tuple[int, float]:
         """The link geom nearest the obstacle at q and its clearance [m]: the pair
-        ``pin.computeDistances`` returns, the one distance read."""
+        ``pin.computeDistances`` returns, the one distance read (the first link where no
+        clearance is below +inf: every one +inf or NaN)."""
         self._place(np.asarray(q, dtype=float))
         k = pin.computeDistances(self.geometry, self.geometry_data)
+        k = k if k < self.links else 0
         return k, self.results[k].min_distance
 
     def _slopes(self, q, dq, rows) -> np.ndarray:

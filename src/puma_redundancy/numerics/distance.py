@@ -56,6 +56,7 @@ differentiate the same expressions with λ̇* = −f_λq·v / f_λλ (interior; 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -587,6 +588,13 @@ class Clearances(NamedTuple):
     curvature: np.ndarray | None
     offset: np.ndarray
     rows: list | None = None
+
+
+def smallest(values: list) -> float:
+    """The smallest of clearances ``values`` (a list [m]), NaN where one is NaN: Python's
+    min keeps a NaN only where it comes first, and a sum of clearances (finite or +inf,
+    never −inf) is NaN exactly where one of them is."""
+    return math.nan if math.isnan(sum(values)) else min(values)
 
 
 class LinkDistance:

@@ -74,8 +74,9 @@ def residuals(x, lb, ub, C, l, u, A, b):
     largest |Ax − b|, the task's ‖Ax − b‖) of x, each +inf where one of its elements is
     NaN: what a QP's solution is accepted on, and its slack.
 
-    One compiled pass: the numpy form (four differences, three products, a concatenation
-    and two reductions) costs a QP resolver's step more than its arithmetic does."""
+    One compiled pass without temporaries: in numpy, four differences, three products, a
+    concatenation and two reductions, whose call overhead on a QP of 3 to 7 variables
+    outweighs the arithmetic at every control step."""
     worst = 0.0
     n = x.shape[0]
     for i in range(n):
@@ -158,7 +159,10 @@ class QPProblem(NamedTuple):
     def residuals(self, x: np.ndarray) -> tuple[float, float, float]:
         """(largest inequality residual, largest task residual, ‖A x − b‖) of x
         (:func:`residuals`; +inf for a NaN)."""
-        return residuals(np.asarray(x, dtype=float), self.lb, self.ub, self.C, self.l, self.u, self.A, self.b)
+        x = np.asarray(x, dtype=float)
+        if x.shape != self.lb.shape:
+            raise InvalidParameter(f"QP point must have shape {self.lb.shape}, got {x.shape}")
+        return residuals(x, self.lb, self.ub, self.C, self.l, self.u, self.A, self.b)
 
     def violation(self, x: np.ndarray, with_task: bool) -> float:
         """Largest constraint residual of x (the task equality only if ``with_task``); +inf

@@ -40,6 +40,7 @@ from ..criteria.obstacle_penalty import (BAND, DEFAULT_OBSTACLE, SAFETY_DISTANCE
                                          check_penalty_params, obstacle_criterion, parse_obstacle)
 from ..criteria.posture import Posture
 from ..errors import InvalidParameter
+from ..numerics.distance import smallest
 from ..robot import puma560 as P
 from .resolver import Resolver, ResolverOutput, register_resolver
 from .extended_jacobian import ExtendedJacobian
@@ -98,7 +99,7 @@ class ObstacleGradientProjection(Resolver):
     def solve(self, kin, task):
         ev = self.criterion.evaluate(kin.q, kin.dq)
         ddq = damped_acceleration(kin, task, ev.gradient, -self.gain, self.damping)
-        return ResolverOutput(ddq, {"h": ev.value, "clearance": min(ev.clearance.tolist())})
+        return ResolverOutput(ddq, {"h": ev.value, "clearance": smallest(ev.clearance.tolist())})
 
 
 class ObstacleExtendedJacobian(ExtendedJacobian):

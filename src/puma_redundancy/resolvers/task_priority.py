@@ -49,6 +49,7 @@ import numpy as np
 from ..criteria.obstacle_penalty import (DEFAULT_OBSTACLE, SAFETY_DISTANCE, check_distances, check_gain,
                                          obstacle_distance, parse_obstacle)
 from ..errors import InvalidParameter
+from ..numerics.distance import smallest
 from ..numerics.linalg import null_component
 from ..robot import puma560 as P
 from .resolver import Resolver, ResolverOutput, register_resolver
@@ -160,8 +161,8 @@ class ObstacleTaskPriority(Resolver):
         below ``within`` [m], else no row (no gradient nor curvature queried)."""
         def rows(values) -> list:
             crit = values[first:]
-            d = min(crit)
-            return [first + crit.index(d)] if d < within else []
+            d = smallest(crit)
+            return [first + crit.index(d)] if d < within else []  # (NaN: not below)
         return rows
 
     def _critical(self, q, dq=None, within=np.inf):
@@ -170,9 +171,10 @@ class ObstacleTaskPriority(Resolver):
         than ``within`` [m], d [m], the critical point's row in them, its index among the
         candidates, every link's clearance [m])."""
         m = self.distance(q, dq, 0 if dq is None else 1, rates_for=self._critical_within(self._first, within))
-        crit = m.value[self._first:].tolist()
-        d = min(crit)
-        i = crit.index(d)
+        crit = m.value[self._first:]
+        values = crit.tolist()
+        d = smallest(values)
+        i = values.index(d) if d == d else int(crit.argmin())  # argmin: the first NaN
         return m, d, self._first + i, i, m.value[:self.distance.links]
 
     def critical_point(self, q, dq=None) -> CriticalPoint:
@@ -200,7 +202,7 @@ class ObstacleTaskPriority(Resolver):
             dd_cmd = ko * (escape - Jo @ kin.dq)  # d̈ that realises it
             A = null_component(kin.J, Jo)  # (J_o P)ᵀ
             ddq = ddq + (self.alpha * a * (dd_cmd - curv - Jo @ ddq) / (Jo @ A + self.sr_damping**2)) * A
-        return ResolverOutput(ddq, {"clearance": min(clear.tolist()), "critical_index": float(i),
+        return ResolverOutput(ddq, {"clearance": smallest(clear.tolist()), "critical_index": float(i),
                                     "activation": a})
 
 

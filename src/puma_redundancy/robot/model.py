@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from ..errors import InvalidParameter
 from . import puma560 as P
 from .task import Task
 
@@ -107,7 +108,7 @@ class RobotModel:
         beta = np.array(np.full(model.nv, DEFAULT_DECELERATION) if deceleration is None else deceleration,
                         dtype=float)
         if beta.shape != (model.nv,) or not np.all(beta > 0):
-            raise ValueError(f"deceleration must be {model.nv} values > 0 [1/s], got {deceleration!r}")
+            raise InvalidParameter(f"deceleration must be {model.nv} values > 0 [1/s], got {deceleration!r}")
         self.deceleration = beta
         self._base_inertias = [pin.Inertia(model.inertias[i]) for i in range(model.njoints)]
         self.payload_mass = 0.0
