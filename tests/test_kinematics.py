@@ -9,7 +9,7 @@ import pinocchio as pin
 import pytest
 
 from puma_redundancy.robot import puma560 as P
-from puma_redundancy.numerics.kinematic_derivatives import chain_inputs, jacobian_derivatives
+from puma_redundancy.numerics.kinematic_derivatives import chain_accelerations, chain_inputs, jacobian_derivatives
 from puma_redundancy.robot.model import URDF_PATH
 
 #: Random configurations per check.
@@ -81,6 +81,23 @@ def test_jacobian_derivatives_against_finite_differences(task_robot, rng, sample
         assert first.T is None and first.T_rate is None and second.T_rate is None
         np.testing.assert_array_equal(first.H, d.H)
         np.testing.assert_array_equal(second.T, d.T)
+
+
+def test_jacobian_rates_along_a_direction(task_robot, rng, sample_state, fd):
+    """chain_accelerations: J̇ = ∂J[v] and J̈ = ∂²J[v, v] equal the contractions of ∂J/∂q and
+    ∂²J/∂q² along v, and the first and second central differences of J(q + t v) in t."""
+    for _ in range(5):
+        q, _ = sample_state(task_robot, rng)
+        v = rng.normal(size=task_robot.nq)
+        d = jacobian_derivatives(task_robot, q)
+        J_dot, J_ddot = chain_accelerations(*chain_inputs(task_robot, q), v)
+        np.testing.assert_allclose(J_dot, d.H @ v, rtol=0, atol=1e-13 * np.abs(d.H).max())
+        np.testing.assert_allclose(J_ddot, np.einsum("aikl,k,l->ai", d.T, v, v), rtol=0,
+                                   atol=1e-13 * np.abs(d.T).max() * (v @ v))
+        J_of = lambda t: task_robot.jacobian(q + t[0] * v)
+        _close(J_dot, fd(J_of, np.zeros(1), H)[..., 0], "J̇")
+        h2 = 1e-4  # second difference: truncation ~h² ≈ 1e-8, round-off ~ε/h² ≈ 2e-8
+        _close(J_ddot, (J_of([h2]) - 2 * J_of([0.0]) + J_of([-h2])) / h2**2, "J̈")
 
 
 def test_compute_is_consistent_with_the_single_calls(task_robot, rng, sample_state):

@@ -191,6 +191,73 @@ def chain_derivatives(J6, R, axes, C, order, along):
     return J, H, T, rate
 
 
+@numba.njit(cache=True)
+def chain_accelerations(J6, R, axes, C, v):
+    r"""(J̇, J̈) = (∂J[v], ∂²J[v, v]) (m, n) of the task coordinates of :func:`chain_derivatives`
+    (same arguments) along the joint direction v (n,): the first and second time derivatives
+    of J along q(t) = q + t v, without forming ∂²J/∂q² (O(n S) instead of O(n³ S)).
+
+    With Ωᵢ = Σ_{k≤i} v_k ω_k, Pᵢ = Σ_{k>i} v_k X_k (X_k the stacked derivative column of
+    joint k) and ω̇ᵢ = Ω_{i−1} × ωᵢ, the rule ∂u/∂q_a = ω_a × u of the module doc gives,
+    each cross product taken on every three-vector of the stack,
+
+        Ẋᵢ = Ωᵢ × Xᵢ + ωᵢ × Pᵢ,   Ẍᵢ = Ω̇ᵢ × Xᵢ + Ωᵢ × Ẋᵢ + ω̇ᵢ × Pᵢ + ωᵢ × Ṗᵢ,
+
+    Ω̇ᵢ = Σ_{k≤i} v_k ω̇_k, Ṗᵢ = Σ_{k>i} v_k Ẋ_k; J̇ and J̈ are C applied to them."""
+    n = J6.shape[1]
+    S = 3 + 3 * axes.shape[0]
+    m = C.shape[0]
+    w = J6[3:]
+    X = np.empty((n, S))  # the stacked first derivatives: J_i, then ω_i × rⱼ
+    for i in range(n):
+        for c in range(3):
+            X[i, c] = J6[c, i]
+        for j in range(axes.shape[0]):
+            _turn(X[i], 3 + 3 * j, w, i, R[0, axes[j]], R[1, axes[j]], R[2, axes[j]])
+    Om, dOm, dw = np.zeros((3, n)), np.zeros((3, n)), np.zeros((3, n))  # Ωᵢ, Ω̇ᵢ, ω̇ᵢ as columns
+    before = np.zeros((3, 1))  # Ω_{i−1}
+    for i in range(n):
+        _turn(dw[:, i], 0, before, 0, w[0, i], w[1, i], w[2, i])
+        for c in range(3):
+            before[c, 0] += v[i] * w[c, i]
+            Om[c, i] = before[c, 0]
+            dOm[c, i] = (dOm[c, i - 1] if i else 0.0) + v[i] * dw[c, i]
+    P, Xd, t = np.zeros((n, S)), np.empty((n, S)), np.empty(S)
+    for i in range(n - 2, -1, -1):  # Pᵢ = P_{i+1} + v_{i+1} X_{i+1}
+        for c in range(S):
+            P[i, c] = P[i + 1, c] + v[i + 1] * X[i + 1, c]
+    for i in range(n):
+        for c in range(0, S, 3):
+            _turn(Xd[i], c, Om, i, X[i, c], X[i, c + 1], X[i, c + 2])
+            _turn(t, c, w, i, P[i, c], P[i, c + 1], P[i, c + 2])
+        for c in range(S):
+            Xd[i, c] += t[c]
+    dP, Xdd = np.zeros((n, S)), np.empty((n, S))
+    for i in range(n - 2, -1, -1):
+        for c in range(S):
+            dP[i, c] = dP[i + 1, c] + v[i + 1] * Xd[i + 1, c]
+    for i in range(n):
+        for c in range(0, S, 3):
+            _turn(Xdd[i], c, dOm, i, X[i, c], X[i, c + 1], X[i, c + 2])
+            for source, vec in ((Om, Xd), (dw, P), (w, dP)):
+                _turn(t, c, source, i, vec[i, c], vec[i, c + 1], vec[i, c + 2])
+                for e in range(c, c + 3):
+                    Xdd[i, e] += t[e]
+    nz = np.zeros((m, S), dtype=np.int64)  # C's nonzero columns per row
+    count = np.zeros(m, dtype=np.int64)
+    for r in range(m):
+        for c in range(S):
+            if C[r, c] != 0.0:
+                nz[r, count[r]] = c
+                count[r] += 1
+    Jd, Jdd = np.empty((m, n)), np.empty((m, n))
+    for r in range(m):
+        for i in range(n):
+            Jd[r, i] = _mapped(C, nz, count, Xd[i], r)
+            Jdd[r, i] = _mapped(C, nz, count, Xdd[i], r)
+    return Jd, Jdd
+
+
 _NO_DIRECTION = np.zeros(0)
 
 

@@ -46,7 +46,8 @@ import numpy as np
 from ..checks import number
 from ..criteria import criterion_builder
 from ..errors import InvalidParameter
-from ..numerics.kinematic_derivatives import chain_derivatives, chain_inputs, jacobian_derivatives
+from ..numerics.kinematic_derivatives import (chain_accelerations, chain_derivatives, chain_inputs,
+                                              jacobian_derivatives)
 from ..numerics.linalg import closest_solution, orthogonalize_rows
 from ..numerics.nullspace import (NULL_SPACE_METHODS, minors_bases, minors_null_space, null_space_minors,
                                   split_bases)
@@ -184,21 +185,16 @@ def _extended_step(J, dJdq, N, dN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, k
 @numba.njit(cache=True)
 def _extended_kernel(J6, R, axes, C, minors, J, dJdq, grad, hess, rate, dq, w, kp, kv, cond_max, band):
     """:func:`_extended_step` with its kinematic inputs formed in the same compiled call: ∂J/∂q
-    and ∂²J/∂q² of the task (:func:`..numerics.kinematic_derivatives.chain_derivatives` of
-    J6, R, ``axes``, C), J̇ = ∂J q̇ and J̈ = ∂²J[q̇, q̇], and the null-space basis with ∂N/∂q,
+    of the task (:func:`..numerics.kinematic_derivatives.chain_derivatives` of J6, R,
+    ``axes``, C), J̇ = ∂J[q̇] and J̈ = ∂²J[q̇, q̇] (:func:`..numerics.kinematic_derivatives.chain_accelerations`,
+    without ∂²J/∂q²), and the null-space basis with ∂N/∂q,
     Ṅ and N̈ (the signed minors where ``minors``, else the column split,
     :mod:`..numerics.nullspace`): one call from Python a control step, the four being short
     loops on arrays of a few dozen entries, whose separate calls and the numpy between them
     would cost as much as their arithmetic."""
     m, n = J.shape
-    _, H, T, _ = chain_derivatives(J6, R, axes, C, 2, np.zeros(0))
-    Jd, Jdd = np.zeros((m, n)), np.zeros((m, n))
-    for a in range(m):
-        for i in range(n):
-            for k in range(n):
-                Jd[a, i] += H[a, i, k] * dq[k]
-                for l in range(n):
-                    Jdd[a, i] += T[a, i, k, l] * dq[k] * dq[l]
+    _, H, _, _ = chain_derivatives(J6, R, axes, C, 1, np.zeros(0))
+    Jd, Jdd = chain_accelerations(J6, R, axes, C, dq)
     p = n + 2
     O = minors_bases(J, H, Jd, Jdd, p, True) if minors else split_bases(J, H, Jd, Jdd, p, True)
     dN = np.empty((n, n - m, n))
