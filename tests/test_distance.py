@@ -272,6 +272,26 @@ def test_kernel_matches_its_numpy_reference(kind, arm, rng):
             assert rate.curvature is None and (along is None) == (rate.hessian_rate is None)
 
 
+def test_derivatives_only_below_the_given_minimum(arm, rng):
+    """pseudo_distance with ``below``: the links whose S* is below it carry the derivatives
+    of the full call, the others zero ones; values, λ* and points are the full call's."""
+    model, linkset = arm
+    for q, v, c in _states(rng, model, linkset, 10):
+        quad = Quadric.ball(c, 0.08)
+        links = linkset.links(linkset.pose(q), v)
+        full = pseudo_distance(links, quad, 2)
+        below = np.full(len(full.value), 0.5 * (full.value.min() + full.value.max()))  # the nearer links
+        part = pseudo_distance(links, quad, 2, below=below)
+        near = full.value < below
+        assert 0 < near.sum() < len(near)
+        for name, a, b in zip(full._fields, part, full):
+            expected = b if name in ("value", "lam", "point") else np.where(
+                near.reshape((-1,) + (1,) * (b.ndim - 1)), b, 0.0)
+            np.testing.assert_array_equal(a, expected, err_msg=name)
+        none = pseudo_distance(links, quad, 2, below=np.full(len(near), -np.inf))
+        assert not (none.gradient.any() or none.hessian.any() or none.curvature.any() or none.hessian_rate.any())
+
+
 def test_hand_case_point_to_segment(links):
     """q = 0: the upper arm lies on the x axis from 0 to a2; a centre at (0.2, 0.5) is
     0.5 m from it with λ* = 0.2/a2, one at (−0.3, 0.4) 0.5 m from the shoulder (λ* = 0)."""

@@ -400,6 +400,9 @@ class ObstacleAvoidance(Criterion):
         #: the thesis's Euclidean distance: to the supporting lines (λ* not clamped)
         self._line = distance == "euclidean"
         self._surface = ri + r  # clearance = d − rᵢ − r
+        #: S* from which a link's penalty is flat (D ≤ the penalty's flat_below; +inf for the
+        #: internal one): its derivatives are not formed there
+        self._flat_from = (self._D0 - self.penalty_function.flat_below) / self._scale
         #: (q, clearances) of the last :meth:`evaluate`: a resolver's clearance diagnostic
         #: of the same step
         self._last = None
@@ -414,9 +417,10 @@ class ObstacleAvoidance(Criterion):
 
     def _minima(self, q, order=0, along=None):
         """(the links' minima of the quadric with their derivatives up to ``order``
-        (:func:`~..numerics.distance.pseudo_distance`), Dᵢ (n,), the capsules' clearances (n,))."""
+        (:func:`~..numerics.distance.pseudo_distance`; zero for a link where the penalty is
+        flat), Dᵢ (n,), the capsules' clearances (n,))."""
         links = self.links.links(self.links.pose(q), along)
-        m = pseudo_distance(links, self.quadric, order, curvature=False, line=self._line)
+        m = pseudo_distance(links, self.quadric, order, curvature=False, line=self._line, below=self._flat_from)
         segment = pseudo_distance(links, self.quadric, 0) if self._line else m
         clearance = np.sqrt(np.maximum(segment.value - self.quadric.offset, 0.0)) - self._surface
         return m, self._D0 - self._scale * m.value, clearance

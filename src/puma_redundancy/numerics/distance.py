@@ -205,7 +205,16 @@ def _square_root(value, gradient, hessian, curvature, along, order, with_curvatu
 
 
 @numba.njit(cache=True)
-def link_minima(points, axes, rows, start, end, A2, center, offset, along, root, line, value, lam, point,
+def _zero_derivatives(gradient, hessian, curvature, rate):
+    """Every output derivative array (the empty ones too) set to zero."""
+    gradient[:] = 0.0
+    hessian[:] = 0.0
+    curvature[:] = 0.0
+    rate[:] = 0.0
+
+
+@numba.njit(cache=True)
+def link_minima(points, axes, rows, start, end, A2, center, offset, along, root, line, below, value, lam, point,
                 gradient, hessian, curvature, rate):
     """The minimum of S(X) = ½ (X − c)ᵀ A2 (X − c) + k along each segment of an arm's
     points, with its derivatives in q (module doc), written into the output arrays.
@@ -216,7 +225,9 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
     joint rates v = ``along`` (n,), or an empty array (none); ``root``: the outputs are
     those of d = √S* (the Euclidean distance of a ball with k = 0), without Hessian rate;
     ``line``: λ* is not clamped to [0, 1], the minimum is taken along each link's
-    supporting line (:func:`line_distance`).
+    supporting line (:func:`line_distance`); ``below`` (L,) [m²], or an empty array (every
+    link): the derivatives are formed only for the links whose minimum S* is below it, the
+    others' are zero (a criterion flat beyond a distance needs none of them there).
 
     Outputs: the minima ``value`` (L,), λ* (L,), X(λ*) (L, m), and where they have L rows
     (an empty array: not asked for) the ``gradient`` (L, n), the ``hessian`` (L, n, n),
@@ -265,7 +276,12 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
             g[i, c] = t
             s += u[c] * t
         value[i] = 0.5 * s + offset
-    if order < 1:
+    wanted = np.ones(L, dtype=np.bool_)
+    if below.shape[0] == L:
+        for i in range(L):
+            wanted[i] = value[i] < below[i]
+    if order < 1 or not wanted.any():
+        _zero_derivatives(gradient, hessian, curvature, rate)
         if root:
             _square_root(value, gradient, hessian, curvature, along, order, with_curvature)
         return
@@ -326,6 +342,9 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
     g_dot, Ae_dot, d_fql = np.empty(m), np.empty(m), np.empty(n)
     dJXt, M = np.empty((m, n)), np.empty((n, n))
     for i in range(L):
+        if not wanted[i]:
+            _zero_derivatives(gradient[i:i + 1], hessian[i:i + 1], curvature[i:i + 1], rate[i:i + 1])
+            continue
         a, b, w = start[i], end[i], lam[i]
         for r in range(m):
             R = rows[r]
@@ -502,9 +521,9 @@ PlanarLinks = ArmLinks
 
 
 def _minimum(links: Links, quadric: Quadric, order: int, curvature: bool, root: bool,
-             line: bool = False) -> LinkMinimum:
+             line: bool = False, below=None) -> LinkMinimum:
     """:func:`link_minima` on ``links``: S* (or d = √S* with ``root``; along the supporting
-    lines with ``line``) and its derivatives."""
+    lines with ``line``) and its derivatives (only where S* < ``below``, (L,) [m²], where given)."""
     pose, v, L = links.pose, links.along, len(links.start)
     n = len(pose.axes)
     value, lam, point = np.empty(L), np.empty(L), np.empty((L, len(quadric.center)))
@@ -513,20 +532,21 @@ def _minimum(links: Links, quadric: Quadric, order: int, curvature: bool, root: 
     curv = np.empty(L) if order >= 1 and curvature and v is not None else _NONE
     rate = np.empty((L, n, n)) if order >= 2 and v is not None and not root else _NONE3
     link_minima(pose.points, pose.axes, links.arm.rows, links.start, links.end, quadric.A2, quadric.center,
-                quadric.offset, _NONE if v is None else v, root, line, value, lam, point, grad, hess, curv,
-                rate)
+                quadric.offset, _NONE if v is None else v, root, line, _NONE if below is None else below, value,
+                lam, point, grad, hess, curv, rate)
     return LinkMinimum(value, lam, point, grad if order >= 1 else None, hess if order >= 2 else None,
                        None if curv is _NONE else curv, None if rate is _NONE3 else rate)
 
 
 def pseudo_distance(links: Links, quadric: Quadric, order: int = 1, curvature: bool = True,
-                    line: bool = False) -> LinkMinimum:
+                    line: bool = False, below: np.ndarray | None = None) -> LinkMinimum:
     """S* = S(X(λ*)) [m²] of ``quadric`` on each link, λ* and X(λ*), with its gradient
     (order ≥ 1), its Hessian (order 2) and, where the links carry rates along v,
     vᵀ Hess v (order ≥ 1, unless ``curvature`` is False) and the Hessian's rate along v
     (order 2) (module doc; :func:`link_minima`). With ``line`` the minimum is taken along
-    each link's supporting line (λ* not clamped; :func:`line_distance`)."""
-    return _minimum(links, quadric, order, curvature, False, line)
+    each link's supporting line (λ* not clamped; :func:`line_distance`). With ``below``
+    (L,) [m²] the derivatives are those of the links whose S* is below it, zero elsewhere."""
+    return _minimum(links, quadric, order, curvature, False, line, below)
 
 
 def ball_distance(links: Links, ball: Quadric, order: int = 1) -> LinkMinimum:
