@@ -99,6 +99,34 @@ def _mapped(C, nz, count, X, r):
 
 
 @numba.njit(cache=True)
+def _nonzeros(C):
+    """(nz, count): the nonzero columns of each row of C (m, S), in nz[r, :count[r]]."""
+    m, S = C.shape
+    nz = np.zeros((m, S), dtype=np.int64)
+    count = np.zeros(m, dtype=np.int64)
+    for r in range(m):
+        for c in range(S):
+            if C[r, c] != 0.0:
+                nz[r, count[r]] = c
+                count[r] += 1
+    return nz, count
+
+
+@numba.njit(cache=True)
+def _stacked_columns(J6, R, axes):
+    """The stacked first derivatives (n, 3 + 3k): row i the tool point's J_i, then ω_i × rⱼ
+    for each task tool axis rⱼ (the columns ``axes`` of R)."""
+    n, w = J6.shape[1], J6[3:]
+    X = np.empty((n, 3 + 3 * axes.shape[0]))
+    for i in range(n):
+        for c in range(3):
+            X[i, c] = J6[c, i]
+        for j in range(axes.shape[0]):
+            _turn(X[i], 3 + 3 * j, w, i, R[0, axes[j]], R[1, axes[j]], R[2, axes[j]])
+    return X
+
+
+@numba.njit(cache=True)
 def chain_derivatives(J6, R, axes, C, order, along):
     """(J, H, T, T_rate) of the task coordinates x = C [p ; r₁ ; … ; r_k] of a revolute
     chain (module doc), from the tool frame's world-aligned Jacobian J6 (6, n) (linear rows
@@ -116,19 +144,8 @@ def chain_derivatives(J6, R, axes, C, order, along):
     S = 3 + 3 * axes.shape[0]
     m = C.shape[0]
     w = J6[3:]
-    nz = np.zeros((m, S), dtype=np.int64)  # C's nonzero columns per row
-    count = np.zeros(m, dtype=np.int64)
-    for r in range(m):
-        for c in range(S):
-            if C[r, c] != 0.0:
-                nz[r, count[r]] = c
-                count[r] += 1
-    X1 = np.empty((n, S))  # the stacked first derivatives: J_i, then ω_i × rⱼ
-    for i in range(n):
-        for c in range(3):
-            X1[i, c] = J6[c, i]
-        for j in range(axes.shape[0]):
-            _turn(X1[i], 3 + 3 * j, w, i, R[0, axes[j]], R[1, axes[j]], R[2, axes[j]])
+    nz, count = _nonzeros(C)
+    X1 = _stacked_columns(J6, R, axes)
     J = np.empty((m, n))
     for r in range(m):
         for i in range(n):
@@ -208,12 +225,7 @@ def chain_accelerations(J6, R, axes, C, v):
     S = 3 + 3 * axes.shape[0]
     m = C.shape[0]
     w = J6[3:]
-    X = np.empty((n, S))  # the stacked first derivatives: J_i, then ω_i × rⱼ
-    for i in range(n):
-        for c in range(3):
-            X[i, c] = J6[c, i]
-        for j in range(axes.shape[0]):
-            _turn(X[i], 3 + 3 * j, w, i, R[0, axes[j]], R[1, axes[j]], R[2, axes[j]])
+    X = _stacked_columns(J6, R, axes)
     Om, dOm, dw = np.zeros((3, n)), np.zeros((3, n)), np.zeros((3, n))  # Ωᵢ, Ω̇ᵢ, ω̇ᵢ as columns
     before = np.zeros((3, 1))  # Ω_{i−1}
     for i in range(n):
@@ -243,13 +255,7 @@ def chain_accelerations(J6, R, axes, C, v):
                 _turn(t, c, source, i, vec[i, c], vec[i, c + 1], vec[i, c + 2])
                 for e in range(c, c + 3):
                     Xdd[i, e] += t[e]
-    nz = np.zeros((m, S), dtype=np.int64)  # C's nonzero columns per row
-    count = np.zeros(m, dtype=np.int64)
-    for r in range(m):
-        for c in range(S):
-            if C[r, c] != 0.0:
-                nz[r, count[r]] = c
-                count[r] += 1
+    nz, count = _nonzeros(C)
     Jd, Jdd = np.empty((m, n)), np.empty((m, n))
     for r in range(m):
         for i in range(n):
