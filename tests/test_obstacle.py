@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from puma_redundancy.criteria.obstacle_penalty import (DEFAULT_OBSTACLE, SAFETY_DISTANCE, BoundedExternalPenalty,
                                                        ExternalPenalty, InternalPenalty, ObstacleAvoidance,
-                                                       chain_rule)
+                                                       INTERIOR, chain_rule, penalty_sum)
 from puma_redundancy.criteria.check import check_criterion
 from puma_redundancy.numerics.distance import ArmLinks, euclidean, link_clearances
 from puma_redundancy.robot import puma560 as P
@@ -142,6 +142,33 @@ def test_chain_rule_kernel_matches_its_numpy_reference(n, rng):
         hess_only = np.empty((n, n))
         chain_rule(c1, c2, np.zeros(0), G, Hf, np.zeros((0, 0, 0)), np.zeros(0), hess_only, np.zeros((0, 0)))
         np.testing.assert_array_equal(hess_only, hess)
+
+
+@pytest.mark.parametrize("penalty", [ExternalPenalty(), InternalPenalty(), BoundedExternalPenalty(-0.5)])
+def test_penalty_sum_kernel_matches_its_numpy_reference(penalty, rng):
+    """penalty_sum (compiled) against numpy: h = ρ·P(D), ∇h = c₁ G and the chain rule's
+    Hessian and rate (:func:`reference_chain_rule`) with c₁ = −ρP′s, c₂ = ρP″s², c₃ = −ρP‴s³,
+    D = D0 − s S; exactly zero derivatives where every link is flat."""
+    L, n = 5, 7
+    parameter = np.broadcast_to(np.asarray(penalty.parameter, dtype=float), (L,)).copy()
+    for _ in range(20):
+        D0, scale, weight = rng.uniform(0.5, 1.5, L), rng.uniform(5.0, 40.0, L), rng.uniform(0.0, 2.0, L)
+        S = (D0 - rng.uniform(-2.0, 0.5, L)) / scale  # D over the penalties' pieces
+        G, v = rng.normal(size=(L, n)), rng.normal(size=n)
+        Hf, Rf = rng.normal(size=(2, L, n, n))
+        Hf, Rf = Hf + np.swapaxes(Hf, 1, 2), Rf + np.swapaxes(Rf, 1, 2)
+        p, dp, ddp, dddp = penalty.derivatives(D0 - scale * S)
+        c1, c2, c3 = -weight * scale * dp, weight * scale**2 * ddp, -weight * scale**3 * dddp
+        ref_hess, ref_rate = reference_chain_rule(c1, c2, c3, G, Hf, Rf, v)
+        grad, hess, rate = np.empty(n), np.empty((n, n)), np.empty((n, n))
+        value = penalty_sum(penalty.kind, parameter, D0, scale, weight, S, G, Hf, Rf, v, grad, hess, rate)
+        assert value == pytest.approx(weight @ p, rel=1e-13, abs=1e-13)
+        for got, want in ((grad, c1 @ G), (hess, ref_hess), (rate, ref_rate)):
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * max(1.0, np.abs(want).max()))
+    far = (D0 + 3.0) / scale  # D = −3: flat for the exterior laws
+    grad = np.full(n, np.nan)
+    penalty_sum(penalty.kind, parameter, D0, scale, weight, far, G, Hf, Rf, v, grad, hess, rate)
+    assert (penalty.kind == INTERIOR) == bool(grad.any())
 
 
 def test_penalty_shapes():

@@ -129,23 +129,67 @@ class ObstacleDerivatives(NamedTuple):
     clearance: np.ndarray | None = None
 
 
+#: The penalties' scalar laws (:func:`penalty_law`): the quadratic exterior one
+#: (D − e)² Heav(D − e) of an edge e, and the extended interior one of a switch D0.
+EXTERIOR, INTERIOR = 0, 1
+
+
+@numba.njit(cache=True)
+def penalty_law(kind, D, parameter):
+    """(P, P′, P″, P‴) at one constraint value D of the law ``kind``:
+
+    * EXTERIOR, edge e = ``parameter``: P = (D − e)² Heav(D − e) (P‴ = 0);
+    * INTERIOR, switch D0 = ``parameter`` < 0: P = −1/D for D ≤ D0, beyond it the
+      second-order Taylor expansion P(b) + P′(b) t + ½ P″(b) t² of −1/D at b = min(D, D0),
+      t = D − b (Haftka & Starnes 1976), which matches value, slope and curvature at D0.
+
+    NaN in gives NaN out (P and P′)."""
+    if kind == INTERIOR:
+        b = parameter if D > parameter else D
+        inv = 1.0 / b
+        t = D - b  # 0 in the barrier
+        inv2 = inv * inv
+        inv3 = inv2 * inv
+        u = inv3 * t
+        return (inv2 - u) * t - inv, inv2 - 2.0 * u, -2.0 * inv3, 6.0 * inv2 * inv2 if t == 0.0 else 0.0
+    u = D - parameter
+    if u < 0.0:
+        u = 0.0
+    return u * u, 2.0 * u, 2.0 if u > 0.0 else 0.0, 0.0
+
+
+@numba.njit(cache=True)
+def penalty_values(kind, parameter, D, out):
+    """(P, P′, P″, P‴) of :func:`penalty_law` at each D (k,) with its ``parameter`` (k,),
+    into the rows of ``out`` (4, k)."""
+    for i in range(D.shape[0]):
+        out[0, i], out[1, i], out[2, i], out[3, i] = penalty_law(kind, D[i], parameter[i])
+
+
 class Penalty:
     """P(D) with P′ and P″ (:meth:`__call__`), and with P‴ too (:meth:`derivatives`),
-    element-wise on an array of constraint values.
+    element-wise on an array of constraint values: its scalar law (:func:`penalty_law`).
 
     Attributes:
+        kind: EXTERIOR or INTERIOR, the law; parameter: the law's edge or switch (one, or
+            one per element).
         flat_below: the constraint value (one, or one per element) at and below which P and
             its derivatives are zero (−inf: nowhere).
     """
 
-    flat_below = -np.inf
+    kind, parameter, flat_below = EXTERIOR, 0.0, -np.inf
 
-    def __call__(self, D: np.ndarray):  # pragma: no cover
-        raise NotImplementedError
+    def __call__(self, D: np.ndarray):
+        """(P, P′, P″)."""
+        return self.derivatives(D)[:3]
 
     def derivatives(self, D: np.ndarray):
-        """(P, P′, P″, P‴): P‴ zero for the quadratic pieces of every penalty here."""
-        return (*self(D), np.zeros_like(D))
+        """(P, P′, P″, P‴), each of D's shape."""
+        D = np.asarray(D, dtype=float)
+        out = np.empty((4,) + D.shape)
+        parameter = np.broadcast_to(np.asarray(self.parameter, dtype=float), D.shape)
+        penalty_values(self.kind, parameter.ravel(), D.ravel(), out.reshape(4, -1))
+        return out[0], out[1], out[2], out[3]
 
     def third(self, D: np.ndarray) -> np.ndarray:
         """P‴."""
@@ -153,52 +197,29 @@ class Penalty:
 
 
 class ExternalPenalty(Penalty):
-    """P = D² Heav(D) (zero while D ≤ 0)."""
+    """P = D² Heav(D) (zero while D ≤ 0): the exterior law of edge 0."""
 
     flat_below = 0.0
 
-    def __call__(self, D):
-        u = np.maximum(D, 0.0)
-        return u * u, 2.0 * u, 2.0 * (D > 0)
-
 
 class InternalPenalty(Penalty):
-    """P = −1/D for D ≤ D0 < 0, then −(1/D0)((D/D0)² − 3 D/D0 + 3) (Haftka & Starnes 1976),
-    which matches value, slope and curvature at D0: the second-order Taylor expansion
-    P(b) + P′(b) t + ½ P″(b) t² of −1/D at b = min(D, D0), t = D − b."""
+    """P = −1/D for D ≤ D0 < 0, then −(1/D0)((D/D0)² − 3 D/D0 + 3) (Haftka & Starnes 1976):
+    the interior law of switch D0 (:func:`penalty_law`)."""
+
+    kind = INTERIOR
 
     def __init__(self, switch: float = INTERNAL_SWITCH):
         if not switch < 0:
             raise InvalidParameter(f"internal penalty switch must be < 0, got {switch}")
-        self.D0 = float(switch)
-
-    def __call__(self, D):
-        return self._pieces(D)[:3]
-
-    def derivatives(self, D):
-        *p, inv2, t = self._pieces(D)
-        return (*p, 6.0 * (inv2 * inv2) * (t == 0.0))
-
-    def _pieces(self, D):
-        """(P, P′, P″, 1/b², t)."""
-        b = np.minimum(D, self.D0)
-        inv = 1.0 / b
-        t = D - b  # 0 in the barrier
-        inv2 = inv * inv
-        inv3 = inv2 * inv
-        u = inv3 * t
-        return (inv2 - u) * t - inv, inv2 - 2.0 * u, -2.0 * inv3, inv2, t
+        self.D0 = self.parameter = float(switch)
 
 
 class BoundedExternalPenalty(Penalty):
-    """P = (D − D_b)² Heav(D − D_b), D_b < 0 the band's outer edge (one per link)."""
+    """P = (D − D_b)² Heav(D − D_b), D_b < 0 the band's outer edge (one per link): the
+    exterior law of edge D_b."""
 
     def __init__(self, D_b):
-        self.D_b = self.flat_below = np.asarray(D_b, dtype=float)
-
-    def __call__(self, D):
-        u = np.maximum(D - self.D_b, 0.0)
-        return u * u, 2.0 * u, 2.0 * (u > 0)
+        self.D_b = self.flat_below = self.parameter = np.asarray(D_b, dtype=float)
 
 
 def _positive(name, v):
@@ -349,6 +370,55 @@ def chain_rule(c1, c2, c3, G, Hf, Rf, v, hess, rate):
 _NONE, _NONE2, _NONE3 = np.zeros(0), np.zeros((0, 0)), np.zeros((0, 0, 0))
 
 
+@numba.njit(cache=True)
+def penalty_sum(kind, parameter, D0, scale, weight, S, G, Hf, Rf, v, grad, hess, rate):
+    r"""h = Σᵢ ρᵢ P(Dᵢ), Dᵢ = D0ᵢ − sᵢ Sᵢ, of the links' minima S (L,) (returned), with
+    ∇h = Σᵢ c₁ᵢ ∇Sᵢ into ``grad`` (n,) and, where ``hess`` is (n, n), Hess h and (where
+    ``rate`` is (n, n)) its rate along v by :func:`chain_rule`, the coefficients
+    c₁ = −ρ P′ s, c₂ = ρ P″ s², c₃ = −ρ P‴ s³ (module doc; s = 1/D_s²). P is the law
+    ``kind`` of :func:`penalty_law` with its ``parameter`` (L,); G (L, n), Hf and Rf
+    (L, n, n) are the minima's gradients, Hessians and their rates along v. Where every
+    link's P′ and P″ are zero the derivatives are exactly zero.
+
+    One compiled pass: in numpy the constraint values, the penalty's pieces, the
+    coefficients and the gradient are some twenty array calls on arrays of an arm's few
+    links, whose overhead exceeds their arithmetic; the numpy form is the reference of
+    tests/test_obstacle.py."""
+    L, n = S.shape[0], grad.shape[0]
+    c1, c2, c3 = np.empty(L), np.empty(L), np.empty(L)
+    value = 0.0
+    acting = False
+    for i in range(L):
+        p, p1, p2, p3 = penalty_law(kind, D0[i] - scale[i] * S[i], parameter[i])
+        value += weight[i] * p
+        c1[i] = -weight[i] * scale[i] * p1
+        c2[i] = weight[i] * scale[i] ** 2 * p2
+        c3[i] = -weight[i] * scale[i] ** 3 * p3
+        acting = acting or p1 != 0.0 or p2 != 0.0  # (a NaN acts)
+    grad[:] = 0.0
+    hess[:, :] = 0.0
+    rate[:, :] = 0.0
+    if not acting:
+        return value
+    for i in range(L):
+        for k in range(n):
+            grad[k] += c1[i] * G[i, k]
+    if hess.shape[0] == n:
+        chain_rule(c1, c2, c3, G, Hf, Rf, v, hess, rate)
+    return value
+
+
+@numba.njit(cache=True)
+def capsule_clearances(S, offset, surface, out):
+    """Each link's clearance √(S − k) − (rᵢ + r) [m] into ``out`` (L,), from the minima S of
+    the obstacle's quadric with its offset k (S − k = d², d from the centre to the link's
+    segment; 0 where rounding makes it negative) and the capsule's surface rᵢ + r [m]."""
+    for i in range(S.shape[0]):
+        out[i] = np.sqrt(max(S[i] - offset, 0.0)) - surface[i]
+
+
+
+
 class ObstacleAvoidance(Criterion):
     r"""h(q) = Σᵢ ρᵢ P(Dᵢ(q)) (module doc); a criterion of q.
 
@@ -394,8 +464,6 @@ class ObstacleAvoidance(Criterion):
         # pseudo-distance d² − r² and D0 = (d_m² + grow)/D_s² (pseudo)
         self.quadric = Quadric.ball(self.center, r if distance == "pseudo" else 0.0)
         self._scale = 1.0 / Ds**2
-        self._w_scale, self._w_scale2 = -self.weight * self._scale, self.weight * self._scale**2
-        self._w_scale3 = -self.weight * self._scale**3
         self._D0 = np.ones(n) if distance != "pseudo" else self._scale * (self.margin_sq + self.grow)
         #: the thesis's Euclidean distance: to the supporting lines (λ* not clamped)
         self._line = distance == "euclidean"
@@ -403,6 +471,8 @@ class ObstacleAvoidance(Criterion):
         #: S* from which a link's penalty is flat (D ≤ the penalty's flat_below; +inf for the
         #: internal one): its derivatives are not formed there
         self._flat_from = (self._D0 - self.penalty_function.flat_below) / self._scale
+        #: the penalty law's parameter per link (:func:`penalty_sum`)
+        self._parameter = np.broadcast_to(np.asarray(self.penalty_function.parameter, dtype=float), (n,)).copy()
         #: (q, clearances) of the last :meth:`evaluate`: a resolver's clearance diagnostic
         #: of the same step
         self._last = None
@@ -418,52 +488,42 @@ class ObstacleAvoidance(Criterion):
     def _minima(self, q, order=0, along=None):
         """(the links' minima of the quadric with their derivatives up to ``order``
         (:func:`~..numerics.distance.pseudo_distance`; zero for a link where the penalty is
-        flat), Dᵢ (n,), the capsules' clearances (n,))."""
+        flat), the capsules' clearances (n,))."""
         links = self.links.links(self.links.pose(q), along)
         m = pseudo_distance(links, self.quadric, order, curvature=False, line=self._line, below=self._flat_from)
         segment = pseudo_distance(links, self.quadric, 0) if self._line else m
-        clearance = np.sqrt(np.maximum(segment.value - self.quadric.offset, 0.0)) - self._surface
-        return m, self._D0 - self._scale * m.value, clearance
+        clearance = np.empty(len(m.value))
+        capsule_clearances(segment.value, self.quadric.offset, self._surface, clearance)
+        return m, clearance
 
     def constraints(self, q) -> np.ndarray:
         """Dᵢ = 1 − dᵢ²/D_s,ᵢ² of every link (n,) at q (dᵢ of the criterion's ``distance``)."""
-        return self._minima(q)[1]
+        return self._D0 - self._scale * self._minima(q)[0].value
 
     def clearances(self, q) -> np.ndarray:
         """Every link's clearance d − rᵢ − r [m] (n,) at q (those of the last
         :meth:`evaluate` when it was at this very ``q`` array)."""
         if self._last is not None and self._last[0] is q:
             return self._last[1]
-        return self._minima(q)[2]
+        return self._minima(q)[1]
 
     def evaluate(self, q, dq=None, order=1, along=None) -> ObstacleDerivatives:
         """h, ∇h, Hess h (order 2) and its exact rate along ``along`` (order 2), with the
-        clearances (module doc). Where every link's penalty is flat (P′ = P″ = 0) the
-        derivatives are exactly zero."""
+        clearances (module doc), by :func:`penalty_sum`. Where every link's penalty is flat
+        (P′ = P″ = 0) the derivatives are exactly zero."""
         v = None if along is None or order < 2 else np.asarray(along, dtype=float)
-        m, D, clearance = self._minima(q, max(order, 1), v)
+        m, clearance = self._minima(q, max(order, 1), v)
         self._last = (q, clearance)
-        penalty = self.penalty_function
-        p, dp, ddp, dddp = penalty.derivatives(D) if v is not None else (*penalty(D), None)
         n = len(q)
-        value = float(self.weight.dot(p))
-        if not (np.count_nonzero(dp) or np.count_nonzero(ddp)):  # (count_nonzero: no ufunc reduction's overhead)
-            zero = np.zeros((n, n)) if order >= 2 else None
-            return ObstacleDerivatives(value, np.zeros(n), zero, None if v is None else zero, clearance)
-        G = m.gradient
-        c1 = self._w_scale * dp  # c₁ = −ρ P′/D_s²
-        grad = c1 @ G
+        grad = np.empty(n)
+        hess = np.empty((n, n)) if order >= 2 else _NONE2
+        rate = np.empty((n, n)) if v is not None else _NONE2
+        value = penalty_sum(self.penalty_function.kind, self._parameter, self._D0, self._scale, self.weight, m.value,
+                            m.gradient, _NONE3 if m.hessian is None else m.hessian,
+                            _NONE3 if v is None else m.hessian_rate, _NONE if v is None else v, grad, hess, rate)
         if order < 2:
             return ObstacleDerivatives(value, grad, clearance=clearance)
-        c2 = self._w_scale2 * ddp  # c₂ = ρ P″/D_s⁴
-        hess = np.empty((n, n))
-        if v is None:
-            chain_rule(c1, c2, _NONE, G, m.hessian, _NONE3, _NONE, hess, _NONE2)
-            return ObstacleDerivatives(value, grad, hess, None, clearance)
-        rate = np.empty((n, n))
-        c3 = self._w_scale3 * dddp  # c₃ = −ρ P‴/D_s⁶
-        chain_rule(c1, c2, c3, G, m.hessian, m.hessian_rate, v, hess, rate)
-        return ObstacleDerivatives(value, grad, hess, rate, clearance)
+        return ObstacleDerivatives(value, grad, hess, None if v is None else rate, clearance)
 
 
 class NoObstacle(Criterion):
