@@ -339,7 +339,7 @@ def chain_rule(c1, c2, c3, G, Hf, Rf, v, hess, rate):
     ḟᵢ = ∇fᵢ·v (module doc), from the coefficients c₁, c₂, c₃ (L,), the links' gradients
     G (L, n), Hessians Hf (L, n, n) and their rates Rf (L, n, n) along v (n,).
 
-    The one compiled kernel of this module: the sums over links of outer products are
+    Compiled (and called by :func:`penalty_sum`): the sums over links of outer products are
     some twenty small array calls in numpy, whose overhead exceeds the arithmetic for an
     arm's few links; the numpy form is the reference of tests/test_obstacle.py."""
     L, n = G.shape
