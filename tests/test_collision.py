@@ -14,6 +14,7 @@ import pytest
 from puma_redundancy.app.scenarios import resolve_params, run_scenario, simulate
 from puma_redundancy.criteria.obstacle_penalty import SAFETY_DISTANCE, ClearancePenalty, obstacle_distance
 from puma_redundancy.errors import InvalidParameter
+from puma_redundancy.numerics import collision
 from puma_redundancy.numerics.collision import CollisionDistance
 from puma_redundancy.numerics.distance import ArmLinks, CapsuleDistance
 from puma_redundancy.resolvers import make_resolver
@@ -89,6 +90,20 @@ def test_the_nearest_link_is_the_smallest_clearance(robot, shape):
         assert k == int(value.argmin()) and clearance == pytest.approx(value.min(), rel=0, abs=1e-15)
 
 
+def test_the_nearest_of_no_finite_clearance(monkeypatch):
+    """Where coal finds no clearance below +inf it returns the number of pairs: nearest()
+    then names the first NaN clearance (a NaN is not hidden), else the first link at +inf."""
+    loaded, distance = _distance("panda", "sphere")
+    monkeypatch.setattr(collision.pin, "computeDistances", lambda geometry, data: len(geometry.collisionPairs))
+    for r in distance.results:
+        r.min_distance = np.inf
+    q = np.zeros(loaded.model.nq)
+    assert distance.nearest(q) == (0, np.inf)
+    distance.results[3].min_distance = np.nan
+    k, clearance = distance.nearest(q)
+    assert k == 3 and np.isnan(clearance)
+
+
 def test_rotated_box_is_the_box_of_swapped_extents():
     """The plant places the orientation: a box turned 90° about z is the box of its x and
     y half-extents swapped."""
@@ -144,6 +159,7 @@ def test_clearance_penalty_is_zero_with_its_slope_beyond_its_reach():
             u = (c + h_of.offset) / h_of.safety_radius
             P, dP, _ = h_of.penalty_function(1.0 - u * u)
             assert np.all((dP != 0.0) == acting) and np.all((P > 0.0) == acting)
+        assert h_of._within_reach([np.nan] + [reach + 1e-9] * (L - 1)) == [0]  # a NaN's link is summed
     assert np.all(ClearancePenalty(distance, "internal", SAFETY_DISTANCE).reach == np.inf)
 
 

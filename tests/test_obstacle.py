@@ -148,7 +148,9 @@ def test_chain_rule_kernel_matches_its_numpy_reference(n, rng):
 def test_penalty_sum_kernel_matches_its_numpy_reference(penalty, rng):
     """penalty_sum (compiled) against numpy: h = ρ·P(D), ∇h = c₁ G and the chain rule's
     Hessian and rate (:func:`reference_chain_rule`) with c₁ = −ρP′s, c₂ = ρP″s², c₃ = −ρP‴s³,
-    D = D0 − s S; exactly zero derivatives where every link is flat."""
+    D = D0 − s S (the penalty's law itself is checked above, by differences and by its
+    shapes); a link at or beyond ``flat_from`` adds to h only; exactly zero derivatives
+    where every link is flat; a NaN minimum makes every derivative NaN."""
     L, n = 5, 7
     parameter = np.broadcast_to(np.asarray(penalty.parameter, dtype=float), (L,)).copy()
     for _ in range(20):
@@ -159,16 +161,50 @@ def test_penalty_sum_kernel_matches_its_numpy_reference(penalty, rng):
         Hf, Rf = Hf + np.swapaxes(Hf, 1, 2), Rf + np.swapaxes(Rf, 1, 2)
         p, dp, ddp, dddp = penalty.derivatives(D0 - scale * S)
         c1, c2, c3 = -weight * scale * dp, weight * scale**2 * ddp, -weight * scale**3 * dddp
-        ref_hess, ref_rate = reference_chain_rule(c1, c2, c3, G, Hf, Rf, v)
         grad, hess, rate = np.empty(n), np.empty((n, n)), np.empty((n, n))
-        value = penalty_sum(penalty.kind, parameter, D0, scale, weight, S, G, Hf, Rf, v, grad, hess, rate)
+        flat_from = np.where(rng.random(L) < 0.3, S, np.inf)  # some links declared flat
+        acts = np.isinf(flat_from)
+        value = penalty_sum(penalty.kind, parameter, D0, scale, weight, S, flat_from, G, Hf, Rf, v, grad, hess, rate)
         assert value == pytest.approx(weight @ p, rel=1e-13, abs=1e-13)
+        c1, c2, c3 = c1 * acts, c2 * acts, c3 * acts
+        ref_hess, ref_rate = reference_chain_rule(c1, c2, c3, G, Hf, Rf, v)
         for got, want in ((grad, c1 @ G), (hess, ref_hess), (rate, ref_rate)):
             np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * max(1.0, np.abs(want).max()))
     far = (D0 + 3.0) / scale  # D = −3: flat for the exterior laws
-    grad = np.full(n, np.nan)
-    penalty_sum(penalty.kind, parameter, D0, scale, weight, far, G, Hf, Rf, v, grad, hess, rate)
-    assert (penalty.kind == INTERIOR) == bool(grad.any())
+    everywhere = np.full(L, np.inf)
+    grad, hess, rate = np.full(n, np.nan), np.full((n, n), np.nan), np.full((n, n), np.nan)
+    penalty_sum(penalty.kind, parameter, D0, scale, weight, far, everywhere, G, Hf, Rf, v, grad, hess, rate)
+    for a in (grad, hess, rate):
+        assert (penalty.kind == INTERIOR) == bool(a.any()) and np.all(np.isfinite(a))
+    S[2] = np.nan
+    penalty_sum(penalty.kind, parameter, D0, scale, weight, S, everywhere, G, Hf, Rf, v, grad, hess, rate)
+    assert np.isnan(grad).all()
+
+
+@pytest.mark.parametrize("distance", ["pseudo", "euclidean_segment"])
+def test_flat_links_skip_only_derivatives_that_are_zero(puma, rng, distance):
+    """ObstacleAvoidance forms its minima's derivatives only where its bounded penalty is
+    not flat (``_flat_from``): with the forearm within 3 % of the band's outer edge, inside
+    and outside it, the criterion equals one that forms every link's derivatives."""
+    arm = ArmLinks(puma)
+    acting = 0
+    for _ in range(40):
+        q, dq = rng.uniform(-2.0, 2.0, 3), rng.normal(size=3)
+        a, b = arm.points(arm.pose(q)).x[1:3]
+        normal = np.array([-(b - a)[1], (b - a)[0]]) / np.linalg.norm(b - a)
+        Ds = 0.08 + P.LINK_RADIUS[1] + SAFETY_DISTANCE
+        center = 0.5 * (a + b) + normal * (Ds + 0.04) * (1.0 + rng.uniform(-0.03, 0.03))
+        obstacle = {"center": center.tolist(), "radius": 0.08}
+        crit, every = (ObstacleAvoidance(puma, obstacle, "bounded_external", distance, band=0.04) for _ in range(2))
+        every._flat_from = np.full(3, np.inf)
+        ours, ref = crit.evaluate(q, dq, order=2, along=dq), every.evaluate(q, dq, order=2, along=dq)
+        assert ours.value == ref.value
+        for name in ("gradient", "hessian", "hessian_rate"):
+            want = getattr(ref, name)
+            np.testing.assert_allclose(getattr(ours, name), want, rtol=0, atol=1e-14 * max(1.0, np.abs(want).max()),
+                                       err_msg=name)
+        acting += bool(ref.gradient.any())
+    assert 5 < acting < 35  # both sides of the edge were met
 
 
 def test_penalty_shapes():

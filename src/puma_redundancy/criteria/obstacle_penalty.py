@@ -143,7 +143,7 @@ def penalty_law(kind, D, parameter):
       second-order Taylor expansion P(b) + P′(b) t + ½ P″(b) t² of −1/D at b = min(D, D0),
       t = D − b (Haftka & Starnes 1976), which matches value, slope and curvature at D0.
 
-    NaN in gives NaN out (P and P′)."""
+    NaN in gives NaN out (P and P′; every piece of the interior law)."""
     if kind == INTERIOR:
         b = parameter if D > parameter else D
         inv = 1.0 / b
@@ -151,7 +151,7 @@ def penalty_law(kind, D, parameter):
         inv2 = inv * inv
         inv3 = inv2 * inv
         u = inv3 * t
-        return (inv2 - u) * t - inv, inv2 - 2.0 * u, -2.0 * inv3, 6.0 * inv2 * inv2 if t == 0.0 else 0.0
+        return (inv2 - u) * t - inv, inv2 - 2.0 * u, -2.0 * inv3, 6.0 * inv2 * inv2 * (1.0 if t == 0.0 else 0.0)
     u = D - parameter
     if u < 0.0:
         u = 0.0
@@ -177,17 +177,18 @@ class Penalty:
             its derivatives are zero (−inf: nowhere).
     """
 
-    kind, parameter, flat_below = EXTERIOR, 0.0, -np.inf
+    kind: int
+    parameter: float | np.ndarray
+    flat_below = -np.inf
 
     def __call__(self, D: np.ndarray):
         """(P, P′, P″)."""
         return self.derivatives(D)[:3]
 
     def derivatives(self, D: np.ndarray):
-        """(P, P′, P″, P‴), each of D's shape."""
-        D = np.asarray(D, dtype=float)
+        """(P, P′, P″, P‴), each of the shape D and the law's parameter broadcast to."""
+        D, parameter = np.broadcast_arrays(np.asarray(D, dtype=float), np.asarray(self.parameter, dtype=float))
         out = np.empty((4,) + D.shape)
-        parameter = np.broadcast_to(np.asarray(self.parameter, dtype=float), D.shape)
         penalty_values(self.kind, parameter.ravel(), D.ravel(), out.reshape(4, -1))
         return out[0], out[1], out[2], out[3]
 
@@ -199,7 +200,7 @@ class Penalty:
 class ExternalPenalty(Penalty):
     """P = D² Heav(D) (zero while D ≤ 0): the exterior law of edge 0."""
 
-    flat_below = 0.0
+    kind, parameter, flat_below = EXTERIOR, 0.0, 0.0
 
 
 class InternalPenalty(Penalty):
@@ -217,6 +218,8 @@ class InternalPenalty(Penalty):
 class BoundedExternalPenalty(Penalty):
     """P = (D − D_b)² Heav(D − D_b), D_b < 0 the band's outer edge (one per link): the
     exterior law of edge D_b."""
+
+    kind = EXTERIOR
 
     def __init__(self, D_b):
         self.D_b = self.flat_below = self.parameter = np.asarray(D_b, dtype=float)
@@ -371,13 +374,16 @@ _NONE, _NONE2, _NONE3 = np.zeros(0), np.zeros((0, 0)), np.zeros((0, 0, 0))
 
 
 @numba.njit(cache=True)
-def penalty_sum(kind, parameter, D0, scale, weight, S, G, Hf, Rf, v, grad, hess, rate):
+def penalty_sum(kind, parameter, D0, scale, weight, S, flat_from, G, Hf, Rf, v, grad, hess, rate):
     r"""h = Σᵢ ρᵢ P(Dᵢ), Dᵢ = D0ᵢ − sᵢ Sᵢ, of the links' minima S (L,) (returned), with
     ∇h = Σᵢ c₁ᵢ ∇Sᵢ into ``grad`` (n,) and, where ``hess`` is (n, n), Hess h and (where
     ``rate`` is (n, n)) its rate along v by :func:`chain_rule`, the coefficients
     c₁ = −ρ P′ s, c₂ = ρ P″ s², c₃ = −ρ P‴ s³ (module doc; s = 1/D_s²). P is the law
     ``kind`` of :func:`penalty_law` with its ``parameter`` (L,); G (L, n), Hf and Rf
-    (L, n, n) are the minima's gradients, Hessians and their rates along v. Where every
+    (L, n, n) are the minima's gradients, Hessians and their rates along v. A link whose
+    Sᵢ ≥ ``flat_from``ᵢ (L,) is flat, its coefficients zero: the decision of
+    :func:`..numerics.distance.link_minima`'s ``below``, so that the two agree at the
+    penalty's edge, where rounding could otherwise put D on either side of it. Where every
     link's P′ and P″ are zero the derivatives are exactly zero.
 
     One compiled pass: in numpy the constraint values, the penalty's pieces, the
@@ -391,6 +397,8 @@ def penalty_sum(kind, parameter, D0, scale, weight, S, G, Hf, Rf, v, grad, hess,
     for i in range(L):
         p, p1, p2, p3 = penalty_law(kind, D0[i] - scale[i] * S[i], parameter[i])
         value += weight[i] * p
+        if S[i] >= flat_from[i]:
+            p1 = p2 = p3 = 0.0
         c1[i] = -weight[i] * scale[i] * p1
         c2[i] = weight[i] * scale[i] ** 2 * p2
         c3[i] = -weight[i] * scale[i] ** 3 * p3
@@ -519,7 +527,7 @@ class ObstacleAvoidance(Criterion):
         hess = np.empty((n, n)) if order >= 2 else _NONE2
         rate = np.empty((n, n)) if v is not None else _NONE2
         value = penalty_sum(self.penalty_function.kind, self._parameter, self._D0, self._scale, self.weight, m.value,
-                            m.gradient, _NONE3 if m.hessian is None else m.hessian,
+                            self._flat_from, m.gradient, _NONE3 if m.hessian is None else m.hessian,
                             _NONE3 if v is None else m.hessian_rate, _NONE if v is None else v, grad, hess, rate)
         if order < 2:
             return ObstacleDerivatives(value, grad, clearance=clearance)

@@ -35,6 +35,8 @@ of c itself in tests/test_collision.py).
 
 from __future__ import annotations
 
+import math
+
 import coal
 import mujoco
 import numpy as np
@@ -189,11 +191,12 @@ class CollisionDistance(LinkDistance):
 
     def nearest(self, q) -> tuple[int, float]:
         """The link geom nearest the obstacle at q and its clearance [m]: the pair
-        ``pin.computeDistances`` returns, the one distance read (the first link where no
-        clearance is below +inf: every one +inf or NaN)."""
+        ``pin.computeDistances`` returns, the one distance read. Where no clearance is below
+        +inf (every one +inf or NaN) the first NaN one, else the first link."""
         self._place(np.asarray(q, dtype=float))
         k = pin.computeDistances(self.geometry, self.geometry_data)
-        k = k if k < self.links else 0
+        if k >= self.links:
+            k = next((i for i in range(self.links) if math.isnan(self.results[i].min_distance)), 0)
         return k, self.results[k].min_distance
 
     def _slopes(self, q, dq, rows) -> np.ndarray:

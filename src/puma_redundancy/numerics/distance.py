@@ -226,8 +226,8 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
     those of d = √S* (the Euclidean distance of a ball with k = 0), without Hessian rate;
     ``line``: λ* is not clamped to [0, 1], the minimum is taken along each link's
     supporting line (:func:`line_distance`); ``below`` (L,) [m²], or an empty array (every
-    link): the derivatives are formed only for the links whose minimum S* is below it, the
-    others' are zero (a criterion flat beyond a distance needs none of them there).
+    link): the derivatives are formed only for the links whose minimum S* is below it (or
+    NaN), the others' are zero (a criterion flat beyond a distance needs none of them there).
 
     Outputs: the minima ``value`` (L,), λ* (L,), X(λ*) (L, m), and where they have L rows
     (an empty array: not asked for) the ``gradient`` (L, n), the ``hessian`` (L, n, n),
@@ -279,7 +279,7 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
     wanted = np.ones(L, dtype=np.bool_)
     if below.shape[0] == L:
         for i in range(L):
-            wanted[i] = value[i] < below[i]
+            wanted[i] = not value[i] >= below[i]  # (a NaN is wanted: its NaN reaches the outputs)
     if order < 1 or not wanted.any():
         _zero_derivatives(gradient, hessian, curvature, rate)
         if root:
