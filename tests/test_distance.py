@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from puma_redundancy.numerics.distance import (CURVATURE_FLOOR, ArmLinks, PlanarLinks, Quadric, ball_distance,
+from puma_redundancy.numerics.distance import (CURVATURE_FLOOR, ArmLinks, PlanarLinks, Quadric, ball_distance, below,
                                                euclidean, line_distance, link_clearances, pseudo_distance,
                                                smallest)
 from puma_redundancy.numerics.kinematic_derivatives import jacobian_derivatives
@@ -477,6 +477,13 @@ def test_penetration_is_checked_somewhere(model, links, rng):
         assert ours == pytest.approx(theirs, abs=1e-5)
         signs.add(np.sign(ours))
     assert signs == {-1.0, 1.0}
+
+
+def test_below_names_the_elements_under_their_limits_and_nan():
+    """below(): the indices whose value is under its own limit, or NaN; values beyond the
+    limits' count are not candidates."""
+    assert below([0.1, 0.5, np.nan, 0.2, 0.0], [0.3, 0.3, 0.3, 0.1]) == [0, 2]
+    assert below([0.3, np.inf], [0.3, np.inf]) == [] and below([], []) == []
 
 
 def test_the_smallest_clearance_is_nan_where_one_is():

@@ -149,7 +149,7 @@ def test_penalty_sum_kernel_matches_its_numpy_reference(penalty, rng):
     """penalty_sum (compiled) against numpy: h = ρ·P(D), ∇h = c₁ G and the chain rule's
     Hessian and rate (:func:`reference_chain_rule`) with c₁ = −ρP′s, c₂ = ρP″s², c₃ = −ρP‴s³,
     D = D0 − s S (the penalty's law itself is checked above, by differences and by its
-    shapes); a link at or beyond ``flat_from`` adds to h only; exactly zero derivatives
+    shapes); a link at or beyond ``flat_from`` adds to h only, its rows unread; exactly zero derivatives
     where every link is flat; a NaN minimum makes every derivative NaN."""
     L, n = 5, 7
     parameter = np.broadcast_to(np.asarray(penalty.parameter, dtype=float), (L,)).copy()
@@ -164,7 +164,10 @@ def test_penalty_sum_kernel_matches_its_numpy_reference(penalty, rng):
         grad, hess, rate = np.empty(n), np.empty((n, n)), np.empty((n, n))
         flat_from = np.where(rng.random(L) < 0.3, S, np.inf)  # some links declared flat
         acts = np.isinf(flat_from)
-        value = penalty_sum(penalty.kind, parameter, D0, scale, weight, S, flat_from, G, Hf, Rf, v, grad, hess, rate)
+        unread = [a.copy() for a in (G, Hf, Rf)]  # a flat link's rows are not read: NaN there
+        for a in unread:
+            a[~acts] = np.nan
+        value = penalty_sum(penalty.kind, parameter, D0, scale, weight, S, flat_from, *unread, v, grad, hess, rate)
         assert value == pytest.approx(weight @ p, rel=1e-13, abs=1e-13)
         c1, c2, c3 = c1 * acts, c2 * acts, c3 * acts
         ref_hess, ref_rate = reference_chain_rule(c1, c2, c3, G, Hf, Rf, v)

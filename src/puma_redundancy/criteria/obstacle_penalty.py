@@ -87,7 +87,7 @@ import numpy as np
 from ..checks import number
 from ..errors import InvalidParameter
 from ..numerics.collision import CollisionDistance
-from ..numerics.distance import ArmLinks, CapsuleDistance, LinkDistance, Quadric, pseudo_distance
+from ..numerics.distance import ArmLinks, CapsuleDistance, LinkDistance, Quadric, below, pseudo_distance
 from ..robot import puma560 as P
 from ..robot.description import robot_description
 from ..robot.plant import SHAPE_KEYS, Obstacle
@@ -352,6 +352,8 @@ def chain_rule(c1, c2, c3, G, Hf, Rf, v, hess, rate):
     if with_rate:
         rate[:, :] = 0.0
     for i in range(L):
+        if c1[i] == 0.0 and c2[i] == 0.0 and (not with_rate or c3[i] == 0.0):
+            continue  # a flat link adds exactly zero: its rows are not read
         f_dot = 0.0
         if with_rate:
             for k in range(n):
@@ -383,8 +385,10 @@ def penalty_sum(kind, parameter, D0, scale, weight, S, flat_from, G, Hf, Rf, v, 
     (L, n, n) are the minima's gradients, Hessians and their rates along v. A link whose
     Sᵢ ≥ ``flat_from``ᵢ (L,) is flat, its coefficients zero: the decision of
     :func:`..numerics.distance.link_minima`'s ``below``, so that the two agree at the
-    penalty's edge, where rounding could otherwise put D on either side of it. Where every
-    link's P′ and P″ are zero the derivatives are exactly zero.
+    penalty's edge, where rounding could otherwise put D on either side of it. A link whose
+    coefficients are zero adds exactly zero and its rows of G, Hf, Rf are not read (a
+    caller may leave a flat link's rows unformed, NaN). Where every link's P′ and P″ are
+    zero the derivatives are exactly zero.
 
     One compiled pass: in numpy the constraint values, the penalty's pieces, the
     coefficients and the gradient are some twenty array calls on arrays of an arm's few
@@ -409,8 +413,9 @@ def penalty_sum(kind, parameter, D0, scale, weight, S, flat_from, G, Hf, Rf, v, 
     if not acting:
         return value
     for i in range(L):
-        for k in range(n):
-            grad[k] += c1[i] * G[i, k]
+        if c1[i] != 0.0:  # (a flat link's row is not read)
+            for k in range(n):
+                grad[k] += c1[i] * G[i, k]
     if hess.shape[0] == n:
         chain_rule(c1, c2, c3, G, Hf, Rf, v, hess, rate)
     return value
@@ -578,6 +583,9 @@ class ClearancePenalty(Criterion):
         #: where every link is this far, the penalty is not evaluated
         self.reach = Ds * np.sqrt(1.0 - self.penalty_function.flat_below) - self.offset
         self._reach = self.reach.tolist()
+        #: D = 1 − (c + s)²/D_s²: :func:`penalty_sum`'s D0 − scale S with S = (c + s)²
+        self._ones, self._scale = np.ones(L), 1.0 / Ds**2
+        self._parameter = np.broadcast_to(np.asarray(self.penalty_function.parameter, dtype=float), (L,)).copy()
         self._last = None
 
     def clearances(self, q) -> np.ndarray:
@@ -587,8 +595,10 @@ class ClearancePenalty(Criterion):
         return self.distance(q, order=0).value[:self.distance.links]
 
     def evaluate(self, q, dq=None, order=1, along=None) -> ObstacleDerivatives:
-        """h and ∇h = Σᵢ ρᵢ P′(Dᵢ) (−2 (cᵢ + s)/D_s,ᵢ²) ∇cᵢ, the sum over the links within
-        :attr:`reach` (h = 0, ∇h = 0 where there is none); order 2 is refused (no Hessian)."""
+        """h and ∇h = Σᵢ ρᵢ P′(Dᵢ) (−2 (cᵢ + s)/D_s,ᵢ²) ∇cᵢ by :func:`penalty_sum` of
+        Sᵢ = (cᵢ + s)², the sum over the links within :attr:`reach` (the others are flat, their
+        gradients not formed; h = 0, ∇h = 0 where there is none); order 2 is refused (no
+        Hessian)."""
         if order >= 2:
             raise InvalidParameter("the collision distances give no Hessian; valid: a first-order method "
                                    "(gradient projection, task priority, the damper QP) on a 3-D obstacle")
@@ -596,19 +606,22 @@ class ClearancePenalty(Criterion):
         clearance = c.value[:self.distance.links]
         self._last = (q, clearance)
         rows = self._within_reach(clearance.tolist()) if c.rows is None else c.rows
+        grad = np.zeros(len(q))
         if not rows:
-            return ObstacleDerivatives(0.0, np.zeros(len(q)), clearance=clearance)
-        u = (clearance + self.offset) / self.safety_radius
-        p, dp, _ = self.penalty_function(1.0 - u * u)
-        slope = self.weight * dp * (-2.0 * u / self.safety_radius)  # ρᵢ ∂P(Dᵢ)/∂cᵢ
-        return ObstacleDerivatives(float(self.weight.dot(p)), slope[rows] @ c.gradient[rows], clearance=clearance)
+            return ObstacleDerivatives(0.0, grad, clearance=clearance)
+        r = clearance + self.offset  # the distance from the obstacle's core
+        flat_from = np.full(len(r), -np.inf)  # the links beyond reach: flat, ∇c not formed
+        flat_from[rows] = np.inf
+        value = penalty_sum(self.penalty_function.kind, self._parameter, self._ones, self._scale, self.weight, r * r,
+                            flat_from, 2.0 * r[:, None] * c.gradient[:len(r)], _NONE3, _NONE3, _NONE, grad, _NONE2,
+                            _NONE2)
+        return ObstacleDerivatives(value, grad, clearance=clearance)
 
     def _within_reach(self, values) -> list:
         """The links whose clearance in ``values`` (a list [m], the links first) is below
-        :attr:`reach`, or NaN (its NaN reaches h and ∇h alike): the only ones whose
+        :attr:`reach`, or NaN (:func:`..numerics.distance.below`): the only ones whose
         gradients :meth:`evaluate` sums."""
-        reach = self._reach
-        return [k for k in range(len(reach)) if not values[k] >= reach[k]]
+        return below(values, self._reach)
 
 
 def obstacle_criterion(model, obstacle, robot=None, **params) -> Criterion:

@@ -617,6 +617,13 @@ def smallest(values: list) -> float:
     return math.nan if math.isnan(sum(values)) else min(values)
 
 
+def below(values: list, limits: list) -> list:
+    """The indices k of ``values`` (a list of clearances [m]) below ``limits[k]`` [m], or
+    NaN (a NaN reaches what the caller forms from those rows), for k < len(limits): the
+    elements whose rates a resolver asks for (``rates_for``)."""
+    return [k for k in range(len(limits)) if not values[k] >= limits[k]]
+
+
 class LinkDistance:
     """The link–obstacle distance the obstacle-aware resolvers use: call it at (q, q̇)
     for :class:`Clearances` of its L elements (order 0: values only; order 1: with ∇c,

@@ -151,7 +151,7 @@ class ObstacleExtendedJacobian(ExtendedJacobian):
 
     def solve(self, kin, task):
         out = super().solve(kin, task)
-        clearance = float(self.penalty.clearances(kin.q).min())
+        clearance = smallest(self.penalty.clearances(kin.q).tolist())
         return ResolverOutput(out.ddq, {**out.diagnostics, "clearance": clearance})
 
 

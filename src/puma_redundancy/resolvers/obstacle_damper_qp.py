@@ -40,6 +40,7 @@ import numpy as np
 
 from ..criteria.obstacle_penalty import (DEFAULT_OBSTACLE, SAFETY_DISTANCE, check_distances, check_gain,
                                          obstacle_distance, parse_obstacle)
+from ..numerics.distance import below
 from ..numerics.qp_backend import SLACK_WEIGHT
 from ..robot import puma560 as P
 from .resolver import register_resolver
@@ -82,6 +83,7 @@ class ObstacleDamper:
         self._last = None
         if self.obstacle is not None:
             self.distance = obstacle_distance(model, self.obstacle, self.robot, self.link_radius)
+            self._influence = [self.influence_distance] * self.distance.links
 
     def _minima(self, q, dq=None):
         """(the links' :class:`..numerics.distance.Clearances`, with their gradients and
@@ -91,9 +93,8 @@ class ObstacleDamper:
 
     def _within_influence(self, values) -> list:
         """The links whose clearance in ``values`` (a list [m]) is below the influence
-        distance: the rows of the QP."""
-        within = self.influence_distance
-        return [k for k, c in enumerate(values) if c < within]
+        distance, or NaN (:func:`..numerics.distance.below`): the rows of the QP."""
+        return below(values, self._influence)
 
     def clearances(self, kin) -> np.ndarray:
         """Every link's clearance dᵢ [m] at the state of ``kin`` (the ones :meth:`rows`

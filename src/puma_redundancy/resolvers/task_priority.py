@@ -155,27 +155,28 @@ class ObstacleTaskPriority(Resolver):
         return ("clearance", "critical_index", "activation")
 
     @staticmethod
-    def _critical_within(first: int, within: float):
-        """The ``rates_for`` of the distance: the critical point's row among the elements'
-        clearances (a list [m]; the candidates from row ``first``), where its clearance is
-        below ``within`` [m], else no row (no gradient nor curvature queried)."""
-        def rows(values) -> list:
-            crit = values[first:]
-            d = smallest(crit)
-            return [first + crit.index(d)] if d < within else []  # (NaN: not below)
-        return rows
+    def _nearest(values: list) -> tuple[int, float]:
+        """(index, clearance [m]) of the nearest candidate in ``values`` (a list): the first
+        NaN where there is one."""
+        d = smallest(values)
+        return (values.index(d) if d == d else next(k for k, c in enumerate(values) if c != c)), d
 
     def _critical(self, q, dq=None, within=np.inf):
         """(the elements' :class:`..numerics.distance.Clearances`, with their gradients and
         q̇ᵀ Hess q̇ where the joint rates ``dq`` are given and the critical point is nearer
         than ``within`` [m], d [m], the critical point's row in them, its index among the
-        candidates, every link's clearance [m])."""
-        m = self.distance(q, dq, 0 if dq is None else 1, rates_for=self._critical_within(self._first, within))
-        crit = m.value[self._first:]
-        values = crit.tolist()
-        d = smallest(values)
-        i = values.index(d) if d == d else int(crit.argmin())  # argmin: the first NaN
-        return m, d, self._first + i, i, m.value[:self.distance.links]
+        candidates, every link's clearance [m]). The critical point is found once: by the
+        distance's ``rates_for`` call where it makes one, else from the clearances."""
+        first, found = self._first, []
+
+        def rows(values) -> list:  # the critical point's row where it is below within (NaN: not)
+            found.append(self._nearest(values[first:]))
+            i, d = found[0]
+            return [first + i] if d < within else []
+
+        m = self.distance(q, dq, 0 if dq is None else 1, rates_for=rows)
+        i, d = found[0] if found else self._nearest(m.value[first:].tolist())
+        return m, d, first + i, i, m.value[:self.distance.links]
 
     def critical_point(self, q, dq=None) -> CriticalPoint:
         """The critical point at (q, q̇): the point of the links (version 2) or the joint
