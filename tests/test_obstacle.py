@@ -283,6 +283,27 @@ def test_line_criterion_is_the_thesis_line_distance(arm, rng):
     assert inside > 0 and outside > 0  # both cases were met
 
 
+@pytest.mark.parametrize("distance", ["euclidean", "euclidean_segment", "pseudo"])
+def test_evaluate_gives_the_constraints_penalty_and_the_capsules_clearances(arm, rng, distance):
+    """evaluate's one compiled pass (capsule_penalty) against the criterion's pieces taken
+    apart: h = Σ ρᵢ P(Dᵢ) of :meth:`constraints`, and the clearances of the link segments
+    (:func:`link_clearances`, also for the line distance), at every order."""
+    model, obstacle, radii = arm
+    weight = np.linspace(0.5, 2.0, model.nq)
+    crit = ObstacleAvoidance(model, obstacle, distance=distance, link_radius=radii, weight=weight)
+    links, near = ArmLinks(model, radii), 0
+    for _ in range(30):
+        q, dq = rng.uniform(model.q_min, model.q_max), rng.normal(size=model.nq)
+        D = crit.constraints(q)
+        want = float(weight @ crit.penalty_function(D)[0])
+        clearance = link_clearances(model, q, obstacle["center"], obstacle["radius"], links)
+        for ev in (crit.evaluate(q), crit.evaluate(q, dq, order=2, along=dq)):
+            assert ev.value == pytest.approx(want, rel=1e-12, abs=1e-15)
+            np.testing.assert_allclose(ev.clearance, clearance, rtol=0, atol=1e-12)
+        near += bool(np.any(D > crit.penalty_function.flat_below))
+    assert near > 0  # the penalty acted on some link
+
+
 @pytest.mark.parametrize("penalty", ["external", "internal", "bounded_external"])
 def test_line_criterion_passes_the_criterion_checker(robot, penalty):
     """The project's derivative checker (criteria/check.py) on the thesis's Euclidean

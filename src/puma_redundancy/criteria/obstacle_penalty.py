@@ -87,7 +87,8 @@ import numpy as np
 from ..checks import number
 from ..errors import InvalidParameter
 from ..numerics.collision import CollisionDistance
-from ..numerics.distance import ArmLinks, CapsuleDistance, LinkDistance, Quadric, below, pseudo_distance
+from ..numerics.distance import (ArmLinks, CapsuleDistance, LinkDistance, Quadric, below, link_minima,
+                                pseudo_distance)
 from ..robot import puma560 as P
 from ..robot.description import robot_description
 from ..robot.plant import SHAPE_KEYS, Obstacle
@@ -430,6 +431,36 @@ def capsule_clearances(S, offset, surface, out):
         out[i] = np.sqrt(max(S[i] - offset, 0.0)) - surface[i]
 
 
+@numba.njit(cache=True)
+def capsule_penalty(points, axes, rows, start, end, A2, center, offset, v, line, kind, parameter, D0, scale, weight,
+                    flat_from, surface, grad, hess, rate, clearance):
+    r"""h = Σᵢ ρᵢ P(Dᵢ) of the links' minima S of a ball's quadric (returned), with ∇h into
+    ``grad`` (n,) and, where they are (n, n), Hess h and its rate along v into ``hess`` and
+    ``rate``; each capsule's clearance into ``clearance`` (L,). The arm's pose (``points``,
+    ``axes``), ``rows``, ``start``, ``end``, the quadric (A2, ``center``, ``offset``) and
+    ``line`` are :func:`..numerics.distance.link_minima`'s, the penalty's arguments
+    :func:`penalty_sum`'s, ``surface`` (L,) :func:`capsule_clearances`'.
+
+    The minima's derivatives are formed only where the penalty is not flat (S < ``flat_from``,
+    the one decision of :func:`penalty_sum`). With ``line`` (the minima along the supporting
+    lines) the clearances are those of the segments, a second pass of the minima without
+    derivatives. One compiled call of the three kernels: from Python they are three calls
+    and a dozen small arrays a step, whose overhead exceeds their arithmetic."""
+    L, n, m = start.shape[0], axes.shape[0], rows.shape[0]
+    value, lam, point = np.empty(L), np.empty(L), np.empty((L, m))
+    G = np.empty((L, n))
+    Hf = np.empty((L, n, n)) if hess.shape[0] == n else np.empty((0, 0, 0))
+    Rf = np.empty((L, n, n)) if rate.shape[0] == n else np.empty((0, 0, 0))
+    link_minima(points, axes, rows, start, end, A2, center, offset, v, False, line, flat_from, value, lam, point, G,
+                Hf, np.empty(0), Rf)
+    if line:
+        segment = np.empty(L)
+        link_minima(points, axes, rows, start, end, A2, center, offset, v, False, False, np.empty(0), segment,
+                    lam, point, np.empty((0, 0)), np.empty((0, 0, 0)), np.empty(0), np.empty((0, 0, 0)))
+        capsule_clearances(segment, offset, surface, clearance)
+    else:
+        capsule_clearances(value, offset, surface, clearance)
+    return penalty_sum(kind, parameter, D0, scale, weight, value, flat_from, G, Hf, Rf, v, grad, hess, rate)
 
 
 class ObstacleAvoidance(Criterion):
@@ -498,20 +529,19 @@ class ObstacleAvoidance(Criterion):
             return InternalPenalty()
         return BoundedExternalPenalty(1.0 - ((Ds + band) / Ds) ** 2)
 
-    def _minima(self, q, order=0, along=None):
-        """(the links' minima of the quadric with their derivatives up to ``order``
-        (:func:`~..numerics.distance.pseudo_distance`; zero for a link where the penalty is
-        flat), the capsules' clearances (n,))."""
-        links = self.links.links(self.links.pose(q), along)
-        m = pseudo_distance(links, self.quadric, order, curvature=False, line=self._line, below=self._flat_from)
+    def _minima(self, q):
+        """(the links' minima of the quadric (L,) (:func:`~..numerics.distance.pseudo_distance`),
+        the capsules' clearances (L,)) at q."""
+        links = self.links.links(self.links.pose(q))
+        m = pseudo_distance(links, self.quadric, 0, line=self._line)
         segment = pseudo_distance(links, self.quadric, 0) if self._line else m
         clearance = np.empty(len(m.value))
         capsule_clearances(segment.value, self.quadric.offset, self._surface, clearance)
-        return m, clearance
+        return m.value, clearance
 
     def constraints(self, q) -> np.ndarray:
         """Dᵢ = 1 − dᵢ²/D_s,ᵢ² of every link (n,) at q (dᵢ of the criterion's ``distance``)."""
-        return self._D0 - self._scale * self._minima(q)[0].value
+        return self._D0 - self._scale * self._minima(q)[0]
 
     def clearances(self, q) -> np.ndarray:
         """Every link's clearance d − rᵢ − r [m] (n,) at q (those of the last
@@ -522,18 +552,19 @@ class ObstacleAvoidance(Criterion):
 
     def evaluate(self, q, dq=None, order=1, along=None) -> ObstacleDerivatives:
         """h, ∇h, Hess h (order 2) and its exact rate along ``along`` (order 2), with the
-        clearances (module doc), by :func:`penalty_sum`. Where every link's penalty is flat
-        (P′ = P″ = 0) the derivatives are exactly zero."""
+        clearances (module doc), in one call of :func:`capsule_penalty`. Where every link's
+        penalty is flat (P′ = P″ = 0) the derivatives are exactly zero."""
         v = None if along is None or order < 2 else np.asarray(along, dtype=float)
-        m, clearance = self._minima(q, max(order, 1), v)
-        self._last = (q, clearance)
-        n = len(q)
-        grad = np.empty(n)
+        pose, n = self.links.pose(q), len(q)
+        grad, clearance = np.empty(n), np.empty(len(self.weight))
         hess = np.empty((n, n)) if order >= 2 else _NONE2
         rate = np.empty((n, n)) if v is not None else _NONE2
-        value = penalty_sum(self.penalty_function.kind, self._parameter, self._D0, self._scale, self.weight, m.value,
-                            self._flat_from, m.gradient, _NONE3 if m.hessian is None else m.hessian,
-                            _NONE3 if v is None else m.hessian_rate, _NONE if v is None else v, grad, hess, rate)
+        q_ = self.quadric
+        value = capsule_penalty(pose.points, pose.axes, self.links.rows, self.links.start, self.links.end, q_.A2,
+                                q_.center, q_.offset, _NONE if v is None else v, self._line,
+                                self.penalty_function.kind, self._parameter, self._D0, self._scale, self.weight,
+                                self._flat_from, self._surface, grad, hess, rate, clearance)
+        self._last = (q, clearance)
         if order < 2:
             return ObstacleDerivatives(value, grad, clearance=clearance)
         return ObstacleDerivatives(value, grad, hess, None if v is None else rate, clearance)
