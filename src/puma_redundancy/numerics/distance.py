@@ -285,7 +285,12 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
         if root:
             _square_root(value, gradient, hessian, curvature, along, order, with_curvature)
         return
-    # the points' derivatives (module doc), in world coordinates
+    # the points' derivatives (module doc), in world coordinates: the Jacobians of every point
+    # (the rates ṗ need them), their rates and Hessians of the wanted links' endpoints only
+    needed = np.zeros(N, dtype=np.bool_)
+    for i in range(L):
+        if wanted[i]:
+            needed[start[i]] = needed[end[i]] = True
     J3 = np.zeros((N, 3, n))
     rel = np.empty((N, n, 3))  # p_j − o_k
     for j in range(N):
@@ -309,6 +314,8 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
                     p_dot[j, c] += J3[j, c, k] * along[k]
         t1, t2, rel_dot = np.empty(3), np.empty(3), np.empty(3)
         for j in range(N):
+            if not needed[j]:
+                continue
             for k in range(min(j, n)):
                 for c in range(3):
                     rel_dot[c] = p_dot[j, c] - p_dot[k, c]
@@ -321,6 +328,8 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
     if order >= 2:
         t1, t2 = np.empty(3), np.empty(3)
         for j in range(N):
+            if not needed[j]:
+                continue
             for k in range(n):
                 for l in range(n):
                     lo, hi = min(k, l), max(k, l)
