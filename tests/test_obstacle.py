@@ -22,6 +22,7 @@ from puma_redundancy.robot import puma560 as P
 from puma_redundancy.errors import InvalidParameter
 from puma_redundancy.robot.model import RobotModel
 from puma_redundancy.resolvers import TaskCommand, make_resolver
+from puma_redundancy.resolvers.extended_jacobian import _step as _extended_step_of
 from puma_redundancy.app.scenarios import (NOMINAL_CENTER, NOMINAL_RADIUS, get_scenario, resolve_params,
                                        run_scenario)
 from puma_redundancy.app.thesis import thesis_row
@@ -199,7 +200,7 @@ def test_flat_links_skip_only_derivatives_that_are_zero(puma, rng, distance):
         center = 0.5 * (a + b) + normal * (Ds + 0.04) * (1.0 + rng.uniform(-0.03, 0.03))
         obstacle = {"center": center.tolist(), "radius": 0.08}
         crit, every = (ObstacleAvoidance(puma, obstacle, "bounded_external", distance, band=0.04) for _ in range(2))
-        every._flat_from = np.full(3, np.inf)
+        every._flat_from[:] = np.inf
         ours, ref = crit.evaluate(q, dq, order=2, along=dq), every.evaluate(q, dq, order=2, along=dq)
         assert ours.value == ref.value
         for name in ("gradient", "hessian", "hessian_rate"):
@@ -415,6 +416,37 @@ def test_extended_jacobian_without_obstacle_is_the_zero_weight_penalty(robot, rn
         np.testing.assert_allclose(a.ddq, b.ddq, rtol=1e-12, atol=1e-12)
         assert a.diagnostics["g"] == pytest.approx(b.diagnostics["g"], rel=1e-12, abs=1e-15)
         assert np.isinf(a.diagnostics["clearance"]) and np.isfinite(b.diagnostics["clearance"])
+
+
+@pytest.mark.parametrize("fixture, method", [("puma", "minors"), ("puma", "split"), ("panda_pose", "minors")])
+@pytest.mark.parametrize("distance", ["euclidean", "pseudo"])
+def test_obstacle_extended_jacobian_step_is_its_criterions(request, rng, panda_q0, fixture, method, distance):
+    """The resolver's one compiled step (the posture and the penalty inside the extended
+    system) is the extended Jacobian's step of its criterion objects evaluated apart (the
+    CriterionSum of Posture and ObstacleAvoidance): h, J_e, J̇_e q̇, q̈, g, cond and the
+    status, at states where the penalty acts and where it is flat; the clearance diagnostic
+    is the criterion's at that q."""
+    model = request.getfixturevalue(fixture)
+    obstacle, radii, q0 = (({"center": [0.45, -0.05], "radius": 0.1}, P.LINK_RADIUS, np.deg2rad([-30.0, 165.0, -5.0]))
+                           if model.nq == 3 else (PANDA_OBSTACLE, PANDA_RADII, panda_q0))
+    r = make_resolver("obstacle_extended_jacobian", obstacle=obstacle, link_radius=radii, distance=distance,
+                      penalty="bounded_external", method=method)
+    r.reset(model, q0)
+    acting = 0
+    for _ in range(30):
+        q, dq = q0 + rng.uniform(-0.6, 0.6, model.nq), rng.uniform(-1.0, 1.0, model.nq)
+        kin, task = model.compute(q, dq), _task(rng, model)
+        fused = r._extended(kin, task.w, task.kp, task.kv)
+        apart = _extended_step_of(model, r.criterion, method, kin, task.w, task.kp, task.kv)
+        assert fused[0] == pytest.approx(apart[0], rel=1e-12, abs=1e-15)
+        scale = np.abs(apart[1][np.isfinite(apart[1])]).max()
+        np.testing.assert_allclose(fused[1], apart[1], rtol=0, atol=1e-12 * scale)
+        assert fused[2] == pytest.approx(apart[2], rel=1e-9) and fused[3] == apart[3]
+        assert fused[4] == pytest.approx(apart[4], rel=1e-12, abs=1e-15)
+        clearance = r.solve(kin, task).diagnostics["clearance"]
+        assert clearance == pytest.approx(r.penalty.clearances(q.copy()).min(), rel=0, abs=1e-15)
+        acting += bool(r.penalty.evaluate(q).gradient.any())
+    assert 0 < acting < 30  # both kinds of state were met
 
 
 def test_criterion_bad_parameters(model):

@@ -431,22 +431,30 @@ def capsule_clearances(S, offset, surface, out):
         out[i] = np.sqrt(max(S[i] - offset, 0.0)) - surface[i]
 
 
+#: The rows of :func:`capsule_penalty`'s ``law`` (6, L): per link, the penalty law's
+#: parameter, D0, the scale s (Dᵢ = D0ᵢ − sᵢ Sᵢ), the weight ρ, the minimum S from which
+#: the penalty is flat, and the capsule's surface rᵢ + r [m] (:func:`capsule_clearances`).
+LAW_ROWS = ("parameter", "D0", "scale", "weight", "flat_from", "surface")
+
+
 @numba.njit(cache=True)
-def capsule_penalty(points, axes, rows, start, end, A2, center, offset, v, line, kind, parameter, D0, scale, weight,
-                    flat_from, surface, grad, hess, rate, clearance):
+def capsule_penalty(points, axes, rows, start, end, A2, center, offset, line, kind, law, clearance, v, grad, hess,
+                    rate):
     r"""h = Σᵢ ρᵢ P(Dᵢ) of the links' minima S of a ball's quadric (returned), with ∇h into
     ``grad`` (n,) and, where they are (n, n), Hess h and its rate along v into ``hess`` and
     ``rate``; each capsule's clearance into ``clearance`` (L,). The arm's pose (``points``,
-    ``axes``), ``rows``, ``start``, ``end``, the quadric (A2, ``center``, ``offset``) and
-    ``line`` are :func:`..numerics.distance.link_minima`'s, the penalty's arguments
-    :func:`penalty_sum`'s, ``surface`` (L,) :func:`capsule_clearances`'.
+    ``axes``), ``rows``, ``start``, ``end``, the quadric (A2, ``center``, ``offset``),
+    ``line`` and the joint rates v are :func:`..numerics.distance.link_minima`'s; ``kind``
+    and the rows of ``law`` (:data:`LAW_ROWS`) are :func:`penalty_sum`'s arguments and the
+    capsules' surfaces.
 
-    The minima's derivatives are formed only where the penalty is not flat (S < ``flat_from``,
+    The minima's derivatives are formed only where the penalty is not flat (S < flat_from,
     the one decision of :func:`penalty_sum`). With ``line`` (the minima along the supporting
     lines) the clearances are those of the segments, a second pass of the minima without
     derivatives. One compiled call of the three kernels: from Python they are three calls
     and a dozen small arrays a step, whose overhead exceeds their arithmetic."""
     L, n, m = start.shape[0], axes.shape[0], rows.shape[0]
+    parameter, D0, scale, weight, flat_from, surface = law[0], law[1], law[2], law[3], law[4], law[5]
     value, lam, point = np.empty(L), np.empty(L), np.empty((L, m))
     G = np.empty((L, n))
     Hf = np.empty((L, n, n)) if hess.shape[0] == n else np.empty((0, 0, 0))
@@ -507,16 +515,20 @@ class ObstacleAvoidance(Criterion):
         # D = D0 − scale S*: S* = d² and D0 = 1 (Euclidean), or S* the obstacle disc's
         # pseudo-distance d² − r² and D0 = (d_m² + grow)/D_s² (pseudo)
         self.quadric = Quadric.ball(self.center, r if distance == "pseudo" else 0.0)
-        self._scale = 1.0 / Ds**2
-        self._D0 = np.ones(n) if distance != "pseudo" else self._scale * (self.margin_sq + self.grow)
+        scale = 1.0 / Ds**2
+        D0 = np.ones(n) if distance != "pseudo" else scale * (self.margin_sq + self.grow)
         #: the thesis's Euclidean distance: to the supporting lines (λ* not clamped)
         self._line = distance == "euclidean"
-        self._surface = ri + r  # clearance = d − rᵢ − r
-        #: S* from which a link's penalty is flat (D ≤ the penalty's flat_below; +inf for the
-        #: internal one): its derivatives are not formed there
-        self._flat_from = (self._D0 - self.penalty_function.flat_below) / self._scale
-        #: the penalty law's parameter per link (:func:`penalty_sum`)
-        self._parameter = np.broadcast_to(np.asarray(self.penalty_function.parameter, dtype=float), (n,)).copy()
+        #: :func:`capsule_penalty`'s law (:data:`LAW_ROWS`); the flat_from row is the S* from
+        #: which a link's penalty is flat (D ≤ the penalty's flat_below; +inf for the internal
+        #: one): its derivatives are not formed there; the surface rᵢ + r makes the clearance
+        #: d − rᵢ − r
+        self._law = np.array([np.broadcast_to(np.asarray(self.penalty_function.parameter, dtype=float), (n,)), D0,
+                              scale, self.weight, (D0 - self.penalty_function.flat_below) / scale, ri + r])
+        self._parameter, self._D0, self._scale, self.weight, self._flat_from, self._surface = self._law
+        q_ = self.quadric
+        #: the links and the quadric, as :func:`capsule_penalty` takes them
+        self._geometry = (self.links.rows, self.links.start, self.links.end, q_.A2, q_.center, q_.offset)
         #: (q, clearances) of the last :meth:`evaluate`: a resolver's clearance diagnostic
         #: of the same step
         self._last = None
@@ -555,19 +567,26 @@ class ObstacleAvoidance(Criterion):
         clearances (module doc), in one call of :func:`capsule_penalty`. Where every link's
         penalty is flat (P′ = P″ = 0) the derivatives are exactly zero."""
         v = None if along is None or order < 2 else np.asarray(along, dtype=float)
-        pose, n = self.links.pose(q), len(q)
-        grad, clearance = np.empty(n), np.empty(len(self.weight))
+        n = len(q)
+        grad = np.empty(n)
         hess = np.empty((n, n)) if order >= 2 else _NONE2
         rate = np.empty((n, n)) if v is not None else _NONE2
-        q_ = self.quadric
-        value = capsule_penalty(pose.points, pose.axes, self.links.rows, self.links.start, self.links.end, q_.A2,
-                                q_.center, q_.offset, _NONE if v is None else v, self._line,
-                                self.penalty_function.kind, self._parameter, self._D0, self._scale, self.weight,
-                                self._flat_from, self._surface, grad, hess, rate, clearance)
-        self._last = (q, clearance)
+        args = self.kernel_arguments(q)
+        value = capsule_penalty(*args, _NONE if v is None else v, grad, hess, rate)
+        clearance = args[-1]
         if order < 2:
             return ObstacleDerivatives(value, grad, clearance=clearance)
         return ObstacleDerivatives(value, grad, hess, None if v is None else rate, clearance)
+
+    def kernel_arguments(self, q) -> tuple:
+        """:func:`capsule_penalty`'s arguments at q up to ``clearance`` (the arm's pose, the
+        links, the quadric, the law and the clearance array it fills, which
+        :meth:`clearances` returns for this very ``q`` array): a resolver that runs the
+        kernel inside its own compiled call."""
+        pose = self.links.pose(q)
+        clearance = np.empty(len(self.weight))
+        self._last = (q, clearance)
+        return (pose.points, pose.axes, *self._geometry, self._line, self.penalty_function.kind, self._law, clearance)
 
 
 class NoObstacle(Criterion):

@@ -9,9 +9,28 @@ rate zero.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from .criterion import Criterion, Derivatives
+
+_NONE2 = np.zeros((0, 0))  # no Hessian asked for
+
+
+@numba.njit(cache=True)
+def add_posture(q, posture, weight, grad, hess):
+    """h0 = ½ k_0 |q − q_p|² (returned) of q, q_p (n,) [rad] and k_0 = ``weight``, with
+    ∇h0 = k_0 (q − q_p) added into ``grad`` (n,) and, where it is (n, n), Hess h0 = k_0 I
+    into ``hess``: the law of :class:`Posture`, compiled so that a resolver's compiled step
+    adds it to another criterion's terms."""
+    value = 0.0
+    for i in range(q.shape[0]):
+        e = q[i] - posture[i]
+        value += e * e
+        grad[i] += weight * e
+        if hess.shape[0] == q.shape[0]:
+            hess[i, i] += weight
+    return 0.5 * weight * value
 
 
 class Posture(Criterion):
@@ -27,13 +46,14 @@ class Posture(Criterion):
         self.posture = np.asarray(posture, dtype=float)
         self.weight = float(weight)
         n = len(self.posture)
-        self._hessian, self._zero = self.weight * np.eye(n), np.zeros((n, n))  # constant: built once
+        self._hessian, self._zero = np.zeros((n, n)), np.zeros((n, n))  # constant: built once
+        add_posture(self.posture, self.posture, self.weight, np.zeros(n), self._hessian)
         for a in (self._hessian, self._zero):
             a.flags.writeable = False
 
     def evaluate(self, q, dq=None, order=1, along=None) -> Derivatives:
-        e = np.asarray(q, dtype=float) - self.posture
+        grad = np.zeros(len(self.posture))
+        value = add_posture(np.asarray(q, dtype=float), self.posture, self.weight, grad, _NONE2)
         if order < 2:
-            return Derivatives(0.5 * self.weight * float(e @ e), self.weight * e)
-        return Derivatives(0.5 * self.weight * float(e @ e), self.weight * e, self._hessian,
-                           None if along is None else self._zero)
+            return Derivatives(value, grad)
+        return Derivatives(value, grad, self._hessian, None if along is None else self._zero)

@@ -381,11 +381,17 @@ class ExtendedJacobian(Resolver):
     def diagnostic_names(self):
         return ("h", "g", "cond_Je", "lstsq")
 
+    def _extended(self, kin, w, kp, kv):
+        """(h, out, cond, status, ‖g‖) of :func:`_extended_step` at the state of ``kin`` with
+        the task's w and the g rows' gains (:func:`_step`; a subclass may compute the same in
+        one compiled call)."""
+        return _step(self.model, self.criterion, self.method, kin, w, kp, kv)
+
     def solve(self, kin, task):
         kp = task.kp if self.kp_g is None else self.kp_g
         kv = task.kv if self.kv_g is None else self.kv_g
         try:
-            h, out, cond, status, gnorm = _step(self.model, self.criterion, self.method, kin, task.w, kp, kv)
+            h, out, cond, status, gnorm = self._extended(kin, task.w, kp, kv)
         except np.linalg.LinAlgError:  # no basis: the split's J_a exactly singular
             nan = np.full(len(kin.q), np.nan)
             return ResolverOutput(nan, {"h": np.nan, "g": np.nan, "cond_Je": np.inf, "lstsq": 0.0})

@@ -33,17 +33,20 @@ of :mod:`.obstacle_damper_qp` gives the task up to keep the clearance.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from ..criteria.criterion_sum import CriterionSum
-from ..criteria.obstacle_penalty import (BAND, DEFAULT_OBSTACLE, SAFETY_DISTANCE, check_gain,
-                                         check_penalty_params, obstacle_criterion, parse_obstacle)
-from ..criteria.posture import Posture
+from ..criteria.obstacle_penalty import (BAND, DEFAULT_OBSTACLE, SAFETY_DISTANCE, ObstacleAvoidance,
+                                         capsule_penalty, check_gain, check_penalty_params, obstacle_criterion,
+                                         parse_obstacle)
+from ..criteria.posture import Posture, add_posture
 from ..errors import InvalidParameter
 from ..numerics.distance import smallest
+from ..numerics.kinematic_derivatives import chain_inputs
 from ..robot import puma560 as P
 from .resolver import Resolver, ResolverOutput, register_resolver
-from .extended_jacobian import ExtendedJacobian
+from .extended_jacobian import COND_MAX, GUARD_BAND, ExtendedJacobian, _extended_kernel
 from .singularity_gradient_projection import damped_acceleration
 
 #: Gradient-projection gains k_h [1/s²] on ∇Σρ P (ρ = 1, D normalised) and k_d [1/s] on
@@ -102,9 +105,32 @@ class ObstacleGradientProjection(Resolver):
         return ResolverOutput(ddq, {"h": ev.value, "clearance": smallest(ev.clearance.tolist())})
 
 
+@numba.njit(cache=True)
+def _obstacle_extended_kernel(J6, R, axes, C, minors, J, dJdq, q, dq, w, kp, kv, posture, k0, points, link_axes, rows,
+                              start, end, A2, center, offset, line, kind, law, clearance):
+    """(h, out, cond, status, ‖g‖) of the extended Jacobian (``..extended_jacobian._extended_kernel``)
+    of h = ½ k_0 |q − q_p|² + Σ ρ P(D) in one compiled call: the penalty with its Hessian
+    and the Hessian's rate along q̇ by :func:`..criteria.obstacle_penalty.capsule_penalty`
+    (its arguments from ``points`` to ``law``, the clearances into ``clearance``), the
+    posture's terms added by :func:`..criteria.posture.add_posture` (its Hessian's rate is
+    zero), then the extended system. The criterion's laws are those of its criterion
+    objects; from Python the two criteria, their sum and the extended system are some
+    dozen calls and small arrays a step, whose overhead is as large as the arithmetic."""
+    n = q.shape[0]
+    grad, hess, rate = np.empty(n), np.empty((n, n)), np.empty((n, n))
+    h = capsule_penalty(points, link_axes, rows, start, end, A2, center, offset, line, kind, law, clearance, dq, grad,
+                        hess, rate)
+    h += add_posture(q, posture, k0, grad, hess)
+    out, cond, status, gnorm = _extended_kernel(J6, R, axes, C, minors, J, dJdq, grad, hess, rate, dq, w, kp, kv,
+                                                COND_MAX, GUARD_BAND)
+    return h, out, cond, status, gnorm
+
+
 class ObstacleExtendedJacobian(ExtendedJacobian):
-    """Extended Jacobian of h = ½ k_0 |q − q_p|² + Σ ρ P(D) (module doc): it only provides
-    the criterion (:meth:`_criterion`) and adds the smallest clearance to the diagnostics.
+    """Extended Jacobian of h = ½ k_0 |q − q_p|² + Σ ρ P(D) (module doc): it provides the
+    criterion (:meth:`_criterion`), takes its step in one compiled call
+    (:func:`_obstacle_extended_kernel`, on the capsule model) and adds the smallest
+    clearance to the diagnostics.
 
     Args: as :class:`ObstacleGradientProjection`, plus method ("minors" or "split"),
     posture q_p [deg] (None: the run's start configuration), posture_weight k_0, and the
@@ -148,6 +174,16 @@ class ObstacleExtendedJacobian(ExtendedJacobian):
 
     def diagnostic_names(self):
         return (*super().diagnostic_names(), "clearance")
+
+    def _extended(self, kin, w, kp, kv):
+        """The step of :meth:`ExtendedJacobian._extended` in one compiled call on the capsule
+        model (without an obstacle, the posture alone: the parent's)."""
+        if not isinstance(self.penalty, ObstacleAvoidance):
+            return super()._extended(kin, w, kp, kv)
+        posture = self.criterion.terms[0]
+        return _obstacle_extended_kernel(*chain_inputs(self.model, kin.q, kin), self.method == "minors", kin.J,
+                                         kin.dJdq, kin.q, kin.dq, w, float(kp), float(kv), posture.posture,
+                                         posture.weight, *self.penalty.kernel_arguments(kin.q))
 
     def solve(self, kin, task):
         out = super().solve(kin, task)
