@@ -17,12 +17,13 @@ from puma_redundancy.criteria.obstacle_penalty import (DEFAULT_OBSTACLE, SAFETY_
                                                        ExternalPenalty, InternalPenalty, ObstacleAvoidance,
                                                        INTERIOR, chain_rule, penalty_sum)
 from puma_redundancy.criteria.check import check_criterion
+from puma_redundancy.criteria.posture import Posture
 from puma_redundancy.numerics.distance import ArmLinks, euclidean, link_clearances
 from puma_redundancy.robot import puma560 as P
 from puma_redundancy.errors import InvalidParameter
 from puma_redundancy.robot.model import RobotModel
 from puma_redundancy.resolvers import TaskCommand, make_resolver
-from puma_redundancy.resolvers.extended_jacobian import _step as _extended_step_of
+from puma_redundancy.resolvers.extended_jacobian import criterion_step
 from puma_redundancy.app.scenarios import (NOMINAL_CENTER, NOMINAL_RADIUS, get_scenario, resolve_params,
                                        run_scenario)
 from puma_redundancy.app.thesis import thesis_row
@@ -288,7 +289,7 @@ def test_line_criterion_is_the_thesis_line_distance(arm, rng):
 def test_evaluate_gives_the_constraints_penalty_and_the_capsules_clearances(arm, rng, distance):
     """evaluate's one compiled pass (capsule_penalty) against the criterion's pieces taken
     apart: h = Σ ρᵢ P(Dᵢ) of :meth:`constraints`, and the clearances of the link segments
-    (:func:`link_clearances`, also for the line distance), at every order."""
+    (:func:`link_clearances`, also for the line distance), at orders 1 and 2."""
     model, obstacle, radii = arm
     weight = np.linspace(0.5, 2.0, model.nq)
     crit = ObstacleAvoidance(model, obstacle, distance=distance, link_radius=radii, weight=weight)
@@ -394,6 +395,16 @@ def test_extended_jacobian_criterion_is_posture_plus_penalty(active_arm, rng, fd
         np.testing.assert_allclose(ev.hessian_rate, num, rtol=0, atol=1e-8 * scale)
 
 
+def test_posture_criterion_refuses_a_configuration_of_another_length():
+    """Posture.evaluate checks q's length before its compiled law reads it: one line naming
+    the joint count."""
+    posture = Posture(np.zeros(3), 0.1)
+    assert posture.evaluate(np.ones(3)).value == pytest.approx(0.15)
+    for q in (np.ones(5), np.ones(2)):
+        with pytest.raises(InvalidParameter, match="takes 3 joint angles"):
+            posture.evaluate(q)
+
+
 def test_extended_jacobian_without_obstacle_is_the_zero_weight_penalty(robot, rng, panda_q0):
     """obstacle=None (the no-obstacle criterion: h, ∇h, Hess h and its rate all zero) gives
     the q̈ of the same resolver with a real obstacle whose weights are 0, state after state:
@@ -437,7 +448,7 @@ def test_obstacle_extended_jacobian_step_is_its_criterions(request, rng, panda_q
         q, dq = q0 + rng.uniform(-0.6, 0.6, model.nq), rng.uniform(-1.0, 1.0, model.nq)
         kin, task = model.compute(q, dq), _task(rng, model)
         fused = r._extended(kin, task.w, task.kp, task.kv)
-        apart = _extended_step_of(model, r.criterion, method, kin, task.w, task.kp, task.kv)
+        apart = criterion_step(model, r.criterion, method, kin, task.w, task.kp, task.kv)
         assert fused[0] == pytest.approx(apart[0], rel=1e-12, abs=1e-15)
         scale = np.abs(apart[1][np.isfinite(apart[1])]).max()
         np.testing.assert_allclose(fused[1], apart[1], rtol=0, atol=1e-12 * scale)

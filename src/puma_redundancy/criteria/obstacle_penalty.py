@@ -87,8 +87,7 @@ import numpy as np
 from ..checks import number
 from ..errors import InvalidParameter
 from ..numerics.collision import CollisionDistance
-from ..numerics.distance import (ArmLinks, CapsuleDistance, LinkDistance, Quadric, below, link_minima,
-                                pseudo_distance)
+from ..numerics.distance import ArmLinks, CapsuleDistance, LinkDistance, Quadric, below, link_minima
 from ..robot import puma560 as P
 from ..robot.description import robot_description
 from ..robot.plant import SHAPE_KEYS, Obstacle
@@ -431,34 +430,25 @@ def capsule_clearances(S, offset, surface, out):
         out[i] = np.sqrt(max(S[i] - offset, 0.0)) - surface[i]
 
 
-#: The rows of :func:`capsule_penalty`'s ``law`` (6, L): per link, the penalty law's
-#: parameter, D0, the scale s (Dᵢ = D0ᵢ − sᵢ Sᵢ), the weight ρ, the minimum S from which
-#: the penalty is flat, and the capsule's surface rᵢ + r [m] (:func:`capsule_clearances`).
-LAW_ROWS = ("parameter", "D0", "scale", "weight", "flat_from", "surface")
+#: The rows of :func:`capsule_penalty`'s ``per_link`` (6, L), one value per link: the
+#: penalty law's parameter, D0 and the scale s [1/m²] of Dᵢ = D0ᵢ − sᵢ Sᵢ, the weight ρ,
+#: the minimum S [m²] from which the penalty is flat, and the capsule's surface rᵢ + r [m]
+#: (:func:`capsule_clearances`).
+PER_LINK_ROWS = ("parameter", "D0", "scale", "weight", "flat_from", "surface")
 
 
 @numba.njit(cache=True)
-def capsule_penalty(points, axes, rows, start, end, A2, center, offset, line, kind, law, clearance, v, grad, hess,
-                    rate):
-    r"""h = Σᵢ ρᵢ P(Dᵢ) of the links' minima S of a ball's quadric (returned), with ∇h into
-    ``grad`` (n,) and, where they are (n, n), Hess h and its rate along v into ``hess`` and
-    ``rate``; each capsule's clearance into ``clearance`` (L,). The arm's pose (``points``,
-    ``axes``), ``rows``, ``start``, ``end``, the quadric (A2, ``center``, ``offset``),
-    ``line`` and the joint rates v are :func:`..numerics.distance.link_minima`'s; ``kind``
-    and the rows of ``law`` (:data:`LAW_ROWS`) are :func:`penalty_sum`'s arguments and the
-    capsules' surfaces.
-
-    The minima's derivatives are formed only where the penalty is not flat (S < flat_from,
-    the one decision of :func:`penalty_sum`). With ``line`` (the minima along the supporting
-    lines) the clearances are those of the segments, a second pass of the minima without
-    derivatives. One compiled call of the three kernels: from Python they are three calls
-    and a dozen small arrays a step, whose overhead exceeds their arithmetic."""
-    L, n, m = start.shape[0], axes.shape[0], rows.shape[0]
-    parameter, D0, scale, weight, flat_from, surface = law[0], law[1], law[2], law[3], law[4], law[5]
-    value, lam, point = np.empty(L), np.empty(L), np.empty((L, m))
-    G = np.empty((L, n))
-    Hf = np.empty((L, n, n)) if hess.shape[0] == n else np.empty((0, 0, 0))
-    Rf = np.empty((L, n, n)) if rate.shape[0] == n else np.empty((0, 0, 0))
+def capsule_minima(points, axes, rows, start, end, A2, center, offset, line, surface, flat_from, v, value, G, Hf, Rf,
+                   clearance):
+    """The links' minima S of a ball's quadric into ``value`` (L,) [m²], with their
+    gradients, Hessians and the Hessians' rates along v where ``G``, ``Hf``, ``Rf`` have L
+    rows (formed only where S < ``flat_from`` (L,) [m²]), and each capsule's clearance
+    [m] into ``clearance`` (L,): the arguments up to ``line`` and v are
+    :func:`..numerics.distance.link_minima`'s, ``surface`` :func:`capsule_clearances`'.
+    With ``line`` the minima are along the links' supporting lines and the clearances
+    still the segments' (a second pass of the minima, without derivatives)."""
+    L, m = start.shape[0], rows.shape[0]
+    lam, point = np.empty(L), np.empty((L, m))
     link_minima(points, axes, rows, start, end, A2, center, offset, v, False, line, flat_from, value, lam, point, G,
                 Hf, np.empty(0), Rf)
     if line:
@@ -468,6 +458,29 @@ def capsule_penalty(points, axes, rows, start, end, A2, center, offset, line, ki
         capsule_clearances(segment, offset, surface, clearance)
     else:
         capsule_clearances(value, offset, surface, clearance)
+
+
+@numba.njit(cache=True)
+def capsule_penalty(points, axes, rows, start, end, A2, center, offset, line, kind, per_link, clearance, v, grad, hess,
+                    rate):
+    r"""h = Σᵢ ρᵢ P(Dᵢ) of the links' minima S of a ball's quadric (returned), with ∇h into
+    ``grad`` (n,) and, where they are (n, n), Hess h and its rate along v into ``hess`` and
+    ``rate``; each capsule's clearance [m] into ``clearance`` (L,). The minima and the
+    clearances are :func:`capsule_minima`'s (its arguments up to ``line``, and v), their
+    derivatives formed only where the penalty is not flat (S < flat_from, the one decision
+    of :func:`penalty_sum`); ``kind`` and the rows of ``per_link`` (:data:`PER_LINK_ROWS`)
+    are :func:`penalty_sum`'s arguments and the capsules' surfaces.
+
+    One compiled call: from Python the minima, the clearances and the penalty's sum are
+    three calls and a dozen small arrays a step, whose overhead exceeds their arithmetic."""
+    L, n = start.shape[0], axes.shape[0]
+    parameter, D0, scale, weight, flat_from, surface = (per_link[0], per_link[1], per_link[2], per_link[3],
+                                                        per_link[4], per_link[5])
+    value, G = np.empty(L), np.empty((L, n))
+    Hf = np.empty((L, n, n)) if hess.shape[0] == n else np.empty((0, 0, 0))
+    Rf = np.empty((L, n, n)) if rate.shape[0] == n else np.empty((0, 0, 0))
+    capsule_minima(points, axes, rows, start, end, A2, center, offset, line, surface, flat_from, v, value, G, Hf, Rf,
+                   clearance)
     return penalty_sum(kind, parameter, D0, scale, weight, value, flat_from, G, Hf, Rf, v, grad, hess, rate)
 
 
@@ -500,7 +513,7 @@ class ObstacleAvoidance(Criterion):
         self.links = ArmLinks(model, link_radius)
         n = len(self.links.radii)
         try:
-            self.weight = np.broadcast_to(np.asarray(weight, dtype=float), (n,)).copy()
+            weight = np.broadcast_to(np.asarray(weight, dtype=float), (n,))
         except ValueError:
             raise InvalidParameter(
                 f"weight must be one number or {n} (one per link), got {weight!r}") from None
@@ -519,19 +532,27 @@ class ObstacleAvoidance(Criterion):
         D0 = np.ones(n) if distance != "pseudo" else scale * (self.margin_sq + self.grow)
         #: the thesis's Euclidean distance: to the supporting lines (λ* not clamped)
         self._line = distance == "euclidean"
-        #: :func:`capsule_penalty`'s law (:data:`LAW_ROWS`); the flat_from row is the S* from
-        #: which a link's penalty is flat (D ≤ the penalty's flat_below; +inf for the internal
-        #: one): its derivatives are not formed there; the surface rᵢ + r makes the clearance
-        #: d − rᵢ − r
-        self._law = np.array([np.broadcast_to(np.asarray(self.penalty_function.parameter, dtype=float), (n,)), D0,
-                              scale, self.weight, (D0 - self.penalty_function.flat_below) / scale, ri + r])
-        self._parameter, self._D0, self._scale, self.weight, self._flat_from, self._surface = self._law
+        #: :func:`capsule_penalty`'s per-link values (:data:`PER_LINK_ROWS`); the flat_from
+        #: row is the S* from which a link's penalty is flat (D ≤ the penalty's flat_below;
+        #: +inf for the internal one): its derivatives are not formed there
+        self._per_link = np.array([np.broadcast_to(np.asarray(self.penalty_function.parameter, dtype=float), (n,)),
+                                   D0, scale, weight, (D0 - self.penalty_function.flat_below) / scale, ri + r])
+        self._parameter, self._D0, self._scale, _, self._flat_from, self._surface = self._per_link
         q_ = self.quadric
         #: the links and the quadric, as :func:`capsule_penalty` takes them
         self._geometry = (self.links.rows, self.links.start, self.links.end, q_.A2, q_.center, q_.offset)
         #: (q, clearances) of the last :meth:`evaluate`: a resolver's clearance diagnostic
         #: of the same step
         self._last = None
+
+    @property
+    def weight(self) -> np.ndarray:
+        """ρ, one per link (L,): a row of the values :func:`capsule_penalty` reads."""
+        return self._per_link[3]
+
+    @weight.setter
+    def weight(self, value) -> None:
+        self._per_link[3] = value
 
     @staticmethod
     def _penalty(name, Ds, band):
@@ -542,14 +563,13 @@ class ObstacleAvoidance(Criterion):
         return BoundedExternalPenalty(1.0 - ((Ds + band) / Ds) ** 2)
 
     def _minima(self, q):
-        """(the links' minima of the quadric (L,) (:func:`~..numerics.distance.pseudo_distance`),
-        the capsules' clearances (L,)) at q."""
-        links = self.links.links(self.links.pose(q))
-        m = pseudo_distance(links, self.quadric, 0, line=self._line)
-        segment = pseudo_distance(links, self.quadric, 0) if self._line else m
-        clearance = np.empty(len(m.value))
-        capsule_clearances(segment.value, self.quadric.offset, self._surface, clearance)
-        return m.value, clearance
+        """(the links' minima of the quadric (L,) [m²], the capsules' clearances (L,) [m]) at
+        q, by :func:`capsule_minima` without derivatives."""
+        pose, L = self.links.pose(q), len(self._D0)
+        value, clearance = np.empty(L), np.empty(L)
+        capsule_minima(pose.points, pose.axes, *self._geometry, self._line, self._surface, self._flat_from, _NONE,
+                       value, _NONE2, _NONE3, _NONE3, clearance)
+        return value, clearance
 
     def constraints(self, q) -> np.ndarray:
         """Dᵢ = 1 − dᵢ²/D_s,ᵢ² of every link (n,) at q (dᵢ of the criterion's ``distance``)."""
@@ -574,19 +594,23 @@ class ObstacleAvoidance(Criterion):
         args = self.kernel_arguments(q)
         value = capsule_penalty(*args, _NONE if v is None else v, grad, hess, rate)
         clearance = args[-1]
+        self.record(q, clearance)
         if order < 2:
             return ObstacleDerivatives(value, grad, clearance=clearance)
         return ObstacleDerivatives(value, grad, hess, None if v is None else rate, clearance)
 
     def kernel_arguments(self, q) -> tuple:
         """:func:`capsule_penalty`'s arguments at q up to ``clearance`` (the arm's pose, the
-        links, the quadric, the law and the clearance array it fills, which
-        :meth:`clearances` returns for this very ``q`` array): a resolver that runs the
-        kernel inside its own compiled call."""
+        links, the quadric, the per-link values and an empty clearance array for the kernel
+        to fill): for a resolver that runs the kernel inside its own compiled call."""
         pose = self.links.pose(q)
-        clearance = np.empty(len(self.weight))
+        return (pose.points, pose.axes, *self._geometry, self._line, self.penalty_function.kind, self._per_link,
+                np.empty(len(self._D0)))
+
+    def record(self, q, clearance: np.ndarray) -> None:
+        """Keep the clearances [m] a call of the kernel filled at q, which :meth:`clearances`
+        then returns for this very ``q`` array (the clearance diagnostic of the same step)."""
         self._last = (q, clearance)
-        return (pose.points, pose.axes, *self._geometry, self._line, self.penalty_function.kind, self._law, clearance)
 
 
 class NoObstacle(Criterion):

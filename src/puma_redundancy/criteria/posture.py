@@ -12,6 +12,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from ..errors import InvalidParameter
 from .criterion import Criterion, Derivatives
 
 _NONE2 = np.zeros((0, 0))  # no Hessian asked for
@@ -19,10 +20,11 @@ _NONE2 = np.zeros((0, 0))  # no Hessian asked for
 
 @numba.njit(cache=True)
 def add_posture(q, posture, weight, grad, hess):
-    """h0 = ½ k_0 |q − q_p|² (returned) of q, q_p (n,) [rad] and k_0 = ``weight``, with
-    ∇h0 = k_0 (q − q_p) added into ``grad`` (n,) and, where it is (n, n), Hess h0 = k_0 I
-    into ``hess``: the law of :class:`Posture`, compiled so that a resolver's compiled step
-    adds it to another criterion's terms."""
+    """h0 = ½ k_0 |q − q_p|² (returned) of q, q_p (n,) [rad] and k_0 = ``weight``
+    [1/rad²], with ∇h0 = k_0 (q − q_p) added into ``grad`` (n,) and, where it is (n, n),
+    Hess h0 = k_0 I into ``hess``: the law of :class:`Posture`, compiled so that a
+    resolver's compiled step adds it to another criterion's terms (the caller checks the
+    shapes: q, q_p and ``grad`` of one length n)."""
     value = 0.0
     for i in range(q.shape[0]):
         e = q[i] - posture[i]
@@ -52,8 +54,12 @@ class Posture(Criterion):
             a.flags.writeable = False
 
     def evaluate(self, q, dq=None, order=1, along=None) -> Derivatives:
+        q = np.asarray(q, dtype=float)
+        if q.shape != self.posture.shape:
+            raise InvalidParameter(f"the posture criterion takes {len(self.posture)} joint angles [rad], got q of "
+                                   f"shape {q.shape}")
         grad = np.zeros(len(self.posture))
-        value = add_posture(np.asarray(q, dtype=float), self.posture, self.weight, grad, _NONE2)
+        value = add_posture(q, self.posture, self.weight, grad, _NONE2)
         if order < 2:
             return Derivatives(value, grad)
         return Derivatives(value, grad, self._hessian, None if along is None else self._zero)

@@ -183,7 +183,7 @@ def _extended_step(J, dJdq, N, dN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, k
 
 
 @numba.njit(cache=True)
-def _extended_kernel(J6, R, axes, C, minors, J, dJdq, grad, hess, rate, dq, w, kp, kv, cond_max, band):
+def extended_kernel(J6, R, axes, C, minors, J, dJdq, grad, hess, rate, dq, w, kp, kv, cond_max, band):
     """:func:`_extended_step` with its kinematic inputs formed in the same compiled call: ∂J/∂q
     of the task (:func:`..numerics.kinematic_derivatives.chain_derivatives` of J6, R,
     ``axes``, C), J̇ = ∂J[q̇] and J̈ = ∂²J[q̇, q̇] (:func:`..numerics.kinematic_derivatives.chain_accelerations`,
@@ -203,13 +203,13 @@ def _extended_kernel(J6, R, axes, C, minors, J, dJdq, grad, hess, rate, dq, w, k
     return _extended_step(J, dJdq, O[0], dN, O[n + 1], O[n + 2], grad, hess, rate, dq, w, kp, kv, cond_max, band)
 
 
-def _step(model, criterion, method, kin, w, kp, kv):
-    """(h, out, cond, status, ‖g‖) of :func:`_extended_step` at the state of ``kin``: the
-    criterion to order 2 along q̇, then J's derivatives, the null space with Ṅ, N̈ and the
-    extended system in one compiled call (:func:`_extended_kernel`)."""
+def criterion_step(model, criterion, method, kin, w, kp, kv):
+    """(h, out, cond, status, ‖g‖) of :func:`_extended_step` at the state of ``kin`` for the
+    criterion object ``criterion``: it evaluated to order 2 along q̇, then J's derivatives, the null space with Ṅ, N̈ and the
+    extended system in one compiled call (:func:`extended_kernel`)."""
     q, dq = kin.q, kin.dq
     d = criterion.evaluate(q, dq, order=2, along=dq)
-    return (d.value, *_extended_kernel(*chain_inputs(model, q, kin), method == "minors", kin.J, kin.dJdq, d.gradient,
+    return (d.value, *extended_kernel(*chain_inputs(model, q, kin), method == "minors", kin.J, kin.dJdq, d.gradient,
                                        d.hessian, d.hessian_rate, dq, w, float(kp), float(kv), COND_MAX,
                                        GUARD_BAND))
 
@@ -218,7 +218,7 @@ def extended_terms(model, criterion, method: str, kin) -> ExtendedTerms:
     """h, g, ∂g/∂q, J_e and J̇_e q̇ at the state of ``kin`` (a :class:`Kinematics`), exact
     (module doc). Raises LinAlgError where the split's J_a is exactly singular."""
     m, n = kin.J.shape
-    h, out = _step(model, criterion, method, kin, np.zeros(m), 0.0, 0.0)[:2]
+    h, out = criterion_step(model, criterion, method, kin, np.zeros(m), 0.0, 0.0)[:2]
     return ExtendedTerms(h, out[n + 2, m:], out[m:n], out[:n], out[n])
 
 
@@ -383,9 +383,9 @@ class ExtendedJacobian(Resolver):
 
     def _extended(self, kin, w, kp, kv):
         """(h, out, cond, status, ‖g‖) of :func:`_extended_step` at the state of ``kin`` with
-        the task's w and the g rows' gains (:func:`_step`; a subclass may compute the same in
-        one compiled call)."""
-        return _step(self.model, self.criterion, self.method, kin, w, kp, kv)
+        the task's w and the g rows' gains (:func:`criterion_step`; a subclass may compute the
+        same in one compiled call)."""
+        return criterion_step(self.model, self.criterion, self.method, kin, w, kp, kv)
 
     def solve(self, kin, task):
         kp = task.kp if self.kp_g is None else self.kp_g

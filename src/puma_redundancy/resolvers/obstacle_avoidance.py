@@ -46,7 +46,7 @@ from ..numerics.distance import smallest
 from ..numerics.kinematic_derivatives import chain_inputs
 from ..robot import puma560 as P
 from .resolver import Resolver, ResolverOutput, register_resolver
-from .extended_jacobian import COND_MAX, GUARD_BAND, ExtendedJacobian, _extended_kernel
+from .extended_jacobian import COND_MAX, GUARD_BAND, ExtendedJacobian, extended_kernel
 from .singularity_gradient_projection import damped_acceleration
 
 #: Gradient-projection gains k_h [1/s²] on ∇Σρ P (ρ = 1, D normalised) and k_d [1/s] on
@@ -107,21 +107,21 @@ class ObstacleGradientProjection(Resolver):
 
 @numba.njit(cache=True)
 def _obstacle_extended_kernel(J6, R, axes, C, minors, J, dJdq, q, dq, w, kp, kv, posture, k0, points, link_axes, rows,
-                              start, end, A2, center, offset, line, kind, law, clearance):
-    """(h, out, cond, status, ‖g‖) of the extended Jacobian (``..extended_jacobian._extended_kernel``)
+                              start, end, A2, center, offset, line, kind, per_link, clearance):
+    """(h, out, cond, status, ‖g‖) of the extended Jacobian (``..extended_jacobian.extended_kernel``)
     of h = ½ k_0 |q − q_p|² + Σ ρ P(D) in one compiled call: the penalty with its Hessian
     and the Hessian's rate along q̇ by :func:`..criteria.obstacle_penalty.capsule_penalty`
-    (its arguments from ``points`` to ``law``, the clearances into ``clearance``), the
-    posture's terms added by :func:`..criteria.posture.add_posture` (its Hessian's rate is
-    zero), then the extended system. The criterion's laws are those of its criterion
+    (its arguments from ``points`` to ``per_link``, the clearances [m] into
+    ``clearance``), the posture's terms added by :func:`..criteria.posture.add_posture`
+    (its Hessian's rate is zero), then the extended system. The criterion's laws are those of its criterion
     objects; from Python the two criteria, their sum and the extended system are some
     dozen calls and small arrays a step, whose overhead is as large as the arithmetic."""
     n = q.shape[0]
     grad, hess, rate = np.empty(n), np.empty((n, n)), np.empty((n, n))
-    h = capsule_penalty(points, link_axes, rows, start, end, A2, center, offset, line, kind, law, clearance, dq, grad,
-                        hess, rate)
+    h = capsule_penalty(points, link_axes, rows, start, end, A2, center, offset, line, kind, per_link, clearance, dq,
+                        grad, hess, rate)
     h += add_posture(q, posture, k0, grad, hess)
-    out, cond, status, gnorm = _extended_kernel(J6, R, axes, C, minors, J, dJdq, grad, hess, rate, dq, w, kp, kv,
+    out, cond, status, gnorm = extended_kernel(J6, R, axes, C, minors, J, dJdq, grad, hess, rate, dq, w, kp, kv,
                                                 COND_MAX, GUARD_BAND)
     return h, out, cond, status, gnorm
 
@@ -180,10 +180,12 @@ class ObstacleExtendedJacobian(ExtendedJacobian):
         model (without an obstacle, the posture alone: the parent's)."""
         if not isinstance(self.penalty, ObstacleAvoidance):
             return super()._extended(kin, w, kp, kv)
-        posture = self.criterion.terms[0]
-        return _obstacle_extended_kernel(*chain_inputs(self.model, kin.q, kin), self.method == "minors", kin.J,
-                                         kin.dJdq, kin.q, kin.dq, w, float(kp), float(kv), posture.posture,
-                                         posture.weight, *self.penalty.kernel_arguments(kin.q))
+        posture, args = self.criterion.terms[0], self.penalty.kernel_arguments(kin.q)
+        out = _obstacle_extended_kernel(*chain_inputs(self.model, kin.q, kin), self.method == "minors", kin.J,
+                                        kin.dJdq, kin.q, kin.dq, w, float(kp), float(kv), posture.posture,
+                                        posture.weight, *args)
+        self.penalty.record(kin.q, args[-1])
+        return out
 
     def solve(self, kin, task):
         out = super().solve(kin, task)
