@@ -205,8 +205,9 @@ def extended_kernel(J6, R, axes, C, minors, J, dJdq, grad, hess, rate, dq, w, kp
 
 def criterion_step(model, criterion, method, kin, w, kp, kv):
     """(h, out, cond, status, ‖g‖) of :func:`_extended_step` at the state of ``kin`` for the
-    criterion object ``criterion``: it evaluated to order 2 along q̇, then J's derivatives, the null space with Ṅ, N̈ and the
-    extended system in one compiled call (:func:`extended_kernel`)."""
+    criterion object ``criterion``: the criterion evaluated to order 2 along q̇, then J's
+    derivatives, the null space with Ṅ, N̈ and the extended system in one compiled call
+    (:func:`extended_kernel`)."""
     q, dq = kin.q, kin.dq
     d = criterion.evaluate(q, dq, order=2, along=dq)
     return (d.value, *extended_kernel(*chain_inputs(model, q, kin), method == "minors", kin.J, kin.dJdq, d.gradient,
