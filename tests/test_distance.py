@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from puma_redundancy.numerics.distance import (CURVATURE_FLOOR, ArmLinks, PlanarLinks, Quadric, ball_distance, below,
-                                               euclidean, line_distance, link_clearances, pseudo_distance,
-                                               smallest)
+                                               euclidean, line_distance, link_clearances, nearest_element,
+                                               pseudo_distance, smallest)
 from puma_redundancy.numerics.kinematic_derivatives import jacobian_derivatives
 from puma_redundancy.robot import puma560 as P
 from puma_redundancy.robot.plant import Obstacle, Plant
@@ -484,6 +484,15 @@ def test_below_names_the_elements_under_their_limits_and_nan():
     limits' count are not candidates."""
     assert below([0.1, 0.5, np.nan, 0.2, 0.0], [0.3, 0.3, 0.3, 0.1]) == [0, 2]
     assert below([0.3, np.inf], [0.3, np.inf]) == [] and below([], []) == []
+
+
+def test_the_nearest_element_is_the_first_smallest_or_the_first_nan():
+    """nearest_element(): the index of the smallest clearance and the clearance (the first
+    of equal ones), the first NaN wherever one is, index 0 of all +inf."""
+    assert nearest_element([0.3, 0.1, 0.2, 0.1]) == (1, 0.1)
+    k, d = nearest_element([0.3, -0.5, np.nan, 0.1, np.nan])
+    assert k == 2 and np.isnan(d)
+    assert nearest_element([np.inf, np.inf]) == (0, np.inf)
 
 
 def test_the_smallest_clearance_is_nan_where_one_is():

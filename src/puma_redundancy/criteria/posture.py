@@ -15,23 +15,18 @@ import numpy as np
 from ..errors import InvalidParameter
 from .criterion import Criterion, Derivatives
 
-_NONE2 = np.zeros((0, 0))  # no Hessian asked for
-
-
 @numba.njit(cache=True)
-def add_posture(q, posture, weight, grad, hess):
+def add_posture(q, posture, weight, grad):
     """h0 = ½ k_0 |q − q_p|² (returned) of q, q_p (n,) [rad] and k_0 = ``weight``
-    [1/rad²], with ∇h0 = k_0 (q − q_p) added into ``grad`` (n,) and, where it is (n, n),
-    Hess h0 = k_0 I into ``hess``: the law of :class:`Posture`, compiled so that a
-    resolver's compiled step adds it to another criterion's terms (the caller checks the
-    shapes: q, q_p and ``grad`` of one length n)."""
+    [1/rad²], with ∇h0 = k_0 (q − q_p) added into ``grad`` (n,): the law of :class:`Posture`
+    (its Hessian k_0 I is :attr:`Posture.hessian`), compiled so that a resolver's compiled
+    step adds it to another criterion's terms (the caller checks the shapes: q, q_p and
+    ``grad`` of one length n)."""
     value = 0.0
     for i in range(q.shape[0]):
         e = q[i] - posture[i]
         value += e * e
         grad[i] += weight * e
-        if hess.shape[0] == q.shape[0]:
-            hess[i, i] += weight
     return 0.5 * weight * value
 
 
@@ -48,9 +43,10 @@ class Posture(Criterion):
         self.posture = np.asarray(posture, dtype=float)
         self.weight = float(weight)
         n = len(self.posture)
-        self._hessian, self._zero = np.zeros((n, n)), np.zeros((n, n))  # constant: built once
-        add_posture(self.posture, self.posture, self.weight, np.zeros(n), self._hessian)
-        for a in (self._hessian, self._zero):
+        #: Hess h0 = k_0 I (n, n), constant: built once
+        self.hessian = self.weight * np.eye(n)
+        self._zero = np.zeros((n, n))
+        for a in (self.hessian, self._zero):
             a.flags.writeable = False
 
     def evaluate(self, q, dq=None, order=1, along=None) -> Derivatives:
@@ -59,7 +55,7 @@ class Posture(Criterion):
             raise InvalidParameter(f"the posture criterion takes {len(self.posture)} joint angles [rad], got q of "
                                    f"shape {q.shape}")
         grad = np.zeros(len(self.posture))
-        value = add_posture(q, self.posture, self.weight, grad, _NONE2)
+        value = add_posture(q, self.posture, self.weight, grad)
         if order < 2:
             return Derivatives(value, grad)
-        return Derivatives(value, grad, self._hessian, None if along is None else self._zero)
+        return Derivatives(value, grad, self.hessian, None if along is None else self._zero)

@@ -35,8 +35,6 @@ of c itself in tests/test_collision.py).
 
 from __future__ import annotations
 
-import math
-
 import coal
 import mujoco
 import numpy as np
@@ -44,7 +42,7 @@ import pinocchio as pin
 
 from ..errors import InvalidParameter
 from ..robot.plant import Obstacle
-from .distance import Clearances, LinkDistance
+from .distance import Clearances, LinkDistance, nearest_element
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -191,12 +189,13 @@ class CollisionDistance(LinkDistance):
 
     def nearest(self, q) -> tuple[int, float]:
         """The link geom nearest the obstacle at q and its clearance [m]: the pair
-        ``pin.computeDistances`` returns, the one distance read. Where no clearance is below
-        +inf (every one +inf or NaN) the first NaN one, else the first link."""
+        ``pin.computeDistances`` returns, the one distance read. Where it returns no link's
+        pair (every clearance +inf or NaN) the links' clearances are read and the nearest is
+        :func:`..numerics.distance.nearest_element`'s: the first NaN one, else the first link."""
         self._place(np.asarray(q, dtype=float))
         k = pin.computeDistances(self.geometry, self.geometry_data)
         if k >= self.links:
-            k = next((i for i in range(self.links) if math.isnan(self.results[i].min_distance)), 0)
+            return nearest_element([self.results[i].min_distance for i in range(self.links)])
         return k, self.results[k].min_distance
 
     def _slopes(self, q, dq, rows) -> np.ndarray:

@@ -626,6 +626,13 @@ def smallest(values: list) -> float:
     return math.nan if math.isnan(sum(values)) else min(values)
 
 
+def nearest_element(values: list) -> tuple[int, float]:
+    """(k, values[k]) of the smallest of clearances ``values`` (a list [m]), the first NaN
+    where there is one (:func:`smallest`): the element nearest the obstacle."""
+    d = smallest(values)
+    return (values.index(d) if d == d else next(k for k, c in enumerate(values) if c != c)), d
+
+
 def below(values: list, limits: list) -> list:
     """The indices k of ``values`` (a list of clearances [m]) below ``limits[k]`` [m], or
     NaN (a NaN reaches what the caller forms from those rows), for k < len(limits): the
@@ -652,9 +659,7 @@ class LinkDistance:
     def nearest(self, q) -> tuple[int, float]:
         """The element nearest the obstacle at q and its clearance [m]: the smallest of the
         clearances' values (an implementation may find it without reading them all)."""
-        value = self(q, order=0).value
-        i = int(value.argmin())
-        return i, float(value[i])
+        return nearest_element(self(q, order=0).value.tolist())
 
 
 class CapsuleDistance(LinkDistance):

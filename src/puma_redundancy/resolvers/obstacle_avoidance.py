@@ -106,21 +106,25 @@ class ObstacleGradientProjection(Resolver):
 
 
 @numba.njit(cache=True)
-def _obstacle_extended_kernel(J6, R, axes, C, minors, J, dJdq, q, dq, w, kp, kv, posture, k0, points, link_axes, rows,
-                              start, end, A2, center, offset, line, kind, per_link, clearance):
+def _obstacle_extended_kernel(J6, R, axes, C, minors, J, dJdq, q, dq, w, kp, kv, posture, k0, posture_hessian, points,
+                              link_axes, rows, start, end, A2, center, offset, line, kind, per_link, clearance):
     """(h, out, cond, status, ‖g‖) of the extended Jacobian (``..extended_jacobian.extended_kernel``)
     of h = ½ k_0 |q − q_p|² + Σ ρ P(D) in one compiled call: the penalty with its Hessian
     and the Hessian's rate along q̇ by :func:`..criteria.obstacle_penalty.capsule_penalty`
     (its arguments from ``points`` to ``per_link``, the clearances [m] into
-    ``clearance``), the posture's terms added by :func:`..criteria.posture.add_posture`
-    (its Hessian's rate is zero), then the extended system. The criterion's laws are those of its criterion
+    ``clearance``), the posture's value and gradient added by
+    :func:`..criteria.posture.add_posture` and its constant Hessian ``posture_hessian``
+    (its rate is zero), then the extended system. The criterion's laws are those of its criterion
     objects; from Python the two criteria, their sum and the extended system are some
     dozen calls and small arrays a step, whose overhead is as large as the arithmetic."""
     n = q.shape[0]
     grad, hess, rate = np.empty(n), np.empty((n, n)), np.empty((n, n))
     h = capsule_penalty(points, link_axes, rows, start, end, A2, center, offset, line, kind, per_link, clearance, dq,
                         grad, hess, rate)
-    h += add_posture(q, posture, k0, grad, hess)
+    h += add_posture(q, posture, k0, grad)
+    for i in range(n):
+        for k in range(n):
+            hess[i, k] += posture_hessian[i, k]
     out, cond, status, gnorm = extended_kernel(J6, R, axes, C, minors, J, dJdq, grad, hess, rate, dq, w, kp, kv,
                                                 COND_MAX, GUARD_BAND)
     return h, out, cond, status, gnorm
@@ -183,7 +187,7 @@ class ObstacleExtendedJacobian(ExtendedJacobian):
         posture, args = self.criterion.terms[0], self.penalty.kernel_arguments(kin.q)
         out = _obstacle_extended_kernel(*chain_inputs(self.model, kin.q, kin), self.method == "minors", kin.J,
                                         kin.dJdq, kin.q, kin.dq, w, float(kp), float(kv), posture.posture,
-                                        posture.weight, *args)
+                                        posture.weight, posture.hessian, *args)
         self.penalty.record(kin.q, args[-1])
         return out
 

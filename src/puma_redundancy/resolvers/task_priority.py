@@ -49,7 +49,7 @@ import numpy as np
 from ..criteria.obstacle_penalty import (DEFAULT_OBSTACLE, SAFETY_DISTANCE, check_distances, check_gain,
                                          obstacle_distance, parse_obstacle)
 from ..errors import InvalidParameter
-from ..numerics.distance import smallest
+from ..numerics.distance import nearest_element, smallest
 from ..numerics.linalg import null_component
 from ..robot import puma560 as P
 from .resolver import Resolver, ResolverOutput, register_resolver
@@ -154,13 +154,6 @@ class ObstacleTaskPriority(Resolver):
         link (version 2) or joint (version 1, 0 = the elbow on the planar PUMA); activation: α_h."""
         return ("clearance", "critical_index", "activation")
 
-    @staticmethod
-    def _nearest(values: list) -> tuple[int, float]:
-        """(index, clearance [m]) of the nearest candidate in ``values`` (a list): the first
-        NaN where there is one."""
-        d = smallest(values)
-        return (values.index(d) if d == d else next(k for k, c in enumerate(values) if c != c)), d
-
     def _critical(self, q, dq=None, within=np.inf):
         """(the elements' :class:`..numerics.distance.Clearances`, with their gradients and
         q̇ᵀ Hess q̇ where the joint rates ``dq`` are given and the critical point is nearer
@@ -170,12 +163,12 @@ class ObstacleTaskPriority(Resolver):
         first, found = self._first, []
 
         def rows(values) -> list:  # the critical point's row where it is below within (NaN: not)
-            found.append(self._nearest(values[first:]))
+            found.append(nearest_element(values[first:]))
             i, d = found[0]
             return [first + i] if d < within else []
 
         m = self.distance(q, dq, 0 if dq is None else 1, rates_for=rows)
-        i, d = found[0] if found else self._nearest(m.value[first:].tolist())
+        i, d = found[0] if found else nearest_element(m.value[first:].tolist())
         return m, d, first + i, i, m.value[:self.distance.links]
 
     def critical_point(self, q, dq=None) -> CriticalPoint:
