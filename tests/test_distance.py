@@ -90,7 +90,8 @@ def reference_points(linkset, pose, order=1, along=None):
     """(x, J, H, dJ, dH) of the joint origins and the tool point in task coordinates (None:
     not asked): ∂p/∂q_l = ω_l × (p − o_l), ∂²p/∂q_k∂q_l = ω_a × ∂p/∂q_b and their rates
     along v (the module doc of numerics.distance), in numpy."""
-    ax, (N, n) = linkset.rows, (len(pose.points), len(pose.axes))
+    axes = pose.axes.T  # (n, 3), a joint axis per row
+    ax, (N, n) = linkset.rows, (len(pose.points), len(axes))
     k = np.arange(n)
     moves = k[None, :] < np.arange(N)[:, None]  # point j moves with joints k < j
     diff = np.zeros((N, n, N))
@@ -100,7 +101,7 @@ def reference_points(linkset, pose, order=1, along=None):
     diff = diff.reshape(N * n, N)
     lo, hi = np.minimum.outer(k, k), np.maximum.outer(k, k)
     x = pose.points[:, ax]
-    K = _skew(pose.axes)
+    K = _skew(axes)
     rel = (diff @ pose.points).reshape(N, n, 3)
     J3 = np.swapaxes((K @ rel[..., None])[..., 0], 1, 2)
     H = dJ3 = dH = None
@@ -109,9 +110,9 @@ def reference_points(linkset, pose, order=1, along=None):
         H = np.einsum("klcd,jdkl->jckl", Kt, J3b)
     if along is not None:
         v = np.asarray(along, dtype=float)
-        wv = pose.axes * v[:, None]
+        wv = axes * v[:, None]
         parent = np.cumsum(wv, axis=0) - wv
-        K_dot = _skew(np.cross(parent, pose.axes))
+        K_dot = _skew(np.cross(parent, axes))
         rel_dot = (diff @ (J3 @ v)).reshape(N, n, 3)
         dJ3 = np.swapaxes((K_dot @ rel[..., None] + K @ rel_dot[..., None])[..., 0], 1, 2)
         if order >= 2:
@@ -230,6 +231,27 @@ def test_endpoint_derivatives(arm, rng, fd):
         _close(dJ, _along(lambda u: points(u, 1)[1], q, v), "Jacobians' rate")
         _close(dH, _along(lambda u: points(u, 2)[2], q, v), "Hessians' rate")
         np.testing.assert_array_equal(J[0], 0.0)  # the first joint's origin does not move
+
+
+def test_pose_from_the_controllers_kinematics(arm, rng):
+    """The pose taken with the controller's kinematics at q (its frame Jacobian's axes, the
+    origins from forward kinematics) is the pose of one frame Jacobian, entry for entry; a
+    kinematics object without a frame Jacobian leaves the pose to the Jacobian."""
+    model, linkset = arm
+    for _ in range(5):
+        q, dq = rng.uniform(model.q_min, model.q_max), rng.uniform(-1, 1, model.nq)
+        alone = linkset.pose(q)
+        alone = type(alone)(alone.points.copy(), alone.axes.copy())
+        model.compute(rng.uniform(model.q_min, model.q_max), dq)  # the model's own data elsewhere
+        kin = model.compute(q, dq)
+        linkset.pose(rng.uniform(model.q_min, model.q_max))  # the links' data elsewhere
+        given = linkset.pose(q, kin)
+        np.testing.assert_allclose(given.points, alone.points, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(given.axes, alone.axes, rtol=0, atol=1e-15)
+        assert given.axes.shape == (3, model.nq)
+    bare = model.compute(q, dq)
+    bare = type(bare)(**{**bare.__dict__, "frame_jacobian": None})
+    np.testing.assert_allclose(linkset.pose(q, bare).axes, alone.axes, rtol=0, atol=1e-15)
 
 
 @pytest.mark.parametrize("kind", ["ball", "disc", "ellipse", "joints", "distance", "joint_distance", "line"])

@@ -473,7 +473,7 @@ def capsule_penalty(points, axes, rows, start, end, A2, center, offset, line, ki
 
     One compiled call: from Python the minima, the clearances and the penalty's sum are
     three calls and a dozen small arrays a step, whose overhead exceeds their arithmetic."""
-    L, n = start.shape[0], axes.shape[0]
+    L, n = start.shape[0], axes.shape[1]
     parameter, D0, scale, weight, flat_from, surface = (per_link[0], per_link[1], per_link[2], per_link[3],
                                                         per_link[4], per_link[5])
     value, G = np.empty(L), np.empty((L, n))
@@ -599,11 +599,13 @@ class ObstacleAvoidance(Criterion):
             return ObstacleDerivatives(value, grad, clearance=clearance)
         return ObstacleDerivatives(value, grad, hess, None if v is None else rate, clearance)
 
-    def kernel_arguments(self, q) -> tuple:
+    def kernel_arguments(self, q, kin=None) -> tuple:
         """:func:`capsule_penalty`'s arguments at q up to ``clearance`` (the arm's pose, the
         links, the quadric, the per-link values and an empty clearance array for the kernel
-        to fill): for a resolver that runs the kernel inside its own compiled call."""
-        pose = self.links.pose(q)
+        to fill): for a resolver that runs the kernel inside its own compiled call; ``kin``,
+        the controller's kinematics at this very q where given, spares the pose a Jacobian
+        (:meth:`..numerics.distance.ArmLinks.pose`)."""
+        pose = self.links.pose(q, kin)
         return (pose.points, pose.axes, *self._geometry, self._line, self.penalty_function.kind, self._per_link,
                 np.empty(len(self._D0)))
 

@@ -76,8 +76,9 @@ CURVATURE_FLOOR = 1e-300
 
 
 class ArmPose(NamedTuple):
-    """The joint origins and the tool point (n + 1, 3) [m], and the joint axes (n, 3), in
-    world coordinates at one configuration."""
+    """The joint origins and the tool point (n + 1, 3) [m], and the joint axes as columns
+    (3, n) (the angular rows of the tool frame's world-aligned Jacobian), in world
+    coordinates at one configuration."""
 
     points: np.ndarray
     axes: np.ndarray
@@ -219,8 +220,8 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
     """The minimum of S(X) = ½ (X − c)ᵀ A2 (X − c) + k along each segment of an arm's
     points, with its derivatives in q (module doc), written into the output arrays.
 
-    Args: the joint origins and tool point (N, 3) [m] and the joint axes (n, 3) in world
-    coordinates (point j moves with the joints k < j); the task ``rows`` (m,); the
+    Args: the joint origins and tool point (N, 3) [m] and the joint axes as columns (3, n)
+    in world coordinates (point j moves with the joints k < j); the task ``rows`` (m,); the
     segments' endpoint indices ``start``, ``end`` (L,); A2 = 2A (m, m), c (m,), k; the
     joint rates v = ``along`` (n,), or an empty array (none); ``root``: the outputs are
     those of d = √S* (the Euclidean distance of a ball with k = 0), without Hessian rate;
@@ -238,7 +239,7 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
     rates and the segments' chain rule are a few hundred multiply-adds over an arm's
     links and joints, which numpy spreads over some hundred array calls whose overhead
     dominates the control step. Its numpy form is the reference of tests/test_distance.py."""
-    N, n, m, L = points.shape[0], axes.shape[0], rows.shape[0], start.shape[0]
+    N, n, m, L = points.shape[0], axes.shape[1], rows.shape[0], start.shape[0]
     order = 2 if hessian.shape[0] == L > 0 else 1 if gradient.shape[0] == L > 0 else 0
     with_rate = along.shape[0] == n
     with_curvature = with_rate and curvature.shape[0] == L > 0
@@ -297,16 +298,16 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
         for k in range(min(j, n)):
             for c in range(3):
                 rel[j, k, c] = points[j, c] - points[k, c]
-            _cross(J3[j, :, k], axes[k], rel[j, k])
+            _cross(J3[j, :, k], axes[:, k], rel[j, k])
     rates = with_curvature or with_hessian_rate
     dJ3 = np.zeros((N if rates else 0, 3, n))
     w_dot = np.zeros((n, 3))
     if rates:
         omega = np.zeros(3)  # Ω_{k−1}, the angular velocity of joint k's parent body
         for k in range(n):
-            _cross(w_dot[k], omega, axes[k])  # ω̇_k = Ω_{k−1} × ω_k
+            _cross(w_dot[k], omega, axes[:, k])  # ω̇_k = Ω_{k−1} × ω_k
             for c in range(3):
-                omega[c] += along[k] * axes[k, c]
+                omega[c] += along[k] * axes[c, k]
         p_dot = np.zeros((N, 3))
         for j in range(N):
             for k in range(n):
@@ -320,7 +321,7 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
                 for c in range(3):
                     rel_dot[c] = p_dot[j, c] - p_dot[k, c]
                 _cross(t1, w_dot[k], rel[j, k])
-                _cross(t2, axes[k], rel_dot)
+                _cross(t2, axes[:, k], rel_dot)
                 for c in range(3):
                     dJ3[j, c, k] = t1[c] + t2[c]
     H3 = np.zeros((N if order >= 2 else 0, 3, n, n))
@@ -335,10 +336,10 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
                     lo, hi = min(k, l), max(k, l)
                     if hi >= j:
                         continue  # J_j[:, hi] = 0
-                    _cross(H3[j, :, k, l], axes[lo], J3[j, :, hi])
+                    _cross(H3[j, :, k, l], axes[:, lo], J3[j, :, hi])
                     if with_hessian_rate:
                         _cross(t1, w_dot[lo], J3[j, :, hi])
-                        _cross(t2, axes[lo], dJ3[j, :, hi])
+                        _cross(t2, axes[:, lo], dJ3[j, :, hi])
                         for c in range(3):
                             dH3[j, c, k, l] = t1[c] + t2[c]
     # the segments' chain rule
@@ -499,11 +500,18 @@ class ArmLinks:
         #: the links' endpoints: joint origin k to k + 1, the last to the tool point
         self.start, self.end = np.arange(n), np.arange(1, n + 1)
 
-    def pose(self, q) -> ArmPose:
-        """Joint origins, tool point and joint axes at q (one Pinocchio frame Jacobian)."""
-        J6 = pin.computeFrameJacobian(self.pmodel, self.data, np.asarray(q, dtype=float), self.model.frame_id,
-                                      _LWA)
-        return ArmPose(np.array(self._origins), np.ascontiguousarray(J6[3:].T))
+    def pose(self, q, kin=None) -> ArmPose:
+        """Joint origins, tool point and joint axes at q: one Pinocchio frame Jacobian, or,
+        given the controller's :class:`~..robot.model.Kinematics` at this very q (its frame
+        Jacobian, of the same model), the axes from it and the origins from one
+        forward-kinematics pass."""
+        q = np.asarray(q, dtype=float)
+        if kin is not None and kin.frame_jacobian is not None:
+            pin.forwardKinematics(self.pmodel, self.data, q)
+            pin.updateFramePlacement(self.pmodel, self.data, self.model.frame_id)
+            return ArmPose(np.array(self._origins), kin.frame_jacobian[3:])
+        J6 = pin.computeFrameJacobian(self.pmodel, self.data, q, self.model.frame_id, _LWA)
+        return ArmPose(np.array(self._origins), J6[3:])
 
     def points(self, pose: ArmPose) -> Points:
         """The joint origins and the tool point in task coordinates (n + 1 points)."""
@@ -534,7 +542,7 @@ def _minimum(links: Links, quadric: Quadric, order: int, curvature: bool, root: 
     """:func:`link_minima` on ``links``: S* (or d = √S* with ``root``; along the supporting
     lines with ``line``) and its derivatives (only where S* < ``below``, (L,) [m²], where given)."""
     pose, v, L = links.pose, links.along, len(links.start)
-    n = len(pose.axes)
+    n = pose.axes.shape[1]
     value, lam, point = np.empty(L), np.empty(L), np.empty((L, len(quadric.center)))
     grad = np.empty((L, n)) if order >= 1 else _NONE2
     hess = np.empty((L, n, n)) if order >= 2 else _NONE3

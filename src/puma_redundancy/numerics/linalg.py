@@ -23,10 +23,17 @@ def orthogonalize_rows(C, ncols):
     ``ncols`` columns are orthogonal: the one-sided Jacobi SVD (Hestenes 1958) of
     A = C[:, :ncols], after which row j of A is σ_j v_jᵀ and the rest of row j is u_jᵀ
     applied to the other columns (A = U Σ Vᵀ, neither U nor V formed). A pair is rotated
-    while its inner product exceeds ncols ε of its norms' product; returns whether a sweep
-    rotated none (convergence is quadratic: a few sweeps; at most 60 are made)."""
+    while its inner product γ exceeds ncols ε of its norms' product (tested on the squares,
+    γ² > (ncols ε)² |a_p|² |a_q|², without a square root); returns whether a sweep rotated
+    none (convergence is quadratic: a few sweeps; at most 60 are made).
+
+    The rotation is Rutishauser's: ζ = (|a_q|² − |a_p|²)/(2γ), t = sign ζ/(|ζ| + √(1 + ζ²)),
+    c = 1/√(1 + t²), s = c t, with √(1 + ζ²) taken as |ζ| from |ζ| = 1e150 on (where 1 + ζ²
+    rounds to ζ², before ζ² overflows): the square roots and divisions of a rotation lie on
+    the sweep's critical path, a libm hypot would lengthen it."""
     rows = C.shape[0]
     tol = ncols * 2.220446049250313e-16  # rows orthogonal to round-off
+    tol2 = tol * tol
     norms = np.empty(rows)  # the squared row norms: from C at each sweep, updated by its rotations
     for _ in range(60):
         for j in range(rows):
@@ -40,11 +47,13 @@ def orthogonalize_rows(C, ncols):
                 gamma = 0.0
                 for i in range(ncols):
                     gamma += C[p, i] * C[q, i]
-                if not abs(gamma) > tol * np.sqrt(max(norms[p] * norms[q], 0.0)):
+                if not gamma * gamma > tol2 * (norms[p] * norms[q]):
                     continue
                 rotated = True
                 zeta = (norms[q] - norms[p]) / (2.0 * gamma)
-                t = (1.0 if zeta >= 0.0 else -1.0) / (abs(zeta) + np.hypot(1.0, zeta))
+                az = abs(zeta)
+                root = np.sqrt(1.0 + az * az) if az < 1e150 else az
+                t = (1.0 if zeta >= 0.0 else -1.0) / (az + root)
                 c = 1.0 / np.sqrt(1.0 + t * t)
                 s = c * t
                 norms[p] -= t * gamma

@@ -184,7 +184,7 @@ class ObstacleExtendedJacobian(ExtendedJacobian):
         model (without an obstacle, the posture alone: the parent's)."""
         if not isinstance(self.penalty, ObstacleAvoidance):
             return super()._extended(kin, w, kp, kv)
-        posture, args = self.criterion.terms[0], self.penalty.kernel_arguments(kin.q)
+        posture, args = self.criterion.terms[0], self.penalty.kernel_arguments(kin.q, kin)
         out = _obstacle_extended_kernel(*chain_inputs(self.model, kin.q, kin), self.method == "minors", kin.J,
                                         kin.dJdq, kin.q, kin.dq, w, float(kp), float(kv), posture.posture,
                                         posture.weight, posture.hessian, *args)
