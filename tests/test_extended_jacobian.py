@@ -429,7 +429,7 @@ def test_compiled_solve_matches_lapack():
             U, _, Vt = np.linalg.svd(rng.normal(size=(n, n)))
             s = np.logspace(0, -log_cond, n) * 10.0 ** rng.uniform(-2, 2)
             A, b = (U * s) @ Vt, rng.normal(size=n)
-            out, cond, status, _ = _extended_step(A, np.zeros(n), empty, np.zeros((n, 0, n)), empty, empty,
+            out, cond, status, _ = _extended_step(A, np.zeros(n), empty, np.zeros((0, n)), empty, empty,
                                                   np.zeros(n), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n),
                                                   b, 0.0, 0.0, COND_MAX, GUARD_BAND)
             ddq = out[n + 1]
@@ -440,6 +440,6 @@ def test_compiled_solve_matches_lapack():
             np.testing.assert_allclose(ddq, want, rtol=1e-6 if fallback else 0, atol=tol * np.abs(want).max())
     threshold = 1.0 / COND_MAX  # a singular value on the threshold: LAPACK's call
     A = np.diag([1.0, 1.0, threshold])
-    assert _extended_step(A, np.zeros(3), np.zeros((3, 0)), np.zeros((3, 0, 3)), np.zeros((3, 0)),
+    assert _extended_step(A, np.zeros(3), np.zeros((3, 0)), np.zeros((0, 3)), np.zeros((3, 0)),
                           np.zeros((3, 0)), np.zeros(3), np.zeros((3, 3)), np.zeros((3, 3)), np.zeros(3),
                           np.ones(3), 0.0, 0.0, COND_MAX, GUARD_BAND)[2] == 2

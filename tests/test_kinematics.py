@@ -9,7 +9,8 @@ import pinocchio as pin
 import pytest
 
 from puma_redundancy.robot import puma560 as P
-from puma_redundancy.numerics.kinematic_derivatives import chain_accelerations, chain_inputs, jacobian_derivatives
+from puma_redundancy.numerics.kinematic_derivatives import (chain_accelerations, chain_contraction, chain_inputs,
+                                                             jacobian_derivatives)
 from puma_redundancy.robot.model import URDF_PATH
 
 #: Random configurations per check.
@@ -190,6 +191,19 @@ def test_compiled_chain_derivatives_equal_the_numpy_reference(robot, rng, sample
         H, T, T_rate = _numpy_chain_derivatives(J6[3:], J6[:3], np.array(robot.task_axes), v)
         for name, got, want in (("H", d.H, H), ("T", d.T, T), ("T_rate", d.T_rate, T_rate)):
             np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-13, err_msg=name)
+
+
+def test_chain_contraction_is_the_contracted_jacobian_derivative(task_robot, rng, sample_state, fd):
+    """chain_contraction(G) = Σ G ∂J/∂q_k against the kinematic Hessian H and against the
+    central difference of ⟨G, J(q)⟩, for every task kind and several matrices G at once."""
+    for _ in range(5):
+        q, _ = sample_state(task_robot, rng)
+        G = rng.normal(size=(3, task_robot.m, task_robot.nq))
+        got = chain_contraction(*chain_inputs(task_robot, q), G)
+        want = np.einsum("ari,rik->ak", G, jacobian_derivatives(task_robot, q, order=1).H)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-13 * np.abs(want).max())
+        numeric = fd(lambda u: np.einsum("ari,ri->a", G, task_robot.jacobian(u)), q, H)
+        _close(got, numeric, "contraction")
 
 
 def test_pose_coordinates_are_the_rotation_from_the_reference(panda_pose, rng, panda_q0):

@@ -136,6 +136,29 @@ def test_null_spaces_on_random_matrices(method, shape, seed):
     np.testing.assert_allclose(ns.N_ddot, ref, atol=1e-6 * np.abs(ref).max() + 1e-9 * np.abs(ns.N).max())
 
 
+@pytest.mark.parametrize("method, shape", [("split", (2, 3)), ("split", (3, 5)), ("split", (6, 7)),
+                                           ("minors", (1, 2)), ("minors", (3, 4)), ("minors", (6, 7))])
+def test_adjoint_of_a_covector_gives_its_derivative_along_any_direction(method, shape):
+    """The bases' adjoint Γ of a covector c: cᵀ N′[X][:, a] = ⟨Γ_a, X⟩ for random
+    directions X (N′ from the same kernel along X), with the basis itself unchanged."""
+    from puma_redundancy.numerics.nullspace import minors_bases, split_bases
+
+    m, n = shape
+    r = n - m
+    kernel = minors_bases if method == "minors" else split_bases
+    rng = np.random.default_rng(m * 10 + n)
+    for _ in range(5):
+        J, c, X = rng.normal(size=(m, n)), rng.normal(size=n), rng.normal(size=(m, n, 4))
+        adjoint = np.full((r, m, n), np.nan)
+        O = kernel(J, X, J, J, 4, False, c, adjoint)
+        plain = kernel(J, X, J, J, 4, False, np.zeros(0), np.zeros((0, m, n)))
+        np.testing.assert_array_equal(O, plain)
+        for k in range(4):
+            want = c @ O[1 + k]  # (r,)
+            got = np.einsum("ari,ri->a", adjoint, X[:, :, k])
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * np.abs(O[1 + k]).max() * np.abs(c).sum())
+
+
 def test_minors_rates_are_polynomial_in_a_path_of_J():
     """For m = 2 the minors are bilinear in the rows: along J(s) = J + s X + s² Y/2 the
     vector N(s) is a polynomial of degree 4 in s, whose first two Taylor coefficients are

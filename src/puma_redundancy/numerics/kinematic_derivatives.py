@@ -264,6 +264,54 @@ def chain_accelerations(J6, R, axes, C, v):
     return Jd, Jdd
 
 
+@numba.njit(cache=True)
+def chain_contraction(J6, R, axes, C, G):
+    r"""c (r, n), c[a, k] = Σ_{ρ,i} G[a, ρ, i] ∂J_ρi/∂q_k = ∂⟨G_a, J⟩/∂q_k at G_a held, for
+    the task coordinates of :func:`chain_derivatives` (same first arguments) and matrices
+    G (r, m, n): ∂J/∂q contracted without forming it, O(n S) instead of O(n² S).
+
+    With X_i the stacked derivative column of joint i, Ψ_i = Cᵀ G_a[:, i] (S,) and
+    ∂X_i/∂q_k = ω_min(i,k) × X_max(i,k) (module doc), the scalar triple product on each
+    three-vector b of the stack gives
+
+        c_k = ω_k · Σ_{i≥k} Σ_b X_i,b × Ψ_i,b  +  Σ_b X_k,b · Σ_{i<k} Ψ_i,b × ω_i,
+
+    a suffix and a prefix sum over the chain. The extended Jacobian's ∇hᵀ ∂N/∂q is this
+    contraction of the basis's adjoint (:func:`..numerics.nullspace.minors_bases`)."""
+    n = J6.shape[1]
+    S = 3 + 3 * axes.shape[0]
+    m, r = C.shape[0], G.shape[0]
+    w = J6[3:]
+    X = _stacked_columns(J6, R, axes)
+    out = np.empty((r, n))
+    psi, A, B = np.empty((n, S)), np.zeros((n + 1, 3)), np.empty(S)
+    for a in range(r):
+        for i in range(n):
+            for c in range(S):
+                t = 0.0
+                for row in range(m):
+                    t += C[row, c] * G[a, row, i]
+                psi[i, c] = t
+        for i in range(n - 1, -1, -1):  # A_i = Σ_{i'≥i} Σ_b X_i',b × Ψ_i',b
+            for e in range(3):
+                A[i, e] = A[i + 1, e]
+            for c in range(0, S, 3):
+                A[i, 0] += X[i, c + 1] * psi[i, c + 2] - X[i, c + 2] * psi[i, c + 1]
+                A[i, 1] += X[i, c + 2] * psi[i, c] - X[i, c] * psi[i, c + 2]
+                A[i, 2] += X[i, c] * psi[i, c + 1] - X[i, c + 1] * psi[i, c]
+        B[:] = 0.0  # Σ_{i<k} Ψ_i,b × ω_i
+        for k in range(n):
+            t = w[0, k] * A[k, 0] + w[1, k] * A[k, 1] + w[2, k] * A[k, 2]
+            for c in range(S):
+                t += X[k, c] * B[c]
+            out[a, k] = t
+            for c in range(0, S, 3):
+                B[c] += psi[k, c + 1] * w[2, k] - psi[k, c + 2] * w[1, k]
+                B[c + 1] += psi[k, c + 2] * w[0, k] - psi[k, c] * w[2, k]
+                B[c + 2] += psi[k, c] * w[1, k] - psi[k, c + 1] * w[0, k]
+    return out
+
+
 _NO_DIRECTION = np.zeros(0)
 
 

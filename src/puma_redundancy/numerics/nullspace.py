@@ -101,10 +101,12 @@ def _reflect(M, first, c, v, vv):
 
 
 @numba.njit(cache=True)
-def minors_bases(J, H, J_dot, J_ddot, p, pairs):
+def minors_bases(J, H, J_dot, J_ddot, p, pairs, cov, adjoint):
     """O (1 + p, n, 1): O[0] = N and O[1 + k] = N′[X_k] of the signed minors (module doc)
     for the p directions X_k (:func:`_direction`), with N″[J̇, J̇] added to the last
-    (J̈'s) where ``pairs``; J (m, m + 1).
+    (J̈'s) where ``pairs``; J (m, m + 1). Where ``adjoint`` is (1, m, n), the adjoint Γ of
+    the covector ``cov`` (n,) into it: covᵀ N′[X] = ⟨Γ, X⟩ for every direction X (N′ is
+    linear in X), Γ = (−1)^m det Q ((covᵀy) Φᵀ − (Φᵀcov) yᵀ) with Φ = Q_m adj(L) below.
 
     J Q = [L 0] by m Householder reflections from the right (Q orthogonal, L lower
     triangular). The generalised cross product turns with Q, C(J) = det Q · Q C([L 0]),
@@ -160,7 +162,7 @@ def minors_bases(J, H, J_dot, J_ddot, p, pairs):
     y = Q[:, m].copy()  # the unit null vector
     for i in range(n):
         O[0, i, 0] = sign * det * y[i]
-    if p == 0:
+    if p == 0 and adjoint.shape[0] == 0:
         return O
     adj = np.empty((m, m))  # adj(L)ᵀ, row j = adj(L) e_j
     e, scratch = np.zeros(m), np.empty(m)
@@ -173,6 +175,16 @@ def minors_bases(J, H, J_dot, J_ddot, p, pairs):
         for b in range(m):
             for a in range(m):
                 Phi[i, b] += Q[i, a] * adj[b, a]
+    if adjoint.shape[0] == 1:
+        gy = 0.0
+        for i in range(n):
+            gy += cov[i] * y[i]
+        for a in range(m):
+            gphi = 0.0
+            for i in range(n):
+                gphi += cov[i] * Phi[i, a]
+            for i in range(n):
+                adjoint[0, a, i] = sign * (gy * Phi[i, a] - gphi * y[i])
     X, Xy = np.empty((m, n)), np.empty(m)
     for k in range(p):
         _direction(H, J_dot, J_ddot, k, X)
@@ -228,12 +240,15 @@ def minors_bases(J, H, J_dot, J_ddot, p, pairs):
 
 
 @numba.njit(cache=True)
-def split_bases(J, H, J_dot, J_ddot, p, pairs):
+def split_bases(J, H, J_dot, J_ddot, p, pairs, cov, adjoint):
     """O (1 + p, n, r): O[0] = N and O[1 + k] = N′[X_k] of the column split (module doc) for
     the p directions X_k (:func:`_direction`), with N″[J̇, J̇] added to the last (J̈'s)
     where ``pairs``, any m and n: J_a = P L U once (partial pivoting; LinAlgError at a zero
     pivot), then the solves N_top = −J_a⁻¹ J_b, N′[X_k]_top = −J_a⁻¹ (X_k N) and, with
     ``pairs``, N″[J̇, J̇]_top = −2 J_a⁻¹ (J̇ Ṅ); the lower blocks I and 0.
+    Where ``adjoint`` is (r, m, n), the adjoint of the covector ``cov`` (n,) into it:
+    covᵀ N′[X][:, a] = ⟨Γ_a, X⟩ for every direction X, Γ_a = −(J_a⁻ᵀ cov_top) N[:, a]ᵀ (one
+    more solve, with J_aᵀ = Uᵀ Lᵀ P).
 
     Compiled because the basis with its derivatives is taken every control step, and as
     numpy it is one solve amid a dozen array calls on 2×3 to 6×7 arrays, whose call
@@ -303,7 +318,28 @@ def split_bases(J, H, J_dot, J_ddot, p, pairs):
         if stage == 0:
             for j in range(r):
                 O[0, m + j, j] = 1.0
+    if adjoint.shape[0] == r:
+        z, x = np.empty(m), np.empty(m)  # Uᵀ z = cov_top, then Lᵀ (P x) = z
+        for a in range(m):
+            t = cov[a]
+            for c in range(a):
+                t -= M[c, a] * z[c]
+            z[a] = t / M[a, a]
+        for a in range(m - 1, -1, -1):
+            t = z[a]
+            for c in range(a + 1, m):
+                t -= M[c, a] * z[c]
+            z[a] = t
+        for a in range(m):
+            x[perm[a]] = z[a]
+        for j in range(r):
+            for a in range(m):
+                for i in range(n):
+                    adjoint[j, a, i] = -x[a] * O[0, i, j]
     return O
+
+
+_NO_COVECTOR = np.zeros(0)
 
 
 def _null_space(J, H, J_dot, J_ddot, minors: bool) -> NullSpace:
@@ -316,7 +352,7 @@ def _null_space(J, H, J_dot, J_ddot, minors: bool) -> NullSpace:
     p = (0 if H is None else n) + (J_dot is not None) + pairs
     O = (minors_bases if minors else split_bases)(
         J, np.zeros((m, n, 0)) if H is None else H, J if J_dot is None else J_dot,
-        J if J_ddot is None else J_ddot, p, pairs)
+        J if J_ddot is None else J_ddot, p, pairs, _NO_COVECTOR, np.zeros((0, m, n)))
     k = 0 if H is None else n
     return NullSpace(O[0], None if H is None else O[1:n + 1].transpose(1, 2, 0),
                      None if J_dot is None else O[k + 1], None if J_ddot is None else O[k + 2])

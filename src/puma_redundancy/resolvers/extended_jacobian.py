@@ -46,7 +46,7 @@ import numpy as np
 from ..checks import number
 from ..criteria import criterion_builder
 from ..errors import InvalidParameter
-from ..numerics.kinematic_derivatives import (chain_accelerations, chain_derivatives, chain_inputs,
+from ..numerics.kinematic_derivatives import (chain_accelerations, chain_contraction, chain_inputs,
                                               jacobian_derivatives)
 from ..numerics.linalg import closest_solution, orthogonalize_rows
 from ..numerics.nullspace import (NULL_SPACE_METHODS, minors_bases, minors_null_space, null_space_minors,
@@ -89,14 +89,16 @@ def optimality(model, criterion, method: str, q: np.ndarray, J: np.ndarray | Non
     ns = NULL_SPACE_METHODS[method](J, jacobian_derivatives(model, q, order=1).H)
     d = criterion.evaluate(q, np.zeros_like(q), order=2)
     still, zero = np.zeros_like(ns.N), np.zeros((n, n))  # at rest: Ṅ, N̈, q̇ and the rate vanish
-    out = _extended_step(J, np.zeros(m), ns.N, ns.dN, still, still, d.gradient, d.hessian, zero, zero[0],
+    gdN = np.einsum("i,iak->ak", d.gradient, ns.dN)
+    out = _extended_step(J, np.zeros(m), ns.N, gdN, still, still, d.gradient, d.hessian, zero, zero[0],
                          np.zeros(m), 0.0, 0.0, COND_MAX, GUARD_BAND)[0]
     return out[n + 2, m:], out[m:n]
 
 
 @numba.njit(cache=True)
-def _extended_step(J, dJdq, N, dN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, kv, cond_max, band):
-    """The extended system of the module doc and its solve, for any m, n = m + r.
+def _extended_step(J, dJdq, N, gdN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, kv, cond_max, band):
+    """The extended system of the module doc and its solve, for any m, n = m + r, with
+    ∇hᵀ ∂N/∂q given as ``gdN`` (r, n), gdN[a, k] = Σᵢ ∂_iN_a/∂q_k ∂h/∂q_i.
 
     Assembles g = Nᵀ∇h, J_e = [J ; ∂g/∂q], J̇_e q̇ and the right-hand side
     rhs = [w ; −kv ġ − kp g] − J̇_e q̇, and solves J_e q̈ = rhs by a one-sided Jacobi SVD
@@ -140,9 +142,9 @@ def _extended_step(J, dJdq, N, dN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, k
             ga += N[i, a] * grad[i]
             dga += 2.0 * N_dot[i, a] * hd[i] + N[i, a] * rd[i] + N_ddot[i, a] * grad[i]
         for k in range(n):
-            s = 0.0
+            s = gdN[a, k]
             for i in range(n):
-                s += N[i, a] * hess[i, k] + grad[i] * dN[i, a, k]
+                s += N[i, a] * hess[i, k]
             Je[m + a, k] = s
             gdq += s * dq[k]
         g[a] = ga
@@ -184,23 +186,25 @@ def _extended_step(J, dJdq, N, dN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, k
 
 @numba.njit(cache=True)
 def extended_kernel(J6, R, axes, C, minors, J, dJdq, grad, hess, rate, dq, w, kp, kv, cond_max, band):
-    """:func:`_extended_step` with its kinematic inputs formed in the same compiled call: ∂J/∂q
-    of the task (:func:`..numerics.kinematic_derivatives.chain_derivatives` of J6, R,
-    ``axes``, C), J̇ = ∂J[q̇] and J̈ = ∂²J[q̇, q̇] (:func:`..numerics.kinematic_derivatives.chain_accelerations`,
-    without ∂²J/∂q²), and the null-space basis with ∂N/∂q,
-    Ṅ and N̈ (the signed minors where ``minors``, else the column split,
-    :mod:`..numerics.nullspace`): one call from Python a control step, the four being short
-    loops on arrays of a few dozen entries, whose separate calls and the numpy between them
+    """:func:`_extended_step` with its kinematic inputs formed in the same compiled call: the
+    null-space basis N with Ṅ and N̈ along q̇ (the signed minors where ``minors``, else the
+    column split, :mod:`..numerics.nullspace`) from J̇ = ∂J[q̇] and J̈ = ∂²J[q̇, q̇]
+    (:func:`..numerics.kinematic_derivatives.chain_accelerations` of J6, R, ``axes``, C),
+    and the g rows' ∇hᵀ ∂N/∂q without ∂N/∂q: N′ is linear in the direction X of J, so
+    ∇hᵀ N′[X] = ⟨Γ, X⟩ for the basis's adjoint Γ (m, n) of the covector ∇h, and
+    ∇hᵀ ∂N/∂q_k = ⟨Γ, ∂J/∂q_k⟩ is the derivative of ⟨Γ, J(q)⟩ at Γ held
+    (:func:`..numerics.kinematic_derivatives.chain_contraction`, O(n) cross products where
+    ∂J/∂q has n² columns). One call from Python a control step: the four are short loops
+    on arrays of a few dozen entries, whose separate calls and the numpy between them
     would cost as much as their arithmetic."""
     m, n = J.shape
-    _, H, _, _ = chain_derivatives(J6, R, axes, C, 1, np.zeros(0))
     Jd, Jdd = chain_accelerations(J6, R, axes, C, dq)
-    p = n + 2
-    O = minors_bases(J, H, Jd, Jdd, p, True) if minors else split_bases(J, H, Jd, Jdd, p, True)
-    dN = np.empty((n, n - m, n))
-    for k in range(n):
-        dN[:, :, k] = O[1 + k]
-    return _extended_step(J, dJdq, O[0], dN, O[n + 1], O[n + 2], grad, hess, rate, dq, w, kp, kv, cond_max, band)
+    adjoint = np.empty((n - m, m, n))
+    no_H = np.empty((m, n, 0))
+    O = (minors_bases(J, no_H, Jd, Jdd, 2, True, grad, adjoint) if minors else
+         split_bases(J, no_H, Jd, Jdd, 2, True, grad, adjoint))
+    gdN = chain_contraction(J6, R, axes, C, adjoint)
+    return _extended_step(J, dJdq, O[0], gdN, O[1], O[2], grad, hess, rate, dq, w, kp, kv, cond_max, band)
 
 
 def criterion_step(model, criterion, method, kin, w, kp, kv):
@@ -388,21 +392,24 @@ class ExtendedJacobian(Resolver):
         same in one compiled call)."""
         return criterion_step(self.model, self.criterion, self.method, kin, w, kp, kv)
 
+    def _diagnostics(self, kin, h, gnorm, cond, fallback) -> dict:
+        """The step's diagnostics (:meth:`diagnostic_names`; a subclass adds its own)."""
+        return {"h": h, "g": gnorm, "cond_Je": cond, "lstsq": float(fallback)}
+
     def solve(self, kin, task):
         kp = task.kp if self.kp_g is None else self.kp_g
         kv = task.kv if self.kv_g is None else self.kv_g
         try:
             h, out, cond, status, gnorm = self._extended(kin, task.w, kp, kv)
         except np.linalg.LinAlgError:  # no basis: the split's J_a exactly singular
-            nan = np.full(len(kin.q), np.nan)
-            return ResolverOutput(nan, {"h": np.nan, "g": np.nan, "cond_Je": np.inf, "lstsq": 0.0})
+            return ResolverOutput(np.full(len(kin.q), np.nan), self._diagnostics(kin, np.nan, np.nan, np.inf, False))
         n = len(kin.q)
         ddq, fallback = out[n + 1], status == 1
         if status == 2:  # the guard's decision too close to call: LAPACK's SVD takes it
             Je, m = out[:n], len(task.w)
             ddg = -kv * (Je[m:] @ kin.dq) - kp * out[n + 2, m:]
             ddq, cond, fallback = solve_or_lstsq(Je, np.concatenate([task.w, ddg]) - out[n])
-        return ResolverOutput(ddq, {"h": h, "g": gnorm, "cond_Je": cond, "lstsq": float(fallback)})
+        return ResolverOutput(ddq, self._diagnostics(kin, h, gnorm, cond, fallback))
 
 
 @register_resolver("extended_jacobian_split")

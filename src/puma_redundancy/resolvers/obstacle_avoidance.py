@@ -191,10 +191,10 @@ class ObstacleExtendedJacobian(ExtendedJacobian):
         self.penalty.record(kin.q, args[-1])
         return out
 
-    def solve(self, kin, task):
-        out = super().solve(kin, task)
-        clearance = smallest(self.penalty.clearances(kin.q).tolist())
-        return ResolverOutput(out.ddq, {**out.diagnostics, "clearance": clearance})
+    def _diagnostics(self, kin, h, gnorm, cond, fallback):
+        out = super()._diagnostics(kin, h, gnorm, cond, fallback)
+        out["clearance"] = smallest(self.penalty.clearances(kin.q).tolist())
+        return out
 
 
 @register_resolver("obstacle_gradient_projection")
