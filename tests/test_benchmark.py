@@ -85,7 +85,10 @@ def test_peers_solve_in_the_loop_beside_the_isolated_solve_ik(bench, tmp_path):
     assert {s[0] for s in side} == {"mink_ik", "pink_ik"}
     for name, inside, outside, ratio in side:  # the side-by-side table repeats the two figures
         assert float(inside) == in_loop[name] and float(outside) == isolated[name[:4]]
-        assert abs(float(ratio) - float(inside) / float(outside)) <= 0.006
+        # the ratio is printed to 0.01 from the unrounded figures, the figures to 0.1 µs:
+        # their ratio differs from it by at most 0.005 + 0.05 (1 + ratio) / (outside − 0.05)
+        got = float(inside) / float(outside)
+        assert abs(float(ratio) - got) <= 0.005 + 0.05 * (1 + got) / (float(outside) - 0.05) + 1e-12
     assert "(peer)" in text
 
 

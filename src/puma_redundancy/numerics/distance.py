@@ -235,10 +235,10 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
     vᵀ Hess v (L,) and the Hessian's rate along v (L, n, n) (both need v; the Hessian's
     rate needs the Hessian).
 
-    The one compiled kernel of this module: the points' Jacobians, Hessians and their
-    rates and the segments' chain rule are a few hundred multiply-adds over an arm's
-    links and joints, which numpy spreads over some hundred array calls whose overhead
-    dominates the control step. Its numpy form is the reference of tests/test_distance.py."""
+    Compiled: the points' Jacobians, Hessians and their rates and the segments' chain
+    rule are a few hundred multiply-adds over an arm's links and joints, which numpy
+    spreads over some hundred array calls whose overhead dominates the control step. Its
+    numpy form is the reference of tests/test_distance.py."""
     N, n, m, L = points.shape[0], axes.shape[1], rows.shape[0], start.shape[0]
     order = 2 if hessian.shape[0] == L > 0 else 1 if gradient.shape[0] == L > 0 else 0
     with_rate = along.shape[0] == n

@@ -138,7 +138,7 @@ def chain_derivatives(J6, R, axes, C, order, along):
     each for the whole stack, mapped by C's nonzeros, and indexed by the sorted tuple. T
     (m, n, n, n) is formed for order ≥ 2, T_rate (along a joint direction, the same shape)
     for ``along`` of length n; either is an empty (m, 0, 0, 0) array when not asked for.
-    The one compiled kernel of this module: numpy's broadcasting over the n⁴ index grid
+    Compiled: numpy's broadcasting over the n⁴ index grid
     costs more in call overhead than the arithmetic for an arm's few joints."""
     n = J6.shape[1]
     S = 3 + 3 * axes.shape[0]

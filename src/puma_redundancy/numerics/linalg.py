@@ -24,10 +24,11 @@ def orthogonalize_rows(C, ncols):
     A = C[:, :ncols], after which row j of A is σ_j v_jᵀ and the rest of row j is u_jᵀ
     applied to the other columns (A = U Σ Vᵀ, neither U nor V formed), the rows in any
     order. The rows are first ordered by decreasing norm (on the extended Jacobian's
-    systems this saves a fifth of the sweeps and rotations, as on graded random ones); a pair is rotated
-    while its inner product γ exceeds ncols ε of its norms' product (tested on the squares,
-    γ² > (ncols ε)² |a_p|² |a_q|², without a square root); returns whether a sweep rotated
-    none (convergence is quadratic: a few sweeps; at most 60 are made).
+    systems this saves a fifth of the sweeps and rotations, as on graded random ones); a
+    pair is rotated while its inner product γ exceeds ncols ε of its norms' product
+    (tested on the squares, γ² > (ncols ε)² |a_p|² |a_q|², without a square root); returns
+    whether a sweep rotated none (convergence is quadratic: a few sweeps; at most 60 are
+    made).
 
     The rotation is Rutishauser's: ζ = (|a_q|² − |a_p|²)/(2γ), t = sign ζ/(|ζ| + √(1 + ζ²)),
     c = 1/√(1 + t²), s = c t, with √(1 + ζ²) taken as |ζ| from |ζ| = 1e150 on (where 1 + ζ²
@@ -261,9 +262,9 @@ def closest_solution(J: np.ndarray, y: np.ndarray, v: np.ndarray | None = None) 
 
     The law of every gradient-projection resolver (J⁺ẋ + α(I − J⁺J)∇h with v = α∇h) in
     one Gram solve, J⁺ not formed; the step J⁺(y − J v) is orthogonal to the null space, so
-    x keeps v's null-space part exactly. The one compiled kernel of this module (every
-    resolver calls it each control step, where numpy's call overhead on a 2×2 or 3×3 Gram
-    system outweighs the arithmetic); tests/test_linalg.py checks it against numpy."""
+    x keeps v's null-space part exactly. Compiled (every resolver calls it each control
+    step, where numpy's call overhead on a 2×2 or 3×3 Gram system outweighs the
+    arithmetic); tests/test_linalg.py checks it against numpy."""
     J = np.asarray(J, dtype=float)
     v = np.zeros(J.shape[1]) if v is None else np.asarray(v, dtype=float)
     return _closest(J, np.asarray(y, dtype=float), v)
