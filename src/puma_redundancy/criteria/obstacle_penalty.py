@@ -461,18 +461,22 @@ def capsule_minima(points, axes, rows, start, end, A2, center, offset, line, sur
 
 
 @numba.njit(cache=True)
-def capsule_penalty(points, axes, rows, start, end, A2, center, offset, line, kind, per_link, clearance, v, grad, hess,
-                    rate):
+def capsule_penalty(points, axes, capsules, clearance, v, grad, hess, rate):
     r"""h = Σᵢ ρᵢ P(Dᵢ) of the links' minima S of a ball's quadric (returned), with ∇h into
     ``grad`` (n,) and, where they are (n, n), Hess h and its rate along v into ``hess`` and
-    ``rate``; each capsule's clearance [m] into ``clearance`` (L,). The minima and the
-    clearances are :func:`capsule_minima`'s (its arguments up to ``line``, and v), their
-    derivatives formed only where the penalty is not flat (S < flat_from, the one decision
-    of :func:`penalty_sum`); ``kind`` and the rows of ``per_link`` (:data:`PER_LINK_ROWS`)
-    are :func:`penalty_sum`'s arguments and the capsules' surfaces.
+    ``rate``; each capsule's clearance [m] into ``clearance`` (L,). ``capsules`` is the
+    tuple (rows, start, end, A2, center, offset, line, kind, per_link) of
+    :attr:`ObstacleAvoidance.capsules`: the links and the quadric of :func:`capsule_minima`
+    (its arguments from ``rows`` to ``line``, with the arm's ``points`` and ``axes``), the
+    penalty law ``kind`` of :func:`penalty_sum` and the rows of ``per_link``
+    (:data:`PER_LINK_ROWS`). The minima's derivatives are formed only where the penalty is
+    not flat (S < flat_from, the one decision of :func:`penalty_sum`).
 
     One compiled call: from Python the minima, the clearances and the penalty's sum are
-    three calls and a dozen small arrays a step, whose overhead exceeds their arithmetic."""
+    three calls and a dozen small arrays a step, whose overhead exceeds their arithmetic
+    (and a compiled call's every argument costs its own conversion: the constants travel
+    as one tuple)."""
+    rows, start, end, A2, center, offset, line, kind, per_link = capsules
     L, n = start.shape[0], axes.shape[1]
     parameter, D0, scale, weight, flat_from, surface = (per_link[0], per_link[1], per_link[2], per_link[3],
                                                         per_link[4], per_link[5])
@@ -539,8 +543,11 @@ class ObstacleAvoidance(Criterion):
                                    D0, scale, weight, (D0 - self.penalty_function.flat_below) / scale, ri + r])
         self._parameter, self._D0, self._scale, _, self._flat_from, self._surface = self._per_link
         q_ = self.quadric
-        #: the links and the quadric, as :func:`capsule_penalty` takes them
+        #: the links and the quadric, as :func:`capsule_minima` takes them
         self._geometry = (self.links.rows, self.links.start, self.links.end, q_.A2, q_.center, q_.offset)
+        #: the constants of :func:`capsule_penalty`: the links, the quadric, the distance
+        #: (line or segment), the penalty law and the per-link values
+        self.capsules = (*self._geometry, self._line, self.penalty_function.kind, self._per_link)
         #: (q, clearances) of the last :meth:`evaluate`: a resolver's clearance diagnostic
         #: of the same step
         self._last = None
@@ -600,14 +607,13 @@ class ObstacleAvoidance(Criterion):
         return ObstacleDerivatives(value, grad, hess, None if v is None else rate, clearance)
 
     def kernel_arguments(self, q, kin=None) -> tuple:
-        """:func:`capsule_penalty`'s arguments at q up to ``clearance`` (the arm's pose, the
-        links, the quadric, the per-link values and an empty clearance array for the kernel
-        to fill): for a resolver that runs the kernel inside its own compiled call; ``kin``,
-        the controller's kinematics at this very q where given, spares the pose a Jacobian
+        """:func:`capsule_penalty`'s arguments at q up to ``clearance``: the arm's pose,
+        :attr:`capsules` and an empty clearance array for the kernel to fill, for a resolver
+        that runs the kernel inside its own compiled call; ``kin``, the controller's
+        kinematics at this very q where given, spares the pose a Jacobian
         (:meth:`..numerics.distance.ArmLinks.pose`)."""
         pose = self.links.pose(q, kin)
-        return (pose.points, pose.axes, *self._geometry, self._line, self.penalty_function.kind, self._per_link,
-                np.empty(len(self._D0)))
+        return pose.points, pose.axes, self.capsules, np.empty(len(self._D0))
 
     def record(self, q, clearance: np.ndarray) -> None:
         """Keep the clearances [m] a call of the kernel filled at q, which :meth:`clearances`

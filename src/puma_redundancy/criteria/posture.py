@@ -48,6 +48,9 @@ class Posture(Criterion):
         self._zero = np.zeros((n, n))
         for a in (self.hessian, self._zero):
             a.flags.writeable = False
+        #: (q_p, k_0, Hess h0): the law's constants as a compiled step takes them
+        #: (:func:`add_posture` and the constant Hessian), one tuple
+        self.kernel_arguments = (self.posture, self.weight, self.hessian)
 
     def evaluate(self, q, dq=None, order=1, along=None) -> Derivatives:
         q = np.asarray(q, dtype=float)

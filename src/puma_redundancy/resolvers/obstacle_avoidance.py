@@ -106,22 +106,24 @@ class ObstacleGradientProjection(Resolver):
 
 
 @numba.njit(cache=True)
-def _obstacle_extended_kernel(J6, R, axes, C, minors, J, dJdq, q, dq, w, kp, kv, posture, k0, posture_hessian, points,
-                              link_axes, rows, start, end, A2, center, offset, line, kind, per_link, clearance):
+def _obstacle_extended_kernel(chain, minors, J, dJdq, q, dq, w, kp, kv, posture, points, link_axes, capsules, clearance):
     """(h, out, cond, status, ‖g‖) of the extended Jacobian (``..extended_jacobian.extended_kernel``)
-    of h = ½ k_0 |q − q_p|² + Σ ρ P(D) in one compiled call: the penalty with its Hessian
+    of h = ½ k_0 |q − q_p|² + Σ ρ P(D) in one compiled call, ``chain`` the tuple (J6, R,
+    axes, C) of :func:`..numerics.kinematic_derivatives.chain_inputs`: the penalty with its Hessian
     and the Hessian's rate along q̇ by :func:`..criteria.obstacle_penalty.capsule_penalty`
-    (its arguments from ``points`` to ``per_link``, the clearances [m] into
-    ``clearance``), the posture's value and gradient added by
-    :func:`..criteria.posture.add_posture` and its constant Hessian ``posture_hessian``
-    (its rate is zero), then the extended system. The criterion's laws are those of its criterion
+    (the arm's ``points`` and ``link_axes``, its ``capsules`` constants, the clearances [m]
+    into ``clearance``), the posture's value and gradient added by
+    :func:`..criteria.posture.add_posture` and its constant Hessian (``posture`` is
+    :attr:`..criteria.posture.Posture.kernel_arguments`, (q_p, k_0, Hess h0); its rate is
+    zero), then the extended system. The criterion's laws are those of its criterion
     objects; from Python the two criteria, their sum and the extended system are some
     dozen calls and small arrays a step, whose overhead is as large as the arithmetic."""
     n = q.shape[0]
+    J6, R, axes, C = chain
+    q_p, k0, posture_hessian = posture
     grad, hess, rate = np.empty(n), np.empty((n, n)), np.empty((n, n))
-    h = capsule_penalty(points, link_axes, rows, start, end, A2, center, offset, line, kind, per_link, clearance, dq,
-                        grad, hess, rate)
-    h += add_posture(q, posture, k0, grad)
+    h = capsule_penalty(points, link_axes, capsules, clearance, dq, grad, hess, rate)
+    h += add_posture(q, q_p, k0, grad)
     for i in range(n):
         for k in range(n):
             hess[i, k] += posture_hessian[i, k]
@@ -184,10 +186,10 @@ class ObstacleExtendedJacobian(ExtendedJacobian):
         model (without an obstacle, the posture alone: the parent's)."""
         if not isinstance(self.penalty, ObstacleAvoidance):
             return super()._extended(kin, w, kp, kv)
-        posture, args = self.criterion.terms[0], self.penalty.kernel_arguments(kin.q, kin)
-        out = _obstacle_extended_kernel(*chain_inputs(self.model, kin.q, kin), self.method == "minors", kin.J,
-                                        kin.dJdq, kin.q, kin.dq, w, float(kp), float(kv), posture.posture,
-                                        posture.weight, posture.hessian, *args)
+        args = self.penalty.kernel_arguments(kin.q, kin)
+        out = _obstacle_extended_kernel(chain_inputs(self.model, kin.q, kin), self.method == "minors", kin.J,
+                                        kin.dJdq, kin.q, kin.dq, w, float(kp), float(kv),
+                                        self.criterion.terms[0].kernel_arguments, *args)
         self.penalty.record(kin.q, args[-1])
         return out
 
