@@ -35,6 +35,12 @@ With the kinematic Hessian H[:, i, k] = ∂J_i/∂q_k (m, n, n) and T = ∂²J/�
 along q(t) = q + t u: J̇ = H u and J̈ = T[u, u] (Ṅ, N̈ the first and second derivatives of
 N(q + t u) at t = 0). Every formula is exact; the tests check them against finite
 differences.
+
+Adjoint of a covector. N′ is linear in X, so for a covector c (n,) each column's
+cᵀ N′[X][:, a] is a linear form in X, ⟨Γ_a, X⟩ with Γ_a (m, n) the basis's adjoint of c
+(both kernels give it on request): cᵀ ∂N/∂q_k = ⟨Γ, ∂J/∂q_k⟩, which
+:func:`.kinematic_derivatives.chain_contraction` evaluates without forming ∂J/∂q (the
+extended Jacobian's ∇hᵀ ∂N/∂q).
 """
 
 from __future__ import annotations
