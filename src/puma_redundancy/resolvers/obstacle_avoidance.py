@@ -107,7 +107,7 @@ class ObstacleGradientProjection(Resolver):
 
 @numba.njit(cache=True)
 def _obstacle_extended_kernel(chain, minors, J, dJdq, q, dq, w, kp, kv, posture, points, link_axes, capsules, clearance):
-    """(h, out, cond, status, ‖g‖, the smallest clearance [m]) of the extended Jacobian
+    """(h, out, cond, status, ‖g‖) of the extended Jacobian
     (``..extended_jacobian.extended_kernel``) of h = ½ k_0 |q − q_p|² + Σ ρ P(D) in one
     compiled call, ``chain`` the tuple (J6, R, axes, C) of
     :func:`..numerics.kinematic_derivatives.chain_inputs`: the penalty with its Hessian
@@ -118,9 +118,7 @@ def _obstacle_extended_kernel(chain, minors, J, dJdq, q, dq, w, kp, kv, posture,
     :attr:`..criteria.posture.Posture.kernel_arguments`, (q_p, k_0, Hess h0); its rate is
     zero), then the extended system. The criterion's laws are those of its criterion
     objects; from Python the two criteria, their sum and the extended system are some
-    dozen calls and small arrays a step, whose overhead is as large as the arithmetic. The
-    smallest clearance is numpy's min, NaN where one is NaN (the rule of
-    :func:`..numerics.distance.smallest`)."""
+    dozen calls and small arrays a step, whose overhead is as large as the arithmetic."""
     n = q.shape[0]
     J6, R, axes, C = chain
     q_p, k0, posture_hessian = posture
@@ -132,7 +130,7 @@ def _obstacle_extended_kernel(chain, minors, J, dJdq, q, dq, w, kp, kv, posture,
             hess[i, k] += posture_hessian[i, k]
     out, cond, status, gnorm = extended_kernel(J6, R, axes, C, minors, J, dJdq, grad, hess, rate, dq, w, kp, kv,
                                                 COND_MAX, GUARD_BAND)
-    return h, out, cond, status, gnorm, clearance.min()
+    return h, out, cond, status, gnorm
 
 
 class ObstacleExtendedJacobian(ExtendedJacobian):
@@ -180,8 +178,6 @@ class ObstacleExtendedJacobian(ExtendedJacobian):
         super().reset(model, q0)
         #: the penalty term of the criterion, whose last evaluation gives the clearance diagnostic
         self.penalty = self.criterion.terms[1]
-        #: the smallest clearance [m] of this step's compiled call (None: the step made none)
-        self._nearest = None
 
     def diagnostic_names(self):
         return (*super().diagnostic_names(), "clearance")
@@ -189,20 +185,18 @@ class ObstacleExtendedJacobian(ExtendedJacobian):
     def _extended(self, kin, w, kp, kv):
         """The step of :meth:`ExtendedJacobian._extended` in one compiled call on the capsule
         model (without an obstacle, the posture alone: the parent's)."""
-        self._nearest = None
         if not isinstance(self.penalty, ObstacleAvoidance):
             return super()._extended(kin, w, kp, kv)
         args = self.penalty.kernel_arguments(kin.q, kin)
-        h, out, cond, status, gnorm, self._nearest = _obstacle_extended_kernel(
-            chain_inputs(self.model, kin.q, kin), self.method == "minors", kin.J, kin.dJdq, kin.q, kin.dq, w,
-            float(kp), float(kv), self.criterion.terms[0].kernel_arguments, *args)
+        out = _obstacle_extended_kernel(chain_inputs(self.model, kin.q, kin), self.method == "minors", kin.J,
+                                        kin.dJdq, kin.q, kin.dq, w, float(kp), float(kv),
+                                        self.criterion.terms[0].kernel_arguments, *args)
         self.penalty.record(kin.q, args[-1])
-        return h, out, cond, status, gnorm
+        return out
 
     def _diagnostics(self, kin, h, gnorm, cond, fallback):
         out = super()._diagnostics(kin, h, gnorm, cond, fallback)
-        nearest = self._nearest
-        out["clearance"] = smallest(self.penalty.clearances(kin.q).tolist()) if nearest is None else nearest
+        out["clearance"] = smallest(self.penalty.clearances(kin.q).tolist())
         return out
 
 
