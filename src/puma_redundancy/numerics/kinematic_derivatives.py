@@ -113,7 +113,7 @@ def _nonzeros(C):
 
 
 @numba.njit(cache=True)
-def _stacked_columns(J6, R, axes):
+def stacked_columns(J6, R, axes):
     """The stacked first derivatives (n, 3 + 3k): row i the tool point's J_i, then ω_i × rⱼ
     for each task tool axis rⱼ (the columns ``axes`` of R)."""
     n, w = J6.shape[1], J6[3:]
@@ -145,7 +145,7 @@ def chain_derivatives(J6, R, axes, C, order, along):
     m = C.shape[0]
     w = J6[3:]
     nz, count = _nonzeros(C)
-    X1 = _stacked_columns(J6, R, axes)
+    X1 = stacked_columns(J6, R, axes)
     J = np.empty((m, n))
     for r in range(m):
         for i in range(n):
@@ -221,11 +221,16 @@ def chain_accelerations(J6, R, axes, C, v):
         Ẋᵢ = Ωᵢ × Xᵢ + ωᵢ × Pᵢ,   Ẍᵢ = Ω̇ᵢ × Xᵢ + Ωᵢ × Ẋᵢ + ω̇ᵢ × Pᵢ + ωᵢ × Ṗᵢ,
 
     Ω̇ᵢ = Σ_{k≤i} v_k ω̇_k, Ṗᵢ = Σ_{k>i} v_k Ẋ_k; J̇ and J̈ are C applied to them."""
-    n = J6.shape[1]
-    S = 3 + 3 * axes.shape[0]
+    return stack_accelerations(stacked_columns(J6, R, axes), J6[3:], C, v)
+
+
+@numba.njit(cache=True)
+def stack_accelerations(X, w, C, v):
+    """:func:`chain_accelerations` from the stacked derivative columns X (n, S)
+    (:func:`stacked_columns`) and the joint axes w (3, n): for a compiled caller that forms
+    X once for this and :func:`stack_contraction`."""
+    n, S = X.shape
     m = C.shape[0]
-    w = J6[3:]
-    X = _stacked_columns(J6, R, axes)
     Om, dOm, dw = np.zeros((3, n)), np.zeros((3, n)), np.zeros((3, n))  # Ωᵢ, Ω̇ᵢ, ω̇ᵢ as columns
     before = np.zeros((3, 1))  # Ω_{i−1}
     for i in range(n):
@@ -278,11 +283,15 @@ def chain_contraction(J6, R, axes, C, G):
 
     a suffix and a prefix sum over the chain. The extended Jacobian's ∇hᵀ ∂N/∂q is this
     contraction of the basis's adjoint (:func:`..numerics.nullspace.minors_bases`)."""
-    n = J6.shape[1]
-    S = 3 + 3 * axes.shape[0]
+    return stack_contraction(stacked_columns(J6, R, axes), J6[3:], C, G)
+
+
+@numba.njit(cache=True)
+def stack_contraction(X, w, C, G):
+    """:func:`chain_contraction` from the stacked derivative columns X (n, S)
+    (:func:`stacked_columns`) and the joint axes w (3, n), as :func:`stack_accelerations`."""
+    n, S = X.shape
     m, r = C.shape[0], G.shape[0]
-    w = J6[3:]
-    X = _stacked_columns(J6, R, axes)
     out = np.empty((r, n))
     psi, A, B = np.empty((n, S)), np.zeros((n + 1, 3)), np.empty(S)
     for a in range(r):

@@ -46,8 +46,8 @@ import numpy as np
 from ..checks import number
 from ..criteria import criterion_builder
 from ..errors import InvalidParameter
-from ..numerics.kinematic_derivatives import (chain_accelerations, chain_contraction, chain_inputs,
-                                              jacobian_derivatives)
+from ..numerics.kinematic_derivatives import (chain_inputs, jacobian_derivatives, stack_accelerations,
+                                              stack_contraction, stacked_columns)
 from ..numerics.linalg import closest_solution, orthogonalize_rows
 from ..numerics.nullspace import (NULL_SPACE_METHODS, minors_bases, minors_null_space, null_space_minors,
                                   split_bases)
@@ -198,12 +198,13 @@ def extended_kernel(J6, R, axes, C, minors, J, dJdq, grad, hess, rate, dq, w, kp
     on arrays of a few dozen entries, whose separate calls and the numpy between them
     would cost as much as their arithmetic."""
     m, n = J.shape
-    Jd, Jdd = chain_accelerations(J6, R, axes, C, dq)
+    X, axes_w = stacked_columns(J6, R, axes), J6[3:]  # the chain's columns, formed once for both
+    Jd, Jdd = stack_accelerations(X, axes_w, C, dq)
     adjoint = np.empty((n - m, m, n))
     no_H = np.empty((m, n, 0))
     O = (minors_bases(J, no_H, Jd, Jdd, 2, True, grad, adjoint) if minors else
          split_bases(J, no_H, Jd, Jdd, 2, True, grad, adjoint))
-    gdN = chain_contraction(J6, R, axes, C, adjoint)
+    gdN = stack_contraction(X, axes_w, C, adjoint)
     return _extended_step(J, dJdq, O[0], gdN, O[1], O[2], grad, hess, rate, dq, w, kp, kv, cond_max, band)
 
 
