@@ -331,17 +331,16 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
         for j in range(N):
             if not needed[j]:
                 continue
-            for k in range(n):
-                for l in range(n):
-                    lo, hi = min(k, l), max(k, l)
-                    if hi >= j:
-                        continue  # J_j[:, hi] = 0
-                    _cross(H3[j, :, k, l], axes[:, lo], J3[j, :, hi])
+            for k in range(min(j, n)):  # k ≤ l < j (J_j[:, l] = 0 from l = j on), then mirrored
+                for l in range(k, min(j, n)):
+                    _cross(H3[j, :, k, l], axes[:, k], J3[j, :, l])
+                    for c in range(3):
+                        H3[j, c, l, k] = H3[j, c, k, l]
                     if with_hessian_rate:
-                        _cross(t1, w_dot[lo], J3[j, :, hi])
-                        _cross(t2, axes[:, lo], dJ3[j, :, hi])
+                        _cross(t1, w_dot[k], J3[j, :, l])
+                        _cross(t2, axes[:, k], dJ3[j, :, l])
                         for c in range(3):
-                            dH3[j, c, k, l] = t1[c] + t2[c]
+                            dH3[j, c, k, l] = dH3[j, c, l, k] = t1[c] + t2[c]
     # the segments' chain rule
     grad, hess = gradient, hessian
     JX, Je = np.empty((m, n)), np.empty((m, n))
