@@ -233,25 +233,17 @@ def test_endpoint_derivatives(arm, rng, fd):
         np.testing.assert_array_equal(J[0], 0.0)  # the first joint's origin does not move
 
 
-def test_pose_from_the_controllers_kinematics(arm, rng):
-    """The pose taken with the controller's kinematics at q (its frame Jacobian's axes, the
-    origins from forward kinematics) is the pose of one frame Jacobian, entry for entry; a
-    kinematics object without a frame Jacobian leaves the pose to the Jacobian."""
+def test_origins_are_the_poses_points(arm, rng):
+    """The origins of one forward-kinematics pass at q are the points of the pose of one
+    frame Jacobian, entry for entry, whatever the links' data held before."""
     model, linkset = arm
     for _ in range(5):
-        q, dq = rng.uniform(model.q_min, model.q_max), rng.uniform(-1, 1, model.nq)
-        alone = linkset.pose(q)
-        alone = type(alone)(alone.points.copy(), alone.axes.copy())
-        model.compute(rng.uniform(model.q_min, model.q_max), dq)  # the model's own data elsewhere
-        kin = model.compute(q, dq)
+        q = rng.uniform(model.q_min, model.q_max)
+        alone = linkset.pose(q).points.copy()
         linkset.pose(rng.uniform(model.q_min, model.q_max))  # the links' data elsewhere
-        given = linkset.pose(q, kin)
-        np.testing.assert_allclose(given.points, alone.points, rtol=0, atol=1e-15)
-        np.testing.assert_allclose(given.axes, alone.axes, rtol=0, atol=1e-15)
-        assert given.axes.shape == (3, model.nq)
-    bare = model.compute(q, dq)
-    bare = type(bare)(**{**bare.__dict__, "frame_jacobian": None})
-    np.testing.assert_allclose(linkset.pose(q, bare).axes, alone.axes, rtol=0, atol=1e-15)
+        origins = linkset.origins(q)
+        assert len(origins) == model.nq + 1 and all(o.shape == (3,) for o in origins)
+        np.testing.assert_allclose(np.array(origins), alone, rtol=0, atol=1e-15)
 
 
 @pytest.mark.parametrize("kind", ["ball", "disc", "ellipse", "joints", "distance", "joint_distance", "line"])

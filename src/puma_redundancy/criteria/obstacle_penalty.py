@@ -340,7 +340,8 @@ def chain_rule(c1, c2, c3, G, Hf, Rf, v, hess, rate):
     (n, n), its rate along v,
     Σᵢ (c₃ᵢ ḟᵢ ∇fᵢ∇fᵢᵀ + c₂ᵢ (Hess fᵢ v ∇fᵢᵀ + ∇fᵢ vᵀ Hess fᵢ + ḟᵢ Hess fᵢ) + c₁ᵢ d/ds Hess fᵢ),
     ḟᵢ = ∇fᵢ·v (module doc), from the coefficients c₁, c₂, c₃ (L,), the links' gradients
-    G (L, n), Hessians Hf (L, n, n) and their rates Rf (L, n, n) along v (n,).
+    G (L, n), Hessians Hf (L, n, n) and their rates Rf (L, n, n) along v (n,). Hf and Rf
+    are symmetric, and so are the sums: they are formed for k ≤ l and mirrored.
 
     Compiled (and called by :func:`penalty_sum`): the sums over links of outer products are
     some twenty small array calls in numpy, whose overhead exceeds the arithmetic for an
@@ -363,13 +364,18 @@ def chain_rule(c1, c2, c3, G, Hf, Rf, v, hess, rate):
                     t += Hf[i, k, l] * v[l]
                 Hv[k] = t
         for k in range(n):
-            for l in range(n):
+            for l in range(k, n):
                 gg = G[i, k] * G[i, l]
                 hess[k, l] += c2[i] * gg + c1[i] * Hf[i, k, l]
                 if with_rate:
                     rate[k, l] += (c3[i] * f_dot * gg
                                    + c2[i] * (Hv[k] * G[i, l] + G[i, k] * Hv[l] + f_dot * Hf[i, k, l])
                                    + c1[i] * Rf[i, k, l])
+    for k in range(n):
+        for l in range(k + 1, n):
+            hess[l, k] = hess[k, l]
+            if with_rate:
+                rate[l, k] = rate[k, l]
 
 
 _NONE, _NONE2, _NONE3 = np.zeros(0), np.zeros((0, 0)), np.zeros((0, 0, 0))
@@ -548,9 +554,6 @@ class ObstacleAvoidance(Criterion):
         #: the constants of :func:`capsule_penalty`: the links, the quadric, the distance
         #: (line or segment), the penalty law and the per-link values
         self.capsules = (*self._geometry, self._line, self.penalty_function.kind, self._per_link)
-        #: (q, clearances) of the last :meth:`evaluate`: a resolver's clearance diagnostic
-        #: of the same step
-        self._last = None
 
     @property
     def weight(self) -> np.ndarray:
@@ -583,10 +586,7 @@ class ObstacleAvoidance(Criterion):
         return self._D0 - self._scale * self._minima(q)[0]
 
     def clearances(self, q) -> np.ndarray:
-        """Every link's clearance d − rᵢ − r [m] (n,) at q (those of the last
-        :meth:`evaluate` when it was at this very ``q`` array)."""
-        if self._last is not None and self._last[0] is q:
-            return self._last[1]
+        """Every link's clearance d − rᵢ − r [m] (n,) at q."""
         return self._minima(q)[1]
 
     def evaluate(self, q, dq=None, order=1, along=None) -> ObstacleDerivatives:
@@ -598,27 +598,12 @@ class ObstacleAvoidance(Criterion):
         grad = np.empty(n)
         hess = np.empty((n, n)) if order >= 2 else _NONE2
         rate = np.empty((n, n)) if v is not None else _NONE2
-        args = self.kernel_arguments(q)
-        value = capsule_penalty(*args, _NONE if v is None else v, grad, hess, rate)
-        clearance = args[-1]
-        self.record(q, clearance)
+        pose, clearance = self.links.pose(q), np.empty(len(self._D0))
+        value = capsule_penalty(pose.points, pose.axes, self.capsules, clearance, _NONE if v is None else v, grad,
+                                hess, rate)
         if order < 2:
             return ObstacleDerivatives(value, grad, clearance=clearance)
         return ObstacleDerivatives(value, grad, hess, None if v is None else rate, clearance)
-
-    def kernel_arguments(self, q, kin=None) -> tuple:
-        """:func:`capsule_penalty`'s arguments at q up to ``clearance``: the arm's pose,
-        :attr:`capsules` and an empty clearance array for the kernel to fill, for a resolver
-        that runs the kernel inside its own compiled call; ``kin``, the controller's
-        kinematics at this very q where given, spares the pose a Jacobian
-        (:meth:`..numerics.distance.ArmLinks.pose`)."""
-        pose = self.links.pose(q, kin)
-        return pose.points, pose.axes, self.capsules, np.empty(len(self._D0))
-
-    def record(self, q, clearance: np.ndarray) -> None:
-        """Keep the clearances [m] a call of the kernel filled at q, which :meth:`clearances`
-        then returns for this very ``q`` array (the clearance diagnostic of the same step)."""
-        self._last = (q, clearance)
 
 
 class NoObstacle(Criterion):
@@ -668,12 +653,9 @@ class ClearancePenalty(Criterion):
         #: D = 1 − (c + s)²/D_s²: :func:`penalty_sum`'s D0 − scale S with S = (c + s)²
         self._ones, self._scale = np.ones(L), 1.0 / Ds**2
         self._parameter = np.broadcast_to(np.asarray(self.penalty_function.parameter, dtype=float), (L,)).copy()
-        self._last = None
 
     def clearances(self, q) -> np.ndarray:
-        """Every link's clearance [m] at q (the last :meth:`evaluate`'s at this very ``q``)."""
-        if self._last is not None and self._last[0] is q:
-            return self._last[1]
+        """Every link's clearance [m] at q."""
         return self.distance(q, order=0).value[:self.distance.links]
 
     def evaluate(self, q, dq=None, order=1, along=None) -> ObstacleDerivatives:
@@ -686,7 +668,6 @@ class ClearancePenalty(Criterion):
                                    "(gradient projection, task priority, the damper QP) on a 3-D obstacle")
         c = self.distance(q, order=1, rates_for=self._within_reach)
         clearance = c.value[:self.distance.links]
-        self._last = (q, clearance)
         rows = self._within_reach(clearance.tolist()) if c.rows is None else c.rows
         grad = np.zeros(len(q))
         if not rows:

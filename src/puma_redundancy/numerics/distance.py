@@ -351,19 +351,20 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
     g_dot, Ae_dot, d_fql = np.empty(m), np.empty(m), np.empty(n)
     dJXt, M = np.empty((m, n)), np.empty((n, n))
     for i in range(L):
+        _zero_derivatives(gradient[i:i + 1], hessian[i:i + 1], curvature[i:i + 1], rate[i:i + 1])
         if not wanted[i]:
-            _zero_derivatives(gradient[i:i + 1], hessian[i:i + 1], curvature[i:i + 1], rate[i:i + 1])
             continue
         a, b, w = start[i], end[i], lam[i]
+        nk = min(max(a, b), n)  # joints 0 … nk − 1 move the link's endpoints: its columns from nk on are zero
         for r in range(m):
             R = rows[r]
-            for k in range(n):
+            for k in range(nk):
                 Je[r, k] = J3[b, R, k] - J3[a, R, k]
                 JX[r, k] = J3[a, R, k] + w * Je[r, k]
                 if rates:
                     dJe[r, k] = dJ3[b, R, k] - dJ3[a, R, k]
                     dJX[r, k] = dJ3[a, R, k] + w * dJe[r, k]
-        for k in range(n):
+        for k in range(nk):
             t = 0.0
             for r in range(m):
                 t += g[i, r] * JX[r, k]
@@ -375,7 +376,7 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
         if rates:
             for r in range(m):
                 s0, s1, s2 = 0.0, 0.0, 0.0
-                for k in range(n):
+                for k in range(nk):
                     s0 += JX[r, k] * along[k]
                     s1 += Je[r, k] * along[k]
                     s2 += dJX[r, k] * along[k]
@@ -390,27 +391,27 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
                 curvature[i] = s - cut * f_lv * f_lv
         if order < 2:
             continue
-        for k in range(n):
+        for k in range(nk):
             t = 0.0
             for r in range(m):
                 t += Ae[i, r] * JX[r, k] + g[i, r] * Je[r, k]
             f_ql[k] = t  # ∂²f/∂q∂λ
         for r in range(m):
             R = rows[r]
-            for k in range(n):
+            for k in range(nk):
                 t = 0.0
                 for c in range(m):
                     t += A2[r, c] * JX[c, k]
                 B[r, k] = t
-                for l in range(n):
+                for l in range(k, nk):  # the Hessians are symmetric: their upper triangles, k ≤ l
                     He[r, k, l] = H3[b, R, k, l] - H3[a, R, k, l]
                     HX[r, k, l] = H3[a, R, k, l] + w * He[r, k, l]
-        for k in range(n):
-            for l in range(n):
+        for k in range(nk):
+            for l in range(k, nk):
                 t = 0.0
                 for r in range(m):
                     t += JX[r, k] * B[r, l] + g[i, r] * HX[r, k, l]
-                hess[i, k, l] = t - cut * f_ql[k] * f_ql[l]
+                hess[i, k, l] = hess[i, l, k] = t - cut * f_ql[k] * f_ql[l]
         if not with_hessian_rate:
             continue
         lam_dot = -cut * f_lv  # λ̇*
@@ -424,29 +425,29 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
         for r in range(m):
             d_fll += 2.0 * Ae[i, r] * e_dot[r]
         for r in range(m):
-            for k in range(n):
+            for k in range(nk):
                 dJXt[r, k] = dJX[r, k] + lam_dot * Je[r, k]  # J_X's total rate
-        for k in range(n):
+        for k in range(nk):
             t = 0.0
             for r in range(m):
                 t += (Ae[i, r] * dJXt[r, k] + Ae_dot[r] * JX[r, k] + g[i, r] * dJe[r, k]
                       + g_dot[r] * Je[r, k])
             d_fql[k] = t
-        for k in range(n):
-            for l in range(n):
+        for k in range(nk):
+            for l in range(nk):
                 t = 0.0
                 for r in range(m):
                     t += dJXt[r, k] * B[r, l]
                 M[k, l] = t
-        for k in range(n):
-            for l in range(n):
+        for k in range(nk):
+            for l in range(k, nk):
                 t = M[k, l] + M[l, k]
                 for r in range(m):
                     R = rows[r]
                     dHX = dH3[a, R, k, l] + w * (dH3[b, R, k, l] - dH3[a, R, k, l]) + lam_dot * He[r, k, l]
                     t += g_dot[r] * HX[r, k, l] + g[i, r] * dHX
-                rate[i, k, l] = (t - cut * (d_fql[k] * f_ql[l] + f_ql[k] * d_fql[l])
-                                 + cut * cut * d_fll * f_ql[k] * f_ql[l])
+                rate[i, k, l] = rate[i, l, k] = (t - cut * (d_fql[k] * f_ql[l] + f_ql[k] * d_fql[l])
+                                                 + cut * cut * d_fll * f_ql[k] * f_ql[l])
     if root:
         _square_root(value, gradient, hessian, curvature, along, order, with_curvature)
 
@@ -494,22 +495,24 @@ class ArmLinks:
         self.rows = np.array(model.task_axes, dtype=np.int64)
         #: the translations of the joints' and the tool frame's placements in ``data``: views
         #: of its memory, which every Pinocchio call below updates in place
-        self._origins = [self.data.oMi[j].translation for j in range(1, n + 1)] + [
-            self.data.oMf[model.frame_id].translation]
+        self._origins = tuple(self.data.oMi[j].translation for j in range(1, n + 1)) + (
+            self.data.oMf[model.frame_id].translation,)
         #: the links' endpoints: joint origin k to k + 1, the last to the tool point
         self.start, self.end = np.arange(n), np.arange(1, n + 1)
 
-    def pose(self, q, kin=None) -> ArmPose:
-        """Joint origins, tool point and joint axes at q: one Pinocchio frame Jacobian, or,
-        given the controller's :class:`~..robot.model.Kinematics` at this very q (its frame
-        Jacobian, of the same model), the axes from it and the origins from one
-        forward-kinematics pass."""
-        q = np.asarray(q, dtype=float)
-        if kin is not None and kin.frame_jacobian is not None:
-            pin.forwardKinematics(self.pmodel, self.data, q)
-            pin.updateFramePlacement(self.pmodel, self.data, self.model.frame_id)
-            return ArmPose(np.array(self._origins), kin.frame_jacobian[3:])
-        J6 = pin.computeFrameJacobian(self.pmodel, self.data, q, self.model.frame_id, _LWA)
+    def origins(self, q) -> tuple:
+        """The joint origins and the tool point at q [rad] (n + 1 arrays (3,) [m], world
+        coordinates) by one forward-kinematics pass: views of this object's Pinocchio data,
+        which its next pose overwrites (a compiled call reads them as they are, without
+        the copy of :meth:`pose`)."""
+        pin.forwardKinematics(self.pmodel, self.data, q)
+        pin.updateFramePlacement(self.pmodel, self.data, self.model.frame_id)
+        return self._origins
+
+    def pose(self, q) -> ArmPose:
+        """Joint origins, tool point and joint axes at q [rad]: one Pinocchio frame Jacobian
+        (its angular rows are the axes)."""
+        J6 = pin.computeFrameJacobian(self.pmodel, self.data, np.asarray(q, dtype=float), self.model.frame_id, _LWA)
         return ArmPose(np.array(self._origins), J6[3:])
 
     def points(self, pose: ArmPose) -> Points:

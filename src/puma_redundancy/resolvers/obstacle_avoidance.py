@@ -106,24 +106,30 @@ class ObstacleGradientProjection(Resolver):
 
 
 @numba.njit(cache=True)
-def _obstacle_extended_kernel(chain, minors, J, dJdq, q, dq, w, kp, kv, posture, points, link_axes, capsules, clearance):
+def _obstacle_extended_kernel(chain, minors, J, dJdq, q, dq, w, kp, kv, posture, origins, capsules, clearance):
     """(h, out, cond, status, ‖g‖) of the extended Jacobian
     (``..extended_jacobian.extended_kernel``) of h = ½ k_0 |q − q_p|² + Σ ρ P(D) in one
     compiled call, ``chain`` the tuple (J6, R, axes, C) of
     :func:`..numerics.kinematic_derivatives.chain_inputs`: the penalty with its Hessian
     and the Hessian's rate along q̇ by :func:`..criteria.obstacle_penalty.capsule_penalty`
-    (the arm's ``points`` and ``link_axes``, its ``capsules`` constants, the clearances [m]
-    into ``clearance``), the posture's value and gradient added by
-    :func:`..criteria.posture.add_posture` and its constant Hessian (``posture`` is
-    :attr:`..criteria.posture.Posture.kernel_arguments`, (q_p, k_0, Hess h0); its rate is
-    zero), then the extended system. The criterion's laws are those of its criterion
-    objects; from Python the two criteria, their sum and the extended system are some
-    dozen calls and small arrays a step, whose overhead is as large as the arithmetic."""
+    on the arm's pose (the joint origins and the tool point ``origins`` of
+    :meth:`..numerics.distance.ArmLinks.origins`, (3,) each, and the joint axes, J6's
+    angular rows), its ``capsules`` constants, the clearances [m] into ``clearance``; the
+    posture's value and gradient added by :func:`..criteria.posture.add_posture` and its
+    constant Hessian (``posture`` is :attr:`..criteria.posture.Posture.kernel_arguments`,
+    (q_p, k_0, Hess h0); its rate is zero), then the extended system. The criterion's laws
+    are those of its criterion objects; from Python the two criteria, their sum and the
+    extended system are some dozen calls and small arrays a step, whose overhead is as
+    large as the arithmetic."""
     n = q.shape[0]
     J6, R, axes, C = chain
     q_p, k0, posture_hessian = posture
+    points = np.empty((len(origins), 3))
+    for j in range(len(origins)):
+        for c in range(3):
+            points[j, c] = origins[j][c]
     grad, hess, rate = np.empty(n), np.empty((n, n)), np.empty((n, n))
-    h = capsule_penalty(points, link_axes, capsules, clearance, dq, grad, hess, rate)
+    h = capsule_penalty(points, J6[3:], capsules, clearance, dq, grad, hess, rate)
     h += add_posture(q, q_p, k0, grad)
     for i in range(n):
         for k in range(n):
@@ -176,8 +182,11 @@ class ObstacleExtendedJacobian(ExtendedJacobian):
 
     def reset(self, model, q0):
         super().reset(model, q0)
-        #: the penalty term of the criterion, whose last evaluation gives the clearance diagnostic
+        #: the penalty term of the criterion
         self.penalty = self.criterion.terms[1]
+        #: every link's clearance [m] at the last step's q (the compiled call fills it; +inf
+        #: without an obstacle): the clearance diagnostic
+        self.clearance = self.penalty.clearances(np.asarray(q0, dtype=float))
 
     def diagnostic_names(self):
         return (*super().diagnostic_names(), "clearance")
@@ -187,16 +196,14 @@ class ObstacleExtendedJacobian(ExtendedJacobian):
         model (without an obstacle, the posture alone: the parent's)."""
         if not isinstance(self.penalty, ObstacleAvoidance):
             return super()._extended(kin, w, kp, kv)
-        args = self.penalty.kernel_arguments(kin.q, kin)
-        out = _obstacle_extended_kernel(chain_inputs(self.model, kin.q, kin), self.method == "minors", kin.J,
-                                        kin.dJdq, kin.q, kin.dq, w, float(kp), float(kv),
-                                        self.criterion.terms[0].kernel_arguments, *args)
-        self.penalty.record(kin.q, args[-1])
-        return out
+        return _obstacle_extended_kernel(chain_inputs(self.model, kin.q, kin), self.method == "minors", kin.J,
+                                         kin.dJdq, kin.q, kin.dq, w, float(kp), float(kv),
+                                         self.criterion.terms[0].kernel_arguments, self.penalty.links.origins(kin.q),
+                                         self.penalty.capsules, self.clearance)
 
     def _diagnostics(self, kin, h, gnorm, cond, fallback):
         out = super()._diagnostics(kin, h, gnorm, cond, fallback)
-        out["clearance"] = smallest(self.penalty.clearances(kin.q).tolist())
+        out["clearance"] = smallest(self.clearance.tolist())
         return out
 
 
