@@ -124,7 +124,8 @@ def _extended_step(J, dJdq, N, gdN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, 
     dJe = out[n]
     ddq = out[n + 1]
     g = out[n + 2, m:]
-    b = np.empty(n)
+    C = np.empty((n, n + 1))  # [J_e | b], its rows (equations) rotated in place by the solve
+    b = C[:, n]
     hd = np.zeros(n)  # Hess h q̇
     rd = np.zeros(n)  # (d/dt Hess h) q̇
     for i in range(n):
@@ -136,6 +137,7 @@ def _extended_step(J, dJdq, N, gdN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, 
             Je[i, j] = J[i, j]
         dJe[i] = dJdq[i]
         b[i] = w[i] - dJdq[i]
+    gg = 0.0
     for a in range(r):
         ga, dga, gdq = 0.0, 0.0, 0.0
         for i in range(n):
@@ -148,15 +150,19 @@ def _extended_step(J, dJdq, N, gdN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, 
             Je[m + a, k] = s
             gdq += s * dq[k]
         g[a] = ga
+        gg += ga * ga
         dJe[m + a] = dga
         b[m + a] = -kv * gdq - kp * ga - dga
-    gnorm = np.sqrt(np.sum(g * g))
+    gnorm = np.sqrt(gg)
     ddq[:] = np.nan
-    if not (np.isfinite(Je).all() and np.isfinite(b).all()):
+    finite = True
+    for i in range(n):
+        for j in range(n):
+            C[i, j] = Je[i, j]
+            finite = finite and np.isfinite(Je[i, j])
+        finite = finite and np.isfinite(b[i])
+    if not finite:
         return out, np.inf, 0, gnorm
-    C = np.empty((n, n + 1))  # [J_e | b], its rows (equations) rotated in place
-    C[:, :n] = Je
-    C[:, n] = b
     converged = orthogonalize_rows(C, n)
     sigma = np.empty(n)
     for j in range(n):
