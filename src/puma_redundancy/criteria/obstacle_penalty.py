@@ -401,7 +401,8 @@ def penalty_sum(kind, parameter, D0, scale, weight, S, flat_from, G, Hf, Rf, v, 
     links, whose overhead exceeds their arithmetic; the numpy form is the reference of
     tests/test_obstacle.py."""
     L, n = S.shape[0], grad.shape[0]
-    c1, c2, c3 = np.empty(L), np.empty(L), np.empty(L)
+    c = np.empty((3, L))
+    c1, c2, c3 = c[0], c[1], c[2]
     value = 0.0
     acting = False
     for i in range(L):

@@ -248,8 +248,10 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
     for j in range(N):
         for r in range(m):
             x[j, r] = points[j, rows[r]]
-    raw = np.empty(L)
-    g, e, Ae, f_ll = np.empty((L, m)), np.empty((L, m)), np.empty((L, m)), np.empty(L)
+    per_link = np.empty((2, L))
+    raw, f_ll = per_link[0], per_link[1]
+    per_row = np.empty((3, L, m))
+    g, e, Ae = per_row[0], per_row[1], per_row[2]
     u = np.empty(m)
     for i in range(L):
         a, b = start[i], end[i]
@@ -302,6 +304,8 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
     rates = with_curvature or with_hessian_rate
     dJ3 = np.zeros((N if rates else 0, 3, n))
     w_dot = np.zeros((n, 3))
+    vectors = np.empty((3, 3))
+    t1, t2, rel_dot = vectors[0], vectors[1], vectors[2]
     if rates:
         omega = np.zeros(3)  # Ω_{k−1}, the angular velocity of joint k's parent body
         for k in range(n):
@@ -313,7 +317,6 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
             for k in range(n):
                 for c in range(3):
                     p_dot[j, c] += J3[j, c, k] * along[k]
-        t1, t2, rel_dot = np.empty(3), np.empty(3), np.empty(3)
         for j in range(N):
             if not needed[j]:
                 continue
@@ -327,7 +330,6 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
     H3 = np.zeros((N if order >= 2 else 0, 3, n, n))
     dH3 = np.zeros((N if with_hessian_rate else 0, 3, n, n))
     if order >= 2:
-        t1, t2 = np.empty(3), np.empty(3)
         for j in range(N):
             if not needed[j]:
                 continue
@@ -343,13 +345,15 @@ def link_minima(points, axes, rows, start, end, A2, center, offset, along, root,
                             dH3[j, c, k, l] = dH3[j, c, l, k] = t1[c] + t2[c]
     # the segments' chain rule
     grad, hess = gradient, hessian
-    JX, Je = np.empty((m, n)), np.empty((m, n))
-    dJX, dJe = np.empty((m, n)), np.empty((m, n))
-    X0, e_dot, dJXv = np.empty(m), np.empty(m), np.empty(m)
-    B, f_ql = np.empty((m, n)), np.empty(n)
-    HX, He = np.empty((m, n, n)), np.empty((m, n, n))
-    g_dot, Ae_dot, d_fql = np.empty(m), np.empty(m), np.empty(n)
-    dJXt, M = np.empty((m, n)), np.empty((n, n))
+    rows_n = np.empty((6, m, n))  # one link's scratch, one allocation a shape
+    JX, Je, dJX, dJe, B, dJXt = rows_n[0], rows_n[1], rows_n[2], rows_n[3], rows_n[4], rows_n[5]
+    rows_1 = np.empty((5, m))
+    X0, e_dot, dJXv, g_dot, Ae_dot = rows_1[0], rows_1[1], rows_1[2], rows_1[3], rows_1[4]
+    joints_1 = np.empty((2, n))
+    f_ql, d_fql = joints_1[0], joints_1[1]
+    rows_nn = np.empty((2, m, n, n))
+    HX, He = rows_nn[0], rows_nn[1]
+    M = np.empty((n, n))
     for i in range(L):
         _zero_derivatives(gradient[i:i + 1], hessian[i:i + 1], curvature[i:i + 1], rate[i:i + 1])
         if not wanted[i]:

@@ -231,7 +231,8 @@ def stack_accelerations(X, w, C, v):
     X once for this and :func:`stack_contraction`."""
     n, S = X.shape
     m = C.shape[0]
-    Om, dOm, dw = np.zeros((3, n)), np.zeros((3, n)), np.zeros((3, n))  # Ωᵢ, Ω̇ᵢ, ω̇ᵢ as columns
+    turns = np.zeros((3, 3, n))
+    Om, dOm, dw = turns[0], turns[1], turns[2]  # Ωᵢ, Ω̇ᵢ, ω̇ᵢ as columns
     before = np.zeros((3, 1))  # Ω_{i−1}
     for i in range(n):
         _turn(dw[:, i], 0, before, 0, w[0, i], w[1, i], w[2, i])
@@ -239,7 +240,9 @@ def stack_accelerations(X, w, C, v):
             before[c, 0] += v[i] * w[c, i]
             Om[c, i] = before[c, 0]
             dOm[c, i] = (dOm[c, i - 1] if i else 0.0) + v[i] * dw[c, i]
-    P, Xd, t = np.zeros((n, S)), np.empty((n, S)), np.empty(S)
+    sums, rates = np.zeros((2, n, S)), np.empty((2, n, S))
+    P, dP, Xd, Xdd = sums[0], sums[1], rates[0], rates[1]
+    t = np.empty(S)
     for i in range(n - 2, -1, -1):  # Pᵢ = P_{i+1} + v_{i+1} X_{i+1}
         for c in range(S):
             P[i, c] = P[i + 1, c] + v[i + 1] * X[i + 1, c]
@@ -249,7 +252,6 @@ def stack_accelerations(X, w, C, v):
             _turn(t, c, w, i, P[i, c], P[i, c + 1], P[i, c + 2])
         for c in range(S):
             Xd[i, c] += t[c]
-    dP, Xdd = np.zeros((n, S)), np.empty((n, S))
     for i in range(n - 2, -1, -1):
         for c in range(S):
             dP[i, c] = dP[i + 1, c] + v[i + 1] * Xd[i + 1, c]
@@ -261,7 +263,8 @@ def stack_accelerations(X, w, C, v):
                 for e in range(c, c + 3):
                     Xdd[i, e] += t[e]
     nz, count = _nonzeros(C)
-    Jd, Jdd = np.empty((m, n)), np.empty((m, n))
+    both = np.empty((2, m, n))
+    Jd, Jdd = both[0], both[1]
     for r in range(m):
         for i in range(n):
             Jd[r, i] = _mapped(C, nz, count, Xd[i], r)

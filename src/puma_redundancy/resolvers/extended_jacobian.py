@@ -126,8 +126,8 @@ def _extended_step(J, dJdq, N, gdN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, 
     g = out[n + 2, m:]
     C = np.empty((n, n + 1))  # [J_e | b], its rows (equations) rotated in place by the solve
     b = C[:, n]
-    hd = np.zeros(n)  # Hess h q̇
-    rd = np.zeros(n)  # (d/dt Hess h) q̇
+    products = np.zeros((2, n))
+    hd, rd = products[0], products[1]  # Hess h q̇, (d/dt Hess h) q̇
     for i in range(n):
         for j in range(n):
             hd[i] += hess[i, j] * dq[j]
