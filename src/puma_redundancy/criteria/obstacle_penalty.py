@@ -381,7 +381,7 @@ def chain_rule(c1, c2, c3, G, Hf, Rf, v, hess, rate):
 _NONE, _NONE2, _NONE3 = np.zeros(0), np.zeros((0, 0)), np.zeros((0, 0, 0))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def penalty_sum(kind, parameter, D0, scale, weight, S, flat_from, G, Hf, Rf, v, grad, hess, rate):
     r"""h = Σᵢ ρᵢ P(Dᵢ), Dᵢ = D0ᵢ − sᵢ Sᵢ, of the links' minima S (L,) (returned), with
     ∇h = Σᵢ c₁ᵢ ∇Sᵢ into ``grad`` (n,) and, where ``hess`` is (n, n), Hess h and (where
@@ -399,7 +399,10 @@ def penalty_sum(kind, parameter, D0, scale, weight, S, flat_from, G, Hf, Rf, v, 
     One compiled pass: in numpy the constraint values, the penalty's pieces, the
     coefficients and the gradient are some twenty array calls on arrays of an arm's few
     links, whose overhead exceeds their arithmetic; the numpy form is the reference of
-    tests/test_obstacle.py."""
+    tests/test_obstacle.py.
+
+    Inlined into its compiled callers (:mod:`..numerics.compile_target`, "Inlining").
+    """
     L, n = S.shape[0], grad.shape[0]
     c = np.empty((3, L))
     c1, c2, c3 = c[0], c[1], c[2]
@@ -444,7 +447,7 @@ def capsule_clearances(S, offset, surface, out):
 PER_LINK_ROWS = ("parameter", "D0", "scale", "weight", "flat_from", "surface")
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def capsule_minima(points, axes, rows, start, end, A2, center, offset, line, surface, flat_from, v, value, G, Hf, Rf,
                    clearance):
     """The links' minima S of a ball's quadric into ``value`` (L,) [m²], with their
@@ -453,7 +456,10 @@ def capsule_minima(points, axes, rows, start, end, A2, center, offset, line, sur
     [m] into ``clearance`` (L,): the arguments up to ``line`` and v are
     :func:`..numerics.distance.link_minima`'s, ``surface`` :func:`capsule_clearances`'.
     With ``line`` the minima are along the links' supporting lines and the clearances
-    still the segments' (a second pass of the minima, without derivatives)."""
+    still the segments' (a second pass of the minima, without derivatives).
+
+    Inlined into its compiled callers (:mod:`..numerics.compile_target`, "Inlining").
+    """
     L, m = start.shape[0], rows.shape[0]
     lam, point = np.empty(L), np.empty((L, m))
     link_minima(points, axes, rows, start, end, A2, center, offset, v, False, line, flat_from, value, lam, point, G,
@@ -467,7 +473,7 @@ def capsule_minima(points, axes, rows, start, end, A2, center, offset, line, sur
         capsule_clearances(value, offset, surface, clearance)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def capsule_penalty(points, axes, capsules, clearance, v, grad, hess, rate):
     r"""h = Σᵢ ρᵢ P(Dᵢ) of the links' minima S of a ball's quadric (returned), with ∇h into
     ``grad`` (n,) and, where they are (n, n), Hess h and its rate along v into ``hess`` and
@@ -482,7 +488,10 @@ def capsule_penalty(points, axes, capsules, clearance, v, grad, hess, rate):
     One compiled call: from Python the minima, the clearances and the penalty's sum are
     three calls and a dozen small arrays a step, whose overhead exceeds their arithmetic
     (and a compiled call's every argument costs its own conversion: the constants travel
-    as one tuple)."""
+    as one tuple).
+
+    Inlined into its compiled callers (:mod:`..numerics.compile_target`, "Inlining").
+    """
     rows, start, end, A2, center, offset, line, kind, per_link = capsules
     L, n = start.shape[0], axes.shape[1]
     parameter, D0, scale, weight, flat_from, surface = (per_link[0], per_link[1], per_link[2], per_link[3],

@@ -10,6 +10,15 @@ instruction set (measured on an AMD Zen 5 host:
 numba's, for the whole process: it applies to every function numba compiles after the
 package is imported, the user's too; a process that compiled numba code before importing
 the package keeps the model it compiled with.
+
+**Inlining.** A call from one compiled function to another that allocates arrays updates
+the reference count of each array argument on entry and on exit, atomically, where numba
+cannot prove the updates cancel. For the functions of a control step that take a dozen
+arrays and do little else (the capsule penalty's pieces, the extended system's assembly)
+those updates cost about as much as the body, so they are compiled with numba's
+``inline="always"``: their body is merged into each compiled caller, and the argument
+updates with it. The large kernels they call stay separate functions (inlining those
+multiplies the compile time for no further gain: ``docs/benchmark.md``).
 """
 
 from __future__ import annotations

@@ -95,7 +95,7 @@ def optimality(model, criterion, method: str, q: np.ndarray, J: np.ndarray | Non
     return out[n + 2, m:], out[m:n]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _extended_step(J, dJdq, N, gdN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, kv, cond_max, band):
     """The extended system of the module doc and its solve, for any m, n = m + r, with
     ∇hᵀ ∂N/∂q given as ``gdN`` (r, n), gdN[a, k] = Σᵢ ∂_iN_a/∂q_k ∂h/∂q_i.
@@ -116,7 +116,10 @@ def _extended_step(J, dJdq, N, gdN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, 
 
     Compiled because every step of the resolver makes it, and written as numpy it is some
     twenty array calls on 3×3 to 7×7 arrays plus an SVD, whose call overhead outweighs the
-    arithmetic; tests/test_extended_jacobian.py checks it against its numpy form."""
+    arithmetic; tests/test_extended_jacobian.py checks it against its numpy form.
+
+    Inlined into its compiled callers (:mod:`..numerics.compile_target`, "Inlining").
+    """
     m, n = J.shape
     r = n - m
     out = np.zeros((n + 3, n))
@@ -190,7 +193,7 @@ def _extended_step(J, dJdq, N, gdN, N_dot, N_ddot, grad, hess, rate, dq, w, kp, 
     return out, cond, status, gnorm
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def extended_kernel(J6, R, axes, C, minors, J, dJdq, grad, hess, rate, dq, w, kp, kv, cond_max, band):
     """:func:`_extended_step` with its kinematic inputs formed in the same compiled call: the
     null-space basis N with Ṅ and N̈ along q̇ (the signed minors where ``minors``, else the
@@ -202,7 +205,10 @@ def extended_kernel(J6, R, axes, C, minors, J, dJdq, grad, hess, rate, dq, w, kp
     (:func:`..numerics.kinematic_derivatives.chain_contraction`, O(n) cross products where
     ∂J/∂q has n² columns). One call from Python a control step: the four are short loops
     on arrays of a few dozen entries, whose separate calls and the numpy between them
-    would cost as much as their arithmetic."""
+    would cost as much as their arithmetic.
+
+    Inlined into its compiled callers (:mod:`..numerics.compile_target`, "Inlining").
+    """
     m, n = J.shape
     X, axes_w = stacked_columns(J6, R, axes), J6[3:]  # the chain's columns, formed once for both
     Jd, Jdd = stack_accelerations(X, axes_w, C, dq)
