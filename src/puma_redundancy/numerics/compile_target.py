@@ -18,7 +18,7 @@ arrays and do little else (the capsule penalty's pieces, the extended system's a
 those updates cost about as much as the body, so they are compiled with numba's
 ``inline="always"``: their body is merged into each compiled caller, and the argument
 updates with it. The large kernels they call stay separate functions (inlining those
-multiplies the compile time for no further gain: ``docs/benchmark.md``).
+multiplies the compile time for little further gain: ``docs/benchmark.md``).
 """
 
 from __future__ import annotations
